@@ -1,0 +1,1 @@
+"""Bundled MJCF models (models/*.xml), installed as socs_mj.models."""

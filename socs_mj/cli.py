@@ -1,0 +1,142 @@
+"""`socs`: run SOCS scenarios from the command line.
+
+Bad input (a broken scenario, an impossible parameter) ends with one line on
+stderr naming what is wrong, and exit code 2; nothing already written is touched.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "disable")
+
+from socs_mj.scenario import (  # noqa: E402
+    ScenarioError,
+    load_scenario,
+    parse_override,
+    resolve_scenario,
+    scenario_names,
+)
+
+DEFAULT_SCENARIO = "paper_fig8"
+SUMMARY_KEYS = (
+    "scenario",
+    "seed",
+    "reached_goal",
+    "finish_time_s",
+    "robots_used",
+    "particles_total",
+    "particles_collected",
+    "particles_delivered",
+    "gain",
+    "penalty",
+    "net_score",
+    "temporary_goals",
+    "path_length_m",
+    "exploit_switch_time_s",
+)
+
+
+class InputError(Exception):
+    """Bad input from the user: reported in one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):
+        raise InputError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="socs", description="Simultaneous Object Collecting and Shepherding on MuJoCo."
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = sub.add_parser(
+        "run",
+        help="run one episode without a viewer and summarise it",
+        description="Run one episode of a scenario (default paper_fig8) without a viewer; "
+        "print its summary and write summary.json and run.png.",
+    )
+    run.add_argument(
+        "scenario",
+        nargs="?",
+        default=DEFAULT_SCENARIO,
+        help="bundled scenario name (see `socs list`) or path to a TOML file",
+    )
+    run.add_argument("--seed", type=int, help="episode seed (default: the scenario's `seed`)")
+    run.add_argument("--out", type=Path, help="output directory (default runs/<scenario>-<seed>/)")
+    run.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key, e.g. --set supervisor.alpha=0.3 (repeatable)",
+    )
+    run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    run.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    run.set_defaults(handler=cmd_run)
+    listing = sub.add_parser(
+        "list",
+        help="list the bundled scenarios",
+        description="List the bundled scenarios with their descriptions.",
+    )
+    listing.set_defaults(handler=cmd_list)
+    return parser
+
+
+def cmd_run(args) -> int:
+    overrides = dict(parse_override(text) for text in args.overrides)
+    scenario = load_scenario(args.scenario, overrides or None)
+    seed = scenario.seed if args.seed is None else args.seed
+    if seed < 0:
+        raise InputError("socs run: --seed: must be >= 0")
+    out = args.out or Path("runs") / f"{scenario.name}-{seed}"
+    if out.exists() and not out.is_dir():
+        raise InputError(f"socs run: --out: {out} exists and is not a directory")
+    from socs_mj.plots import draw_run
+    from socs_mj.runner import run_episode
+
+    result = run_episode(scenario, seed, progress=not args.no_progress and sys.stderr.isatty())
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
+    draw_run(result.picture, out / "run.png")
+    if args.json:
+        print(json.dumps(result.summary))
+    else:
+        _print_summary(result.summary, out)
+    return 0
+
+
+def _print_summary(summary: dict, out: Path) -> None:
+    width = max(len(key) for key in SUMMARY_KEYS)
+    for key in SUMMARY_KEYS:
+        print(f"{key:<{width}}  {summary[key]}")
+    print(f"{'written':<{width}}  {out / 'summary.json'}, {out / 'run.png'}")
+
+
+def cmd_list(args) -> int:
+    for name in scenario_names():
+        scenario = load_scenario(resolve_scenario(name))
+        print(f"{name:<20} {scenario.description}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        return args.handler(args)
+    except (InputError, ScenarioError) as error:
+        print(str(error).splitlines()[0] if str(error) else type(error).__name__, file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("socs: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

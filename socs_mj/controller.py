@@ -1,0 +1,387 @@
+"""One control tick of the online SOCS model: perception -> supervisor -> formation
+-> potential fields -> velocity commands.
+
+The flock is anonymous and leaderless: its shared state (the formation's virtual
+centre, heading and radius, the map, the particle memory) is what the robots agree
+on by communication, and every robot runs the same rule on it. The controller sees
+the world only through the robots' own positions and velocities, their
+rangefinders and the particles within R_part (socs_mj.perception).
+
+Life of a run:
+
+* Depot start: the n0 robots nearest the workspace (socs_mj.formation gives n0)
+  take slots on an arc just outside the depot, mouth toward the workspace, while
+  the others stay parked. The flock waits until its slots are filled.
+* Exploration: the sensed, uncaged particles are clustered (DBSCAN); the cluster
+  with the largest gain becomes the temporary goal. With nothing sensed, a random
+  reachable cell the flock has not explored becomes it.
+* Exploitation, when the supervisor says so: the final goal.
+* Motion: the centre moves toward a waypoint (socs_mj.navigation) at cruise speed,
+  slowed while the robots lag their slots; the heading turns toward the motion at a
+  bounded rate so the cage does not spill; the radius opens with the load; each
+  robot follows potential fields (socs_mj.potential).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from socs_mj import formation
+from socs_mj.geometry import point_in_polygon
+from socs_mj.navigation import Navigator, coarsen
+from socs_mj.perception import ParticleMemory, SharedMap
+from socs_mj.potential import (
+    FieldGains,
+    clip_speed,
+    obstacle_repulsion,
+    particle_repulsion,
+    robot_repulsion,
+)
+from socs_mj.scenario import Scenario
+from socs_mj.supervisor import Behaviour, SupervisorInput, make_supervisor
+from socs_mj.world import depot_slots
+
+FORMED_ERROR = 0.25  # m: slot error under which the flock leaves the depot
+LAG_SCALE = 0.3  # m: slot error that halves the flock's speed
+TURN_RATE = 0.25  # rad/s: fastest rotation of the arc
+RADIUS_RATE = 0.05  # m/s: fastest opening or closing of the arc
+REACHED_FRACTION = 0.5  # of R_F: temporary goal reached
+RANDOM_GOAL_SCALE = 6.0  # m: distance scale of the random temporary goal's preference
+INFLATION_FRACTION = 0.9  # of R_F: obstacle clearance the planner keeps
+
+
+@dataclass
+class TemporaryGoal:
+    position: np.ndarray
+    kind: str  # "cluster" or "random"
+    members: np.ndarray  # particle ids of the cluster (empty for random goals)
+    chosen_at: float
+    count: int
+    origin: np.ndarray = field(
+        init=False
+    )  # where it was when chosen (position follows the cluster)
+
+    def __post_init__(self):
+        self.origin = np.array(self.position, dtype=float)
+
+
+@dataclass
+class FlockState:
+    """What the flock agrees on; exposed for observations, metrics and logs."""
+
+    centre: np.ndarray
+    heading: float
+    radius: float
+    members: np.ndarray  # robot indices in arc order
+    behaviour: Behaviour = Behaviour.EXPLORATION
+    formed: bool = False
+    temporary_goal: TemporaryGoal | None = None
+    temporary_goals: list[TemporaryGoal] = field(default_factory=list)
+    collected: int = 0
+    caged: np.ndarray | None = None  # bool per particle id (sensed inside the arc)
+    distance_to_goal: float = 0.0
+    critical_distance: float = 0.0
+    fd: float = 1.0
+    capacity: int = 0
+    exploit_time: float | None = None
+    exploit_reason: str = ""
+    events: list[tuple[float, str, dict]] = field(default_factory=list)
+
+
+class FlockController:
+    """The paper's online model for one flock, ticking at the control rate."""
+
+    def __init__(
+        self, scenario: Scenario, rng: np.random.Generator, gains: FieldGains | None = None
+    ):
+        self.scenario = scenario
+        self.rng = rng
+        self.gains = gains or FieldGains()
+        self.dt = 1.0 / scenario.sim.control_hz
+        self.supervisor_every = max(
+            int(round(scenario.sim.control_hz / scenario.sim.supervisor_hz)), 1
+        )
+        self.span = math.radians(scenario.flock.arc_span_deg)
+        rays = scenario.robots.sensors.rays
+        angles = 2 * math.pi * np.arange(rays) / rays
+        self.ray_directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        self.parking = depot_slots(scenario)
+        self.goal = np.asarray(scenario.goal.center[:2], dtype=float)
+        self.supervisor = make_supervisor(scenario.supervisor)
+        self.map = SharedMap(scenario.arena.size, scenario.robots.sensors.obstacle_range)
+        self.navigator = Navigator(self.map)
+        self.memory = ParticleMemory(
+            scenario.particles_total, scenario.robots.sensors.particle_range
+        )
+        self.ticks = 0
+        self.state = self._initial_state()
+
+    # ----------------------------------------------------------------- set-up
+    def initial_flock_size(self) -> int:
+        s = self.scenario
+        if s.robots.initial is not None:
+            return s.robots.initial
+        return formation.initial_flock_size(
+            s.robots.count,
+            s.supervisor.q_min,
+            s.flock.d_rmax,
+            s.particles.safety_radius,
+            s.robots.radius,
+            self.span,
+        )
+
+    def capacity(self, n: int) -> int:
+        s = self.scenario
+        return formation.capacity(
+            n, s.flock.d_rmax, s.particles.safety_radius, s.robots.radius, self.span
+        )
+
+    def _radius_range(self, n: int) -> tuple[float, float]:
+        f = self.scenario.flock
+        return formation.arc_radius(n, f.d_rmin, self.span), formation.arc_radius(
+            n, f.d_rmax, self.span
+        )
+
+    def _nominal_radius(self, n: int) -> float:
+        f = self.scenario.flock
+        return formation.arc_radius(n, 0.5 * (f.d_rmin + f.d_rmax), self.span)
+
+    def _initial_state(self) -> FlockState:
+        n = self.initial_flock_size()
+        members = np.arange(n)
+        radius = self._nominal_radius(n)
+        arena = np.asarray(self.scenario.arena.size[:2], dtype=float)
+        depot = np.asarray(self.scenario.depot.center[:2], dtype=float)
+        outward = arena / 2 - depot
+        heading = math.atan2(outward[1], outward[0])
+        unit = outward / np.linalg.norm(outward)
+        half_extent = float(np.abs(unit) @ np.asarray(self.scenario.depot.size[:2])) / 2
+        margin = radius + 2 * self.scenario.robots.radius
+        centre = np.clip(depot + (half_extent + margin) * unit, margin, arena - margin)
+        slots = formation.arc_slots(centre, heading, radius, n, self.span)
+        _, order = linear_sum_assignment(
+            np.linalg.norm(self.parking[members][:, None, :] - slots[None, :, :], axis=2)
+        )
+        arc_order = members[np.argsort(order)]
+        state = FlockState(centre=centre, heading=heading, radius=radius, members=arc_order)
+        state.caged = np.zeros(self.scenario.particles_total, dtype=bool)
+        state.capacity = self.capacity(n)
+        return state
+
+    # ------------------------------------------------------------------ tick
+    def tick(self, time_s: float, robot_xy, robot_vel, ranges, particle_xy) -> np.ndarray:
+        """Velocity commands (N, 2) for all robots, from this tick's sensing."""
+        state = self.state
+        members = state.members
+        xy = robot_xy[members]
+        self.map.integrate_rays(xy, self.ray_directions, ranges[members])
+        self.map.mark_explored(xy, self.scenario.robots.sensors.particle_range)
+        sensed = self.memory.sense(xy, particle_xy)
+        self._update_cage(xy, sensed)
+        if self.ticks % self.supervisor_every == 0:
+            self._supervise(time_s, xy)
+        self.ticks += 1
+        command = self._park_idle(robot_xy)
+        command[members] = self._flock_commands(time_s, robot_xy, ranges)
+        return command
+
+    def _update_cage(self, xy: np.ndarray, sensed: np.ndarray) -> None:
+        state = self.state
+        caged = np.zeros_like(state.caged)
+        ids = np.flatnonzero(sensed)
+        if len(ids) and len(xy) >= 3:
+            caged[ids] = point_in_polygon(self.memory.position[ids], xy)
+        state.caged = caged
+        state.collected = int(caged.sum())
+
+    # ------------------------------------------------------------ supervisor
+    def _supervise(self, time_s: float, xy: np.ndarray) -> None:
+        state = self.state
+        s = self.scenario
+        state.distance_to_goal = float(np.linalg.norm(self.goal - xy.mean(axis=0)))
+        state.critical_distance = s.flock.cruise_speed * (s.supervisor.t_max - time_s)
+        decision = self.supervisor.decide(
+            SupervisorInput(
+                time_s=time_s,
+                distance_to_goal=state.distance_to_goal,
+                critical_distance=state.critical_distance,
+                collected=state.collected,
+                capacity_max=self.capacity(len(state.members)),
+                distance_to_temporary_goal=self._temporary_goal_distance(),
+                arena_diagonal=float(np.hypot(*s.arena.size[:2])),
+            )
+        )
+        state.fd = decision.fd
+        if (
+            decision.behaviour == Behaviour.EXPLOITATION
+            and state.behaviour != Behaviour.EXPLOITATION
+        ):
+            self._start_exploitation(time_s, decision.reason)
+        if state.behaviour == Behaviour.EXPLORATION and state.formed:
+            self._update_temporary_goal(time_s)
+
+    def _start_exploitation(self, time_s: float, reason: str) -> None:
+        state = self.state
+        state.behaviour = Behaviour.EXPLOITATION
+        state.exploit_time = time_s
+        state.exploit_reason = reason
+        state.temporary_goal = None
+        state.events.append((time_s, "behaviour", {"behaviour": "exploitation", "reason": reason}))
+
+    def _temporary_goal_distance(self) -> float | None:
+        goal = self.state.temporary_goal
+        return None if goal is None else float(np.linalg.norm(goal.position - self.state.centre))
+
+    def _update_temporary_goal(self, time_s: float) -> None:
+        state = self.state
+        current = state.temporary_goal
+        if current is not None and not self._goal_done(current):
+            if current.kind == "cluster":
+                alive = current.members[
+                    self.memory.known[current.members] & ~state.caged[current.members]
+                ]
+                current.position = self.memory.position[alive].mean(axis=0)
+            return
+        clusters = self.memory.clusters(exclude=state.caged)
+        goal = self._best_cluster(clusters, time_s) if clusters else self._random_goal(time_s)
+        if goal is None:
+            self._start_exploitation(time_s, "explored")
+            return
+        state.temporary_goal = goal
+        state.temporary_goals.append(goal)
+        state.events.append(
+            (
+                time_s,
+                "temporary_goal",
+                {
+                    "kind": goal.kind,
+                    "x": float(goal.position[0]),
+                    "y": float(goal.position[1]),
+                    "count": goal.count,
+                },
+            )
+        )
+
+    def _goal_done(self, goal: TemporaryGoal) -> bool:
+        state = self.state
+        if np.linalg.norm(goal.position - state.centre) < REACHED_FRACTION * state.radius:
+            return True
+        if goal.kind == "cluster":
+            members = goal.members
+            return not (self.memory.known[members] & ~state.caged[members]).any()
+        return False
+
+    def _best_cluster(self, clusters, time_s: float) -> TemporaryGoal:
+        """Largest gain first (what can still be caged), nearest breaking ties."""
+        room = max(self.capacity(len(self.state.members)) - self.state.collected, 1)
+
+        def key(cluster):
+            return (
+                -min(cluster.count, room),
+                float(np.linalg.norm(cluster.centre - self.state.centre)),
+            )
+
+        best = min(clusters, key=key)
+        return TemporaryGoal(best.centre.copy(), "cluster", best.members, time_s, best.count)
+
+    def _random_goal(self, time_s: float) -> TemporaryGoal | None:
+        """A random reachable cell the flock has not explored, nearer ones likelier."""
+        inflation = INFLATION_FRACTION * self.state.radius
+        nav = self.navigator
+        reachable = nav.reachable(self.state.centre, inflation)
+        explored = coarsen(self.map.explored, nav.factor, nav.shape, fraction=0.5)
+        candidates = np.argwhere(reachable & ~explored)
+        if len(candidates) == 0:
+            return None
+        centres = (candidates + 0.5) * nav.cell
+        weights = np.exp(-np.linalg.norm(centres - self.state.centre, axis=1) / RANDOM_GOAL_SCALE)
+        pick = self.rng.choice(len(centres), p=weights / weights.sum())
+        return TemporaryGoal(centres[pick], "random", np.zeros(0, dtype=int), time_s, 0)
+
+    # ---------------------------------------------------------------- motion
+    def _target(self) -> np.ndarray | None:
+        state = self.state
+        if state.behaviour == Behaviour.EXPLOITATION:
+            return self.goal
+        return None if state.temporary_goal is None else state.temporary_goal.position
+
+    def _flock_commands(self, time_s: float, robot_xy, ranges) -> np.ndarray:
+        state = self.state
+        s = self.scenario
+        members = state.members
+        xy = robot_xy[members]
+        slots = formation.arc_slots(
+            state.centre, state.heading, state.radius, len(members), self.span
+        )
+        lag = float(np.linalg.norm(slots - xy, axis=1).max())
+        if not state.formed and lag < FORMED_ERROR:
+            state.formed = True
+            state.events.append((time_s, "formed", {"robots": int(len(members))}))
+        velocity = self._flock_velocity(lag) if state.formed else np.zeros(2)
+        self._advance(velocity)
+        slots = formation.arc_slots(
+            state.centre, state.heading, state.radius, len(members), self.span
+        )
+        caged_xy = self.memory.position[state.caged]
+        command = (
+            velocity
+            + self.gains.slot * (slots - xy)
+            + robot_repulsion(xy, robot_xy, s.robots.radius, self.gains)
+            + obstacle_repulsion(ranges[members], self.ray_directions, s.robots.radius, self.gains)
+            + particle_repulsion(xy, caged_xy, s.robots.radius, s.particles.radius, self.gains)
+        )
+        return clip_speed(command, s.robots.max_speed)
+
+    def _flock_velocity(self, lag: float) -> np.ndarray:
+        state = self.state
+        target = self._target()
+        if target is None:
+            return np.zeros(2)
+        waypoint = self.navigator.waypoint(state.centre, target, INFLATION_FRACTION * state.radius)
+        offset = waypoint - state.centre
+        dist = float(np.linalg.norm(offset))
+        speed = self.scenario.flock.cruise_speed * min(1.0, dist / max(state.radius, 1e-3))
+        speed /= 1.0 + lag / LAG_SCALE
+        return speed * offset / max(dist, 1e-9)
+
+    def _advance(self, velocity: np.ndarray) -> None:
+        """Move the virtual centre, turn the heading toward the motion, size the arc."""
+        state = self.state
+        state.centre = state.centre + velocity * self.dt
+        speed = float(np.linalg.norm(velocity))
+        if speed > 1e-3:
+            wanted = math.atan2(velocity[1], velocity[0])
+            turn = (wanted - state.heading + math.pi) % (2 * math.pi) - math.pi
+            state.heading += float(np.clip(turn, -TURN_RATE * self.dt, TURN_RATE * self.dt))
+        n = len(state.members)
+        lo, hi = self._radius_range(n)
+        f, p = self.scenario.flock, self.scenario.particles
+        wanted_radius = max(
+            formation.radius_for_load(
+                state.collected,
+                n,
+                f.d_rmin,
+                f.d_rmax,
+                p.safety_radius,
+                self.scenario.robots.radius,
+                self.span,
+            ),
+            self._nominal_radius(n),
+        )
+        step = RADIUS_RATE * self.dt
+        state.radius = float(np.clip(wanted_radius, state.radius - step, state.radius + step))
+        state.radius = float(np.clip(state.radius, lo, hi))
+
+    def _park_idle(self, robot_xy: np.ndarray) -> np.ndarray:
+        """Parked robots hold their depot slots."""
+        return clip_speed(
+            self.gains.slot * (self.parking - robot_xy), self.scenario.robots.max_speed
+        )
+
+    def flock_centre(self, robot_xy: np.ndarray) -> np.ndarray:
+        """Average position of the flock's robots (eq. 2's X̄_R)."""
+        return robot_xy[self.state.members].mean(axis=0)

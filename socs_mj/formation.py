@@ -1,0 +1,113 @@
+"""Arc formation geometry: slots, the caged region and the capacity C(n).
+
+The flock is a circular arc of radius R_F spanning `span` radians, centred on the
+back of the flock so that its open side (the mouth) faces the heading. Robots sit
+at equal angular steps on the arc, so the spacing between neighbours is the chord
+``d = 2 R_F sin(step / 2)`` with ``step = span / (n - 1)``.
+
+Capacity. The caged region is the disc of radius R_F minus the circular segment
+cut off by the chord across the mouth; its area is ``R^2 / 2 (span + sin(mouth))``
+with ``mouth = 2 pi - span``. A particle needs a disc of its safety radius S_p, and
+loose particles fill that region with packing density ``PACKING`` (between random
+loose packing and hexagonal packing). The cage's inner radius is the arc radius
+minus a robot radius and one safety radius. Connectivity allows neighbours to be at
+most D_Rmax apart, so the largest cage of n robots has ``R_F = R(n, D_Rmax)``::
+
+    C(n) = floor(PACKING * A(R(n, D_Rmax) - r_robot - S_p) / (pi S_p^2))
+
+D_Rmin bounds the arc from the other side: the flock never closes tighter than
+``R(n, D_Rmin)``, and between the two it opens as far as the particles it holds
+require (`working_radius`).
+
+Initial flock size. The paper forms the flock from D_Rmin and D_Rmax; it must also
+cage Q_min particles, so ``n0 = min{n >= 3 : C(n) >= Q_min}`` (at most N).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+PACKING = 0.6
+MIN_FLOCK = 3
+
+
+def arc_step(n: int, span: float) -> float:
+    """Angle between neighbouring slots."""
+    return span / (n - 1)
+
+
+def arc_radius(n: int, spacing: float, span: float) -> float:
+    """Arc radius at which n robots are `spacing` apart (chord) on an arc of `span`."""
+    return spacing / (2.0 * math.sin(arc_step(n, span) / 2.0))
+
+
+def neighbour_spacing(n: int, radius: float, span: float) -> float:
+    """Chord between neighbouring slots of an arc of n robots."""
+    return 2.0 * radius * math.sin(arc_step(n, span) / 2.0)
+
+
+def region_area(radius: float, span: float) -> float:
+    """Area of the disc minus the segment beyond the mouth's chord."""
+    if radius <= 0.0:
+        return 0.0
+    return 0.5 * radius**2 * (span + math.sin(2.0 * math.pi - span))
+
+
+def inner_radius(radius: float, robot_radius: float, safety_radius: float) -> float:
+    """Radius of the cage particles can use inside an arc of `radius`."""
+    return max(radius - robot_radius - safety_radius, 0.0)
+
+
+def capacity(n: int, d_rmax: float, safety_radius: float, robot_radius: float, span: float) -> int:
+    """C(n): particles an arc of n robots can cage at its widest (module docstring)."""
+    if n < MIN_FLOCK:
+        return 0
+    r_in = inner_radius(arc_radius(n, d_rmax, span), robot_radius, safety_radius)
+    return int(PACKING * region_area(r_in, span) / (math.pi * safety_radius**2))
+
+
+def initial_flock_size(
+    count: int, q_min: int, d_rmax: float, safety_radius: float, robot_radius: float, span: float
+) -> int:
+    """n0 = min{n >= 3 : C(n) >= Q_min}, capped at the robots available."""
+    for n in range(MIN_FLOCK, count + 1):
+        if capacity(n, d_rmax, safety_radius, robot_radius, span) >= q_min:
+            return n
+    return count
+
+
+def radius_for_load(
+    load: int,
+    n: int,
+    d_rmin: float,
+    d_rmax: float,
+    safety_radius: float,
+    robot_radius: float,
+    span: float,
+) -> float:
+    """Smallest arc radius whose cage holds `load` particles, within the spacing limits."""
+    needed_area = load * math.pi * safety_radius**2 / PACKING
+    r_in = math.sqrt(2.0 * needed_area / (span + math.sin(2.0 * math.pi - span)))
+    radius = r_in + robot_radius + safety_radius
+    return min(max(radius, arc_radius(n, d_rmin, span)), arc_radius(n, d_rmax, span))
+
+
+def slot_angles(n: int, heading: float, span: float) -> np.ndarray:
+    """Slot angles from one tip of the arc to the other, centred on the back."""
+    back = heading + math.pi
+    if n == 1:
+        return np.array([back])
+    return back + span * (np.arange(n) / (n - 1) - 0.5)
+
+
+def arc_slots(center: np.ndarray, heading: float, radius: float, n: int, span: float) -> np.ndarray:
+    """(n, 2) slot positions of an arc around `center` whose mouth faces `heading`."""
+    angles = slot_angles(n, heading, span)
+    return np.asarray(center)[None, :2] + radius * np.stack([np.cos(angles), np.sin(angles)], 1)
+
+
+def mouth_half_angle(span: float) -> float:
+    """Half the angle of the open side."""
+    return math.pi - span / 2.0

@@ -1,0 +1,104 @@
+"""Episode outcome from ground truth: the score, collection, delivery and safety.
+
+Metrics observe the run and never steer it: the controller does not read them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from socs_mj.geometry import point_in_polygon
+from socs_mj.scenario import Scenario
+
+
+@dataclass
+class EpisodeMetrics:
+    """Accumulated over the control ticks of one episode."""
+
+    scenario: Scenario
+    seed: int
+    time_s: float = 0.0
+    path_length_m: float = 0.0
+    reached_goal: bool = False
+    delivered: int = 0
+    ever_collected: np.ndarray = field(default=None)
+    robots_used: int = 0
+    max_penetration_m: float = 0.0
+    nonfinite: bool = False
+    last_centre: np.ndarray | None = None
+    centre_path: list = field(default_factory=list)
+
+    def __post_init__(self):
+        if self.ever_collected is None:
+            self.ever_collected = np.zeros(self.scenario.particles_total, dtype=bool)
+
+    def update(
+        self,
+        time_s: float,
+        robot_xy: np.ndarray,
+        members: np.ndarray,
+        particle_xy: np.ndarray,
+        penetration: float,
+    ) -> None:
+        """Fold in one control tick (true positions)."""
+        self.time_s = time_s
+        xy = robot_xy[members]
+        centre = xy.mean(axis=0)
+        if self.last_centre is not None:
+            self.path_length_m += float(np.linalg.norm(centre - self.last_centre))
+        self.last_centre = centre
+        self.centre_path.append(centre.copy())
+        self.robots_used = max(self.robots_used, len(members))
+        if len(members) >= 3 and len(particle_xy):
+            self.ever_collected |= point_in_polygon(particle_xy, xy)
+        self.delivered = int(self.in_goal(particle_xy).sum())
+        self.max_penetration_m = max(self.max_penetration_m, penetration)
+        self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
+
+    def in_goal(self, points: np.ndarray) -> np.ndarray:
+        goal = self.scenario.goal
+        return np.linalg.norm(points - np.asarray(goal.center[:2]), axis=1) < goal.radius
+
+    def centre_in_goal(self) -> bool:
+        return self.last_centre is not None and bool(self.in_goal(self.last_centre[None])[0])
+
+    @property
+    def gain(self) -> float:
+        return self.scenario.particles.gain * self.delivered
+
+    @property
+    def penalty(self) -> float:
+        return self.scenario.scoring.penalty_per_s * max(
+            0.0, self.time_s - self.scenario.supervisor.t_max
+        )
+
+
+def summary(metrics: EpisodeMetrics, state, warnings: dict[str, int]) -> dict:
+    """The run's summary.json content."""
+    goals = state.temporary_goals
+    return {
+        "scenario": metrics.scenario.name,
+        "seed": metrics.seed,
+        "finish_time_s": round(metrics.time_s, 6),
+        "reached_goal": metrics.reached_goal,
+        "robots_used": metrics.robots_used,
+        "particles_total": metrics.scenario.particles_total,
+        "particles_collected": int(metrics.ever_collected.sum()),
+        "particles_caged_at_end": int(state.collected),
+        "particles_delivered": metrics.delivered,
+        "gain": metrics.gain,
+        "penalty": round(metrics.penalty, 6),
+        "net_score": round(metrics.gain - metrics.penalty, 6),
+        "temporary_goals": len(goals),
+        "temporary_goal_positions": [[round(float(v), 4) for v in g.origin] for g in goals],
+        "path_length_m": round(metrics.path_length_m, 6),
+        "exploit_switch_time_s": None
+        if state.exploit_time is None
+        else round(state.exploit_time, 6),
+        "exploit_reason": state.exploit_reason or None,
+        "max_penetration_m": round(metrics.max_penetration_m, 6),
+        "mujoco_warnings": warnings,
+        "nonfinite": metrics.nonfinite,
+    }

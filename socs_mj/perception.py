@@ -1,0 +1,139 @@
+"""What the flock knows: the shared occupancy map and the particles it has sensed.
+
+Nothing here reads ground truth. Obstacles enter the map only through rangefinder
+hits: the hit cell is marked as obstacle, the cells along the ray before it as
+free. Robots and particles never reach the map, because the rangefinders see
+through them (their geoms have alpha 0, see models/robot.xml), so a hit is always
+an obstacle or a wall surface. Particles are known only while some robot of the
+flock is within R_part of them; the flock remembers where it last saw each one.
+An area counts as explored once the flock has passed over it, i.e. once it has lain
+within R_part of one of the flock's robots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.cluster import DBSCAN
+
+CELL = 0.1
+CLUSTER_EPS = 1.0
+FREE_STEP = 0.5  # ray samples per cell, for marking free cells
+
+
+class SharedMap:
+    """Occupancy grid shared by the flock: obstacle, free and explored cells."""
+
+    def __init__(self, size: tuple[float, ...], max_range: float, cell: float = CELL):
+        self.cell = cell
+        self.shape = (int(np.ceil(size[0] / cell)), int(np.ceil(size[1] / cell)))
+        self.obstacle = np.zeros(self.shape, dtype=bool)
+        self.free = np.zeros(self.shape, dtype=bool)
+        self.explored = np.zeros(self.shape, dtype=bool)
+        self.max_range = max_range
+        self.version = 0  # bumps whenever a new obstacle cell appears
+        self._fractions = np.arange(0.0, max_range, cell * FREE_STEP)
+        self._disc_cache: dict[float, np.ndarray] = {}
+
+    def cells_of(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Grid indices of points, clipped to the grid."""
+        idx = np.floor(points / self.cell).astype(int)
+        return (
+            np.clip(idx[..., 0], 0, self.shape[0] - 1),
+            np.clip(idx[..., 1], 0, self.shape[1] - 1),
+        )
+
+    def cell_centres(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+        return np.stack([(ix + 0.5) * self.cell, (iy + 0.5) * self.cell], axis=-1)
+
+    def integrate_rays(self, origins: np.ndarray, directions: np.ndarray, dists: np.ndarray) -> int:
+        """Add one scan: (R, 2) origins, (K, 2) unit directions, (R, K) distances (-1: no hit).
+
+        Returns the number of new obstacle cells.
+        """
+        hit = (dists >= 0.0) & (dists < self.max_range - 1e-6)
+        reach = np.where(hit, dists, self.max_range)
+        samples = self._fractions[None, None, :]
+        along = samples < (reach[..., None] - 0.5 * self.cell)
+        points = origins[:, None, None, :] + directions[None, :, None, :] * samples[..., None]
+        fx, fy = self.cells_of(points[along])
+        self.free[fx, fy] = True
+        if not hit.any():
+            return 0
+        hits = origins[:, None, :] + directions[None, :, :] * dists[..., None]
+        hx, hy = self.cells_of(hits[hit])
+        new = int((~self.obstacle[hx, hy]).sum())
+        if new:
+            self.obstacle[hx, hy] = True
+            self.version += 1
+        return new
+
+    def mark_explored(self, centres: np.ndarray, radius: float) -> None:
+        """Mark the cells within `radius` of each centre as explored."""
+        disc = self._disc(radius)
+        ix, iy = self.cells_of(centres)
+        xs = np.clip(ix[:, None] + disc[None, :, 0], 0, self.shape[0] - 1)
+        ys = np.clip(iy[:, None] + disc[None, :, 1], 0, self.shape[1] - 1)
+        self.explored[xs, ys] = True
+
+    def _disc(self, radius: float) -> np.ndarray:
+        if radius not in self._disc_cache:
+            r = int(np.ceil(radius / self.cell))
+            grid = np.mgrid[-r : r + 1, -r : r + 1].reshape(2, -1).T
+            self._disc_cache[radius] = grid[np.hypot(*grid.T) * self.cell <= radius]
+        return self._disc_cache[radius]
+
+    def obstacle_points(self) -> np.ndarray:
+        """(K, 2) centres of the obstacle cells."""
+        return self.cell_centres(*np.nonzero(self.obstacle))
+
+
+@dataclass(frozen=True)
+class ParticleCluster:
+    """A group of sensed, uncollected particles: a candidate temporary goal."""
+
+    centre: np.ndarray
+    count: int
+    members: np.ndarray  # particle ids
+
+
+class ParticleMemory:
+    """Last sensed position of every particle the flock has seen."""
+
+    def __init__(self, count: int, sensing_range: float):
+        self.position = np.zeros((count, 2))
+        self.known = np.zeros(count, dtype=bool)
+        self.range = sensing_range
+
+    def sense(self, robot_xy: np.ndarray, particle_xy: np.ndarray) -> np.ndarray:
+        """Update from the particles within R_part of any robot; returns the sensed mask.
+
+        A remembered particle whose last position is in range but which is no
+        longer seen there has moved away; it is forgotten until sensed again.
+        """
+        diff = particle_xy[:, None, :] - robot_xy[None, :, :]
+        sensed = (np.einsum("mnj,mnj->mn", diff, diff) < self.range**2).any(axis=1)
+        self.position[sensed] = particle_xy[sensed]
+        remembered = self.known & ~sensed
+        if remembered.any():
+            stale = self.position[remembered][:, None, :] - robot_xy[None, :, :]
+            gone = (np.einsum("mnj,mnj->mn", stale, stale) < (0.8 * self.range) ** 2).any(axis=1)
+            self.known[np.flatnonzero(remembered)[gone]] = False
+        self.known |= sensed
+        return sensed
+
+    def clusters(self, exclude: np.ndarray) -> list[ParticleCluster]:
+        """Clusters of known particles outside `exclude` (e.g. those already caged)."""
+        ids = np.flatnonzero(self.known & ~exclude)
+        if len(ids) == 0:
+            return []
+        labels = DBSCAN(eps=CLUSTER_EPS, min_samples=1).fit_predict(self.position[ids])
+        return [
+            ParticleCluster(
+                self.position[ids[labels == k]].mean(axis=0),
+                int((labels == k).sum()),
+                ids[labels == k],
+            )
+            for k in np.unique(labels)
+        ]

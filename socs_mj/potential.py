@@ -1,0 +1,81 @@
+"""Potential fields (Khatib, 1986) -> one velocity command per robot.
+
+Each robot of the flock sums
+
+* the flock's common velocity (the same for every robot, so the formation holds:
+  the paper's equalised velocities) and the attraction to its own slot on the arc,
+  which carries the attraction to the temporary or final goal;
+* Khatib's repulsion ``gain (1/rho - 1/rho0) / rho^2`` from the other robots, from
+  the nearest obstacle its own rangefinders detect, and from the particles inside
+  the flock, each active within its own influence distance rho0.
+
+The sum is clipped to the robot's speed limit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FieldGains:
+    slot: float = 1.2  # 1/s, attraction to the slot
+    robot_gain: float = 0.02
+    robot_influence: float = 0.25  # m of free gap between robot surfaces
+    obstacle_gain: float = 0.03
+    obstacle_influence: float = 0.45  # m from the robot's surface
+    particle_gain: float = 0.002
+    particle_influence: float = 0.08
+
+
+def khatib(rho: np.ndarray, influence: float, gain: float) -> np.ndarray:
+    """Magnitude of Khatib's repulsion at clearance `rho` (0 beyond `influence`)."""
+    rho = np.maximum(rho, 1e-3)
+    return np.where(rho < influence, gain * (1.0 / rho - 1.0 / influence) / rho**2, 0.0)
+
+
+def robot_repulsion(xy: np.ndarray, others: np.ndarray, radius: float, gains: FieldGains):
+    """(n, 2) push of each robot away from every other robot (flock or parked)."""
+    offset = xy[:, None, :] - others[None, :, :]
+    dist = np.linalg.norm(offset, axis=2)
+    magnitude = np.where(
+        dist > 1e-9, khatib(dist - 2 * radius, gains.robot_influence, gains.robot_gain), 0.0
+    )
+    return np.einsum("ij,ijk->ik", magnitude / np.maximum(dist, 1e-9), offset)
+
+
+def obstacle_repulsion(
+    ranges: np.ndarray, directions: np.ndarray, radius: float, gains: FieldGains
+):
+    """(n, 2) push of each robot away from the nearest obstacle its rays see."""
+    seen = np.where(ranges >= 0.0, ranges, np.inf)
+    nearest = np.argmin(seen, axis=1)
+    dist = seen[np.arange(len(seen)), nearest]
+    magnitude = np.where(
+        np.isfinite(dist), khatib(dist - radius, gains.obstacle_influence, gains.obstacle_gain), 0.0
+    )
+    return -magnitude[:, None] * directions[nearest]
+
+
+def particle_repulsion(
+    xy: np.ndarray,
+    caged: np.ndarray,
+    robot_radius: float,
+    particle_radius: float,
+    gains: FieldGains,
+) -> np.ndarray:
+    """(n, 2) push of each robot away from the caged particles it is about to crush."""
+    if len(caged) == 0:
+        return np.zeros_like(xy)
+    offset = xy[:, None, :] - caged[None, :, :]
+    dist = np.linalg.norm(offset, axis=2)
+    rho = dist - robot_radius - particle_radius
+    magnitude = khatib(rho, gains.particle_influence, gains.particle_gain)
+    return np.einsum("ij,ijk->ik", magnitude / np.maximum(dist, 1e-9), offset)
+
+
+def clip_speed(velocity: np.ndarray, limit: float) -> np.ndarray:
+    speed = np.linalg.norm(velocity, axis=-1, keepdims=True)
+    return velocity * np.minimum(1.0, limit / np.maximum(speed, 1e-12))

@@ -1,0 +1,161 @@
+"""Scenario -> MJCF scene, built with dm_control.mjcf.
+
+The arena model (models/arena.xml) is the root. The builder sizes the floor, walls
+the arena, adds one static mesh prism per convex piece of every obstacle, draws the
+goal and the depot as non-colliding markers below the rangefinders' plane, attaches
+the robots (models/robot.xml, with one rangefinder per ray) and the particles
+(models/particle.xml).
+
+Order matters for speed: robots are attached first and particles second, so their
+joints and the rangefinder outputs are contiguous blocks that socs_mj.physics reads
+as array views.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from dm_control import mjcf
+
+from socs_mj.geometry import convex_decomposition
+from socs_mj.resources import models_dir
+from socs_mj.scenario import Scenario
+
+OBSTACLE_HEIGHT = 0.6
+WALL_THICKNESS = 0.2
+MARKER_HEIGHT = 0.002
+ROBOT_SPEED_GAIN = 15.0  # actuator kv per kg of robot: ~70 ms velocity time constant
+PARTICLE_TIME_CONSTANT = 0.1  # s; joint damping = mass / tau
+
+
+def robot_rest_height(scenario: Scenario) -> float:
+    """Height of robot centres (and of every rangefinder ray) in the planar task."""
+    return scenario.robots.radius
+
+
+def depot_slots(scenario: Scenario) -> np.ndarray:
+    """(N, 2) parking positions on a grid inside the depot, nearest the arena centre first."""
+    spacing = 2.5 * scenario.robots.radius
+    cx, cy = scenario.depot.center[:2]
+    sx, sy = scenario.depot.size[:2]
+    cols = max(int((sx - spacing) // spacing) + 1, 1)
+    rows = max(int((sy - spacing) // spacing) + 1, 1)
+    xs = cx + (np.arange(cols) - (cols - 1) / 2) * spacing
+    ys = cy + (np.arange(rows) - (rows - 1) / 2) * spacing
+    grid = np.array([(x, y) for y in ys for x in xs])
+    centre = np.asarray(scenario.arena.size[:2]) / 2
+    order = np.argsort(np.linalg.norm(grid - centre, axis=1), kind="stable")
+    return grid[order][: scenario.robots.count]
+
+
+def build_model(scenario: Scenario) -> mjcf.RootElement:
+    """The full MJCF scene of a scenario (particles start at the origin)."""
+    root = mjcf.from_path(str(models_dir() / "arena.xml"))
+    root.option.timestep = scenario.sim.timestep
+    _size_floor(root, scenario)
+    _add_walls(root, scenario)
+    _add_obstacles(root, scenario)
+    _add_markers(root, scenario)
+    for index in range(scenario.robots.count):
+        _attach_robot(root, scenario, index)
+    for index in range(scenario.particles_total):
+        _attach_particle(root, scenario, index)
+    return root
+
+
+def _size_floor(root: mjcf.RootElement, scenario: Scenario) -> None:
+    sx, sy = scenario.arena.size[:2]
+    floor = root.find("geom", "floor")
+    floor.pos = [sx / 2, sy / 2, 0]
+    floor.size = [sx / 2, sy / 2, 0.1]
+    root.find("material", "floor").texrepeat = [sx / 2, sy / 2]
+    top = root.find("camera", "top")
+    top.pos = [sx / 2, sy / 2, 1.25 * max(sx, sy) / (2 * math.tan(math.radians(22.5)))]
+
+
+def _add_walls(root: mjcf.RootElement, scenario: Scenario) -> None:
+    sx, sy = scenario.arena.size[:2]
+    t, h = WALL_THICKNESS, OBSTACLE_HEIGHT / 2
+    walls = {
+        "wall_south": ([sx / 2, -t / 2, h], [sx / 2 + t, t / 2, h]),
+        "wall_north": ([sx / 2, sy + t / 2, h], [sx / 2 + t, t / 2, h]),
+        "wall_west": ([-t / 2, sy / 2, h], [t / 2, sy / 2 + t, h]),
+        "wall_east": ([sx + t / 2, sy / 2, h], [t / 2, sy / 2 + t, h]),
+    }
+    for name, (pos, size) in walls.items():
+        root.worldbody.add("geom", name=name, dclass="wall", pos=pos, size=size)
+
+
+def _add_obstacles(root: mjcf.RootElement, scenario: Scenario) -> None:
+    for index, obstacle in enumerate(scenario.obstacles):
+        for piece_index, piece in enumerate(convex_decomposition(obstacle.polygon)):
+            name = f"obstacle{index}_{piece_index}"
+            vertices = np.concatenate(
+                [
+                    np.c_[piece, np.zeros(len(piece))],
+                    np.c_[piece, np.full(len(piece), OBSTACLE_HEIGHT)],
+                ]
+            )
+            root.asset.add("mesh", name=name, vertex=vertices.ravel().tolist())
+            root.worldbody.add("geom", name=name, dclass="obstacle", mesh=name)
+
+
+def _add_markers(root: mjcf.RootElement, scenario: Scenario) -> None:
+    gx, gy = scenario.goal.center[:2]
+    root.worldbody.add(
+        "geom",
+        name="goal",
+        dclass="marker",
+        type="cylinder",
+        pos=[gx, gy, MARKER_HEIGHT],
+        size=[scenario.goal.radius, MARKER_HEIGHT],
+        rgba=[0.2, 0.75, 0.3, 0.45],
+    )
+    dx, dy = scenario.depot.center[:2]
+    sx, sy = scenario.depot.size[:2]
+    root.worldbody.add(
+        "geom",
+        name="depot",
+        dclass="marker",
+        type="box",
+        pos=[dx, dy, MARKER_HEIGHT],
+        size=[sx / 2, sy / 2, MARKER_HEIGHT],
+        rgba=[0.3, 0.45, 0.85, 0.35],
+    )
+
+
+def _attach_robot(root: mjcf.RootElement, scenario: Scenario, index: int) -> None:
+    robots = scenario.robots
+    model = mjcf.from_path(str(models_dir() / "robot.xml"))
+    model.model = f"robot{index}"
+    shell = model.find("geom", "shell")
+    shell.size = [robots.radius]
+    shell.mass = robots.mass
+    for name in ("vx", "vy"):
+        actuator = model.find("actuator", name)
+        actuator.kv = ROBOT_SPEED_GAIN * robots.mass
+        actuator.ctrlrange = [-robots.max_speed, robots.max_speed]
+    base = model.find("body", "base")
+    rays = robots.sensors.rays
+    for ray in range(rays):
+        angle = 2 * math.pi * ray / rays
+        site = base.add("site", name=f"ray{ray}", zaxis=[math.cos(angle), math.sin(angle), 0])
+        model.sensor.add(
+            "rangefinder", name=f"range{ray}", site=site, cutoff=robots.sensors.obstacle_range
+        )
+    frame = root.attach(model)
+    frame.pos = [0, 0, robot_rest_height(scenario)]
+
+
+def _attach_particle(root: mjcf.RootElement, scenario: Scenario, index: int) -> None:
+    particles = scenario.particles
+    model = mjcf.from_path(str(models_dir() / "particle.xml"))
+    model.model = f"particle{index}"
+    shell = model.find("geom", "shell")
+    shell.size = [particles.radius]
+    shell.mass = particles.mass
+    for name in ("x", "y"):
+        model.find("joint", name).damping = particles.mass / PARTICLE_TIME_CONSTANT
+    frame = root.attach(model)
+    frame.pos = [0, 0, robot_rest_height(scenario)]

@@ -1,0 +1,1 @@
+"""Bundled scenario files (tasks/*.toml), installed as socs_mj.tasks."""
