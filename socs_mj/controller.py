@@ -28,6 +28,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import ndimage
 from scipy.optimize import linear_sum_assignment
 
 from socs_mj import formation
@@ -41,17 +42,19 @@ from socs_mj.potential import (
     particle_repulsion,
     robot_repulsion,
 )
-from socs_mj.scenario import Scenario
+from socs_mj.scenario import Scenario, depot_slots
 from socs_mj.supervisor import Behaviour, SupervisorInput, make_supervisor
-from socs_mj.world import depot_slots
 
 FORMED_ERROR = 0.25  # m: slot error under which the flock leaves the depot
 LAG_SCALE = 0.3  # m: slot error that halves the flock's speed
 TURN_RATE = 0.25  # rad/s: fastest rotation of the arc
 RADIUS_RATE = 0.05  # m/s: fastest opening or closing of the arc
 REACHED_FRACTION = 0.5  # of R_F: temporary goal reached
-RANDOM_GOAL_SCALE = 6.0  # m: distance scale of the random temporary goal's preference
-INFLATION_FRACTION = 0.9  # of R_F: obstacle clearance the planner keeps
+GOAL_PATIENCE = 60.0  # s: a temporary goal not reached by then is given up
+RANDOM_GOAL_SCALE = 4.0  # m: travel that halves a random temporary goal's appeal
+RANDOM_CANDIDATES = 32  # random cells weighed when choosing a random temporary goal
+PLANNING_MARGIN = 0.15  # m: clearance the planner keeps beyond the arc's robots
+LAG_RESET = 0.6  # m: slot error at which the formation re-centres on its robots
 
 
 @dataclass
@@ -118,6 +121,7 @@ class FlockController:
             scenario.particles_total, scenario.robots.sensors.particle_range
         )
         self.ticks = 0
+        self.waypoint: np.ndarray | None = None
         self.state = self._initial_state()
 
     # ----------------------------------------------------------------- set-up
@@ -174,16 +178,22 @@ class FlockController:
 
     # ------------------------------------------------------------------ tick
     def tick(self, time_s: float, robot_xy, robot_vel, ranges, particle_xy) -> np.ndarray:
-        """Velocity commands (N, 2) for all robots, from this tick's sensing."""
-        state = self.state
-        members = state.members
+        """Velocity commands (N, 2) for all robots, from this tick's sensing.
+
+        Mapping obstacles, sensing particles and the potential fields run every tick;
+        free and explored cells, the supervisor and the planner at the supervisor's
+        rate, which is all their decisions need.
+        """
+        members = self.state.members
         xy = robot_xy[members]
-        self.map.integrate_rays(xy, self.ray_directions, ranges[members])
-        self.map.mark_explored(xy, self.scenario.robots.sensors.particle_range)
+        slow = self.ticks % self.supervisor_every == 0
+        self.map.integrate_rays(xy, self.ray_directions, ranges[members], mark_free=slow)
         sensed = self.memory.sense(xy, particle_xy)
         self._update_cage(xy, sensed)
-        if self.ticks % self.supervisor_every == 0:
+        if slow:
+            self.map.mark_explored(xy, self.scenario.robots.sensors.particle_range)
             self._supervise(time_s, xy)
+            self._plan()
         self.ticks += 1
         command = self._park_idle(robot_xy)
         command[members] = self._flock_commands(time_s, robot_xy, ranges)
@@ -239,14 +249,18 @@ class FlockController:
     def _update_temporary_goal(self, time_s: float) -> None:
         state = self.state
         current = state.temporary_goal
-        if current is not None and not self._goal_done(current):
+        if current is not None and not self._goal_done(current, time_s):
             if current.kind == "cluster":
                 alive = current.members[
                     self.memory.known[current.members] & ~state.caged[current.members]
                 ]
                 current.position = self.memory.position[alive].mean(axis=0)
             return
-        clusters = self.memory.clusters(exclude=state.caged)
+        near_goal = (
+            np.linalg.norm(self.memory.position - self.goal, axis=1)
+            < self.scenario.goal.radius + state.radius
+        )
+        clusters = self.memory.clusters(exclude=state.caged | near_goal)
         goal = self._best_cluster(clusters, time_s) if clusters else self._random_goal(time_s)
         if goal is None:
             self._start_exploitation(time_s, "explored")
@@ -266,9 +280,15 @@ class FlockController:
             )
         )
 
-    def _goal_done(self, goal: TemporaryGoal) -> bool:
+    def _goal_done(self, goal: TemporaryGoal, time_s: float) -> bool:
+        """Reached, emptied, given up on, or drifted next to the final goal (which
+        exploring must not enter)."""
         state = self.state
+        if time_s - goal.chosen_at > GOAL_PATIENCE:
+            return True
         if np.linalg.norm(goal.position - state.centre) < REACHED_FRACTION * state.radius:
+            return True
+        if np.linalg.norm(goal.position - self.goal) < self.scenario.goal.radius + state.radius:
             return True
         if goal.kind == "cluster":
             members = goal.members
@@ -289,18 +309,30 @@ class FlockController:
         return TemporaryGoal(best.centre.copy(), "cluster", best.members, time_s, best.count)
 
     def _random_goal(self, time_s: float) -> TemporaryGoal | None:
-        """A random reachable cell the flock has not explored, nearer ones likelier."""
-        inflation = INFLATION_FRACTION * self.state.radius
+        """A random temporary goal in an unexplored, reachable area.
+
+        Candidates are drawn at random among the reachable unexplored cells; the one
+        that would uncover the most unexplored area per metre travelled wins, so the
+        flock sweeps the workspace instead of zigzagging across it.
+        """
         nav = self.navigator
-        reachable = nav.reachable(self.state.centre, inflation)
-        explored = coarsen(self.map.explored, nav.factor, nav.shape, fraction=0.5)
-        candidates = np.argwhere(reachable & ~explored)
+        reachable = nav.reachable(self.state.centre, self._inflation())
+        unexplored = reachable & ~coarsen(self.map.explored, nav.factor, nav.shape, fraction=0.5)
+        candidates = np.argwhere(unexplored)
         if len(candidates) == 0:
             return None
-        centres = (candidates + 0.5) * nav.cell
-        weights = np.exp(-np.linalg.norm(centres - self.state.centre, axis=1) / RANDOM_GOAL_SCALE)
-        pick = self.rng.choice(len(centres), p=weights / weights.sum())
-        return TemporaryGoal(centres[pick], "random", np.zeros(0, dtype=int), time_s, 0)
+        picks = candidates[
+            self.rng.choice(len(candidates), min(RANDOM_CANDIDATES, len(candidates)), replace=False)
+        ]
+        footprint = self.state.radius + self.scenario.robots.sensors.particle_range
+        uncovered = ndimage.convolve(
+            unexplored.astype(float), _disc_kernel(footprint / nav.cell), mode="constant"
+        )
+        centres = (picks + 0.5) * nav.cell
+        travel = np.linalg.norm(centres - self.state.centre, axis=1)
+        score = uncovered[picks[:, 0], picks[:, 1]] / (travel + RANDOM_GOAL_SCALE)
+        best = int(np.argmax(score))
+        return TemporaryGoal(centres[best], "random", np.zeros(0, dtype=int), time_s, 0)
 
     # ---------------------------------------------------------------- motion
     def _target(self) -> np.ndarray | None:
@@ -314,35 +346,54 @@ class FlockController:
         s = self.scenario
         members = state.members
         xy = robot_xy[members]
-        slots = formation.arc_slots(
-            state.centre, state.heading, state.radius, len(members), self.span
-        )
+        slots = self._slots()
         lag = float(np.linalg.norm(slots - xy, axis=1).max())
+        if state.formed and lag > LAG_RESET:
+            state.centre = state.centre + (xy - slots).mean(axis=0)
         if not state.formed and lag < FORMED_ERROR:
             state.formed = True
             state.events.append((time_s, "formed", {"robots": int(len(members))}))
         velocity = self._flock_velocity(lag) if state.formed else np.zeros(2)
         self._advance(velocity)
-        slots = formation.arc_slots(
-            state.centre, state.heading, state.radius, len(members), self.span
-        )
         caged_xy = self.memory.position[state.caged]
+        radius = s.robots.radius
         command = (
             velocity
-            + self.gains.slot * (slots - xy)
-            + robot_repulsion(xy, robot_xy, s.robots.radius, self.gains)
-            + obstacle_repulsion(ranges[members], self.ray_directions, s.robots.radius, self.gains)
-            + particle_repulsion(xy, caged_xy, s.robots.radius, s.particles.radius, self.gains)
+            + self.gains.slot * (self._slots() - xy)
+            + robot_repulsion(xy, robot_xy, radius, self.gains)
+            + obstacle_repulsion(ranges[members], self.ray_directions, radius, self.gains)
+            + particle_repulsion(xy, caged_xy, radius, s.particles.radius, self.gains)
         )
         return clip_speed(command, s.robots.max_speed)
 
-    def _flock_velocity(self, lag: float) -> np.ndarray:
+    def _slots(self) -> np.ndarray:
         state = self.state
+        return formation.arc_slots(
+            state.centre, state.heading, state.radius, len(state.members), self.span
+        )
+
+    def _inflation(self) -> float:
+        """Clearance the flock's centre needs from obstacles: the arc and its robots."""
+        return self.state.radius + self.scenario.robots.radius + PLANNING_MARGIN
+
+    def _plan(self) -> None:
+        """Refresh the waypoint at the supervisor's rate: planning is the slow part."""
+        state = self.state
+        exploring = state.behaviour == Behaviour.EXPLORATION
+        keep_out = self.scenario.goal.radius + state.radius
+        self.navigator.set_keep_out(((tuple(self.goal), keep_out),) if exploring else ())
         target = self._target()
-        if target is None:
+        inflation = self._inflation()
+        self.waypoint = (
+            None if target is None else self.navigator.waypoint(state.centre, target, inflation)
+        )
+
+    def _flock_velocity(self, lag: float) -> np.ndarray:
+        """Cruise toward the waypoint, slowing near it and while robots lag their slots."""
+        state = self.state
+        if self.waypoint is None:
             return np.zeros(2)
-        waypoint = self.navigator.waypoint(state.centre, target, INFLATION_FRACTION * state.radius)
-        offset = waypoint - state.centre
+        offset = self.waypoint - state.centre
         dist = float(np.linalg.norm(offset))
         speed = self.scenario.flock.cruise_speed * min(1.0, dist / max(state.radius, 1e-3))
         speed /= 1.0 + lag / LAG_SCALE
@@ -360,21 +411,29 @@ class FlockController:
         n = len(state.members)
         lo, hi = self._radius_range(n)
         f, p = self.scenario.flock, self.scenario.particles
-        wanted_radius = max(
-            formation.radius_for_load(
-                state.collected,
-                n,
-                f.d_rmin,
-                f.d_rmax,
-                p.safety_radius,
-                self.scenario.robots.radius,
-                self.span,
-            ),
-            self._nominal_radius(n),
+        load_radius = formation.radius_for_load(
+            state.collected,
+            n,
+            f.d_rmin,
+            f.d_rmax,
+            p.safety_radius,
+            self.scenario.robots.radius,
+            self.span,
+        )
+        wanted_radius = (
+            load_radius if self._delivering() else max(load_radius, self._nominal_radius(n))
         )
         step = RADIUS_RATE * self.dt
         state.radius = float(np.clip(wanted_radius, state.radius - step, state.radius + step))
         state.radius = float(np.clip(state.radius, lo, hi))
+
+    def _delivering(self) -> bool:
+        """Near the goal in Exploitation: close the arc around the load so it fits the goal."""
+        state = self.state
+        reach = self.scenario.goal.radius + 2 * state.radius
+        return state.behaviour == Behaviour.EXPLOITATION and (
+            np.linalg.norm(state.centre - self.goal) < reach
+        )
 
     def _park_idle(self, robot_xy: np.ndarray) -> np.ndarray:
         """Parked robots hold their depot slots."""
@@ -385,3 +444,9 @@ class FlockController:
     def flock_centre(self, robot_xy: np.ndarray) -> np.ndarray:
         """Average position of the flock's robots (eq. 2's X̄_R)."""
         return robot_xy[self.state.members].mean(axis=0)
+
+
+def _disc_kernel(radius_cells: float) -> np.ndarray:
+    r = int(np.ceil(radius_cells))
+    x, y = np.mgrid[-r : r + 1, -r : r + 1]
+    return (x * x + y * y <= radius_cells * radius_cells).astype(float)

@@ -243,3 +243,12 @@ def convex_decomposition(poly: Polygon) -> list[np.ndarray]:
     while _merge_once(p, pieces):
         pass
     return [p[c] for c in pieces]
+
+
+def distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(A, B) distances between the rows of a and b, through one matrix product.
+
+    Broadcasting (A, B, 2) offsets is several times slower at a flock's sizes.
+    """
+    squared = (a * a).sum(axis=1)[:, None] + (b * b).sum(axis=1)[None, :] - 2.0 * (a @ b.T)
+    return np.sqrt(np.maximum(squared, 0.0))

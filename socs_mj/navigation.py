@@ -27,7 +27,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from socs_mj.perception import SharedMap
 
-COARSE = 0.25
+COARSE = 0.3
 LOOKAHEAD = 40  # cells followed down the wavefront when picking a waypoint
 
 
@@ -39,32 +39,74 @@ class Navigator:
         self.factor = max(int(round(cell / shared_map.cell)), 1)
         self.cell = shared_map.cell * self.factor
         self.shape = tuple(int(np.ceil(s / self.factor)) for s in shared_map.shape)
-        self._edges = _grid_edges(self.shape, self.cell)
+        rows, cols, weights = _grid_edges(self.shape, self.cell)
+        size = self.shape[0] * self.shape[1]
+        graph = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
+        graph.sort_indices()
+        self._graph = (graph, graph.data.copy())
+        self._edge_ends = (np.repeat(np.arange(size), np.diff(graph.indptr)), graph.indices)
         self._key = None
         self._blocked_key = None
+        self.blocked_version = 0
+        self._nearest_key = -1
+        self._nearest = None
+        self._keep_out: tuple = ()
         self._blocked = np.zeros(self.shape, dtype=bool)
         self._distance = None
 
+    def set_keep_out(self, discs: tuple[tuple[tuple[float, float], float], ...]) -> None:
+        """Discs (centre, radius) the flock's centre must not enter, on top of obstacles.
+
+        The flock uses it to stay out of the goal region while exploring: entering
+        it ends the run.
+        """
+        if discs != self._keep_out:
+            self._keep_out = discs
+            self._blocked_key = None
+
     def blocked(self, inflation: float) -> np.ndarray:
-        """Coarse cells within `inflation` of a mapped obstacle."""
+        """Coarse cells within `inflation` of a mapped obstacle, or in a keep-out disc.
+
+        `blocked_version` only changes when the coarse grid does, so the wavefront
+        survives new hits on obstacles the planner already knew.
+        """
         key = (self.map.version, round(inflation, 2))
         if key != self._blocked_key:
             coarse = coarsen(self.map.obstacle, self.factor, self.shape)
             clearance = ndimage.distance_transform_edt(~coarse) * self.cell
-            self._blocked = coarse | (clearance < inflation)
+            blocked = coarse | (clearance < inflation) | self._keep_out_mask()
+            if not np.array_equal(blocked, self._blocked):
+                self._blocked = blocked
+                self.blocked_version += 1
             self._blocked_key = key
         return self._blocked
 
+    def _keep_out_mask(self) -> np.ndarray:
+        mask = np.zeros(self.shape, dtype=bool)
+        if self._keep_out:
+            centres = self._centre(np.indices(self.shape).transpose(1, 2, 0))
+            for centre, radius in self._keep_out:
+                mask |= np.linalg.norm(centres - np.asarray(centre), axis=-1) < radius
+        return mask
+
     def waypoint(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> np.ndarray:
-        """Where the flock's attraction should point to reach `goal` from `start`."""
+        """Where the flock's attraction should point to reach `goal` from `start`.
+
+        A start inside the inflated margin (the flock squeezed next to an obstacle)
+        first heads for the nearest open cell; a goal inside it is planned to its
+        nearest open cell.
+        """
         blocked = self.blocked(inflation)
+        start_cell = self._cell(start)
+        if blocked[start_cell]:
+            return self._centre(self._nearest_open(start_cell))
         if self._visible(start, goal, blocked):
             return np.asarray(goal, dtype=float)
-        distance = self._wavefront(goal, blocked, inflation)
-        cell = self._cell(start)
+        distance = self._wavefront(goal, blocked)
+        cell = start_cell
         if not np.isfinite(distance[cell]):
             return np.asarray(goal, dtype=float)
-        best = self._centre(cell)
+        best = self._first_step(start, cell, distance, blocked)
         for _ in range(LOOKAHEAD):
             cell = self._descend(cell, distance)
             if cell is None:
@@ -80,27 +122,58 @@ class Navigator:
         blocked = self.blocked(inflation)
         if self._visible(start, goal, blocked):
             return float(np.linalg.norm(np.asarray(goal) - start))
-        return float(self._wavefront(goal, blocked, inflation)[self._cell(start)])
+        cell = self._nearest_open(self._cell(start))
+        detour = float(np.linalg.norm(self._centre(cell) - start))
+        return detour + float(self._wavefront(goal, blocked)[cell])
 
     def reachable(self, start: np.ndarray, inflation: float) -> np.ndarray:
-        """Coarse cells connected to `start` through unblocked cells."""
+        """Coarse cells connected to `start` (or its nearest open cell) through open cells."""
         free = ~self.blocked(inflation)
         labels, _ = ndimage.label(free)
-        label = labels[self._cell(start)]
+        label = labels[self._nearest_open(self._cell(start))]
         return labels == label if label else np.zeros(self.shape, dtype=bool)
 
-    def _wavefront(self, goal, blocked, inflation) -> np.ndarray:
-        key = (tuple(np.round(goal, 3)), self.map.version, round(inflation, 2))
+    def _nearest_open(self, cell: tuple[int, int]) -> tuple[int, int]:
+        """The open coarse cell nearest to `cell` (itself when open)."""
+        if not self._blocked[cell]:
+            return cell
+        if self._nearest_key != self.blocked_version:
+            self._nearest = ndimage.distance_transform_edt(
+                self._blocked, return_distances=False, return_indices=True
+            )
+            self._nearest_key = self.blocked_version
+        return int(self._nearest[0][cell]), int(self._nearest[1][cell])
+
+    def _wavefront(self, goal, blocked) -> np.ndarray:
+        """Geodesic distance of every coarse cell to the goal's (nearest open) cell, cached."""
+        goal_cell = self._nearest_open(self._cell(goal))
+        key = (goal_cell, self.blocked_version)
         if key != self._key:
-            rows, cols, weights = self._edges
+            graph, base = self._graph
             open_cells = ~blocked.ravel()
-            keep = open_cells[rows] & open_cells[cols]
-            size = blocked.size
-            graph = coo_matrix((weights[keep], (rows[keep], cols[keep])), shape=(size, size))
-            source = np.ravel_multi_index(self._cell(goal), self.shape)
-            self._distance = dijkstra(graph.tocsr(), indices=source).reshape(self.shape)
+            rows, cols = self._edge_ends
+            graph.data = np.where(open_cells[rows] & open_cells[cols], base, np.inf)
+            source = np.ravel_multi_index(goal_cell, self.shape)
+            self._distance = dijkstra(graph, indices=source).reshape(self.shape)
             self._key = key
         return self._distance
+
+    def _first_step(self, start, cell, distance, blocked) -> np.ndarray:
+        """The lowest downhill neighbour `start` sees, or its own cell's centre."""
+        x, y = cell
+        downhill = sorted(
+            (distance[nx, ny], (nx, ny))
+            for nx in (x - 1, x, x + 1)
+            for ny in (y - 1, y, y + 1)
+            if 0 <= nx < self.shape[0]
+            and 0 <= ny < self.shape[1]
+            and distance[nx, ny] < distance[cell]
+        )
+        for _, neighbour in downhill:
+            centre = self._centre(neighbour)
+            if self._visible(start, centre, blocked):
+                return centre
+        return self._centre(cell)
 
     def _descend(self, cell, distance):
         x, y = cell
@@ -117,12 +190,20 @@ class Navigator:
         return best
 
     def _visible(self, a: np.ndarray, b: np.ndarray, blocked: np.ndarray) -> bool:
-        """True when the segment a-b crosses no blocked cell (ignoring a's own cell)."""
+        """True when the segment a-b touches no blocked cell.
+
+        Samples at most half a cell apart move at most one cell per axis, so also
+        testing the two cells beside each diagonal move covers every cell the
+        segment passes (a supercover line): no corner of a blocked cell is cut.
+        """
         steps = int(np.ceil(np.linalg.norm(np.asarray(b) - a) / (0.5 * self.cell))) + 1
-        t = np.linspace(0.0, 1.0, steps)[1:]
-        points = a[None, :] + t[:, None] * (np.asarray(b) - a)[None, :]
-        ix, iy = self._cells(points)
-        return not blocked[ix, iy].any()
+        t = np.linspace(0.0, 1.0, steps)
+        ix, iy = self._cells(a[None, :] + t[:, None] * (np.asarray(b) - a)[None, :])
+        return not (
+            blocked[ix[1:], iy[1:]].any()
+            or blocked[ix[1:], iy[:-1]].any()
+            or blocked[ix[:-1], iy[1:]].any()
+        )
 
     def _cells(self, points: np.ndarray):
         idx = np.floor(points / self.cell).astype(int)

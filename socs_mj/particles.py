@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from socs_mj.geometry import distances
 from socs_mj.potential import clip_speed
 from socs_mj.scenario import Scenario
 
@@ -44,23 +45,17 @@ class SwarmGains:
     rest: float = 0.3
     cohesion: float = 0.05
     neighbour_radius: float = 1.0
-    robot_radius: float = 0.8
+    robot_radius: float = 1.6
     wall_margin: float = 0.3
     noise: float = 0.02
 
 
 def obstacle_segments(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """Start and end points (E, 2) of every obstacle edge and arena wall."""
-    starts, ends = [], []
-    for obstacle in scenario.obstacles:
-        poly = np.asarray(obstacle.polygon, dtype=float)
-        starts.append(poly)
-        ends.append(np.roll(poly, -1, axis=0))
-    sx, sy = scenario.arena.size[:2]
-    corners = np.array([[0, 0], [sx, 0], [sx, sy], [0, sy]], dtype=float)
-    starts.append(corners)
-    ends.append(np.roll(corners, -1, axis=0))
-    return np.concatenate(starts), np.concatenate(ends)
+    """Start and end points (E, 2) of every obstacle edge (walls are handled apart)."""
+    polygons = [np.asarray(obstacle.polygon, dtype=float) for obstacle in scenario.obstacles]
+    if not polygons:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    return np.concatenate(polygons), np.concatenate([np.roll(p, -1, axis=0) for p in polygons])
 
 
 def closest_points_on_segments(points: np.ndarray, starts: np.ndarray, ends: np.ndarray):
@@ -70,7 +65,60 @@ def closest_points_on_segments(points: np.ndarray, starts: np.ndarray, ends: np.
     rel = points[:, None, :] - starts[None, :, :]
     t = np.clip(np.einsum("mej,ej->me", rel, edge) / length2, 0.0, 1.0)
     closest = starts[None] + t[..., None] * edge[None]
-    return closest, np.linalg.norm(points[:, None, :] - closest, axis=2)
+    offset = points[:, None, :] - closest
+    return closest, np.sqrt(np.einsum("mej,mej->me", offset, offset))
+
+
+def repulsion(a: np.ndarray, b: np.ndarray, dist: np.ndarray, radius: float, speed: float):
+    """(A, 2) pushes of the rows of a away from the rows of b closer than `radius`.
+
+    Each push is linear in the intrusion; the sum over b of scale * (a - b) is
+    written as two matrix products.
+    """
+    strength = np.where((dist < radius) & (dist > 1e-9), speed * (1.0 - dist / radius), 0.0)
+    scale = strength / np.maximum(dist, 1e-9)
+    return a * scale.sum(axis=1)[:, None] - scale @ b
+
+
+class WallField:
+    """Precomputed push away from walls and obstacles, on a fine grid.
+
+    Obstacles are static, so the push is tabulated once per scenario and looked up
+    per particle: far cheaper than distances to every edge at every tick.
+    """
+
+    def __init__(self, scenario: Scenario, margin: float, speed: float, cell: float = 0.05):
+        self.cell = cell
+        arena = np.asarray(scenario.arena.size[:2], dtype=float)
+        self.shape = np.ceil(arena / cell).astype(int)
+        ix, iy = np.meshgrid(*(np.arange(n) for n in self.shape), indexing="ij")
+        centres = (np.stack([ix.ravel(), iy.ravel()], axis=1) + 0.5) * cell
+        push = speed * (
+            np.clip(1.0 - centres / margin, 0.0, 1.0)
+            - np.clip(1.0 - (arena - centres) / margin, 0.0, 1.0)
+        )
+        starts, ends = obstacle_segments(scenario)
+        if len(starts):
+            push += _nearest_edge_push(centres, starts, ends, margin, speed)
+        self.push = push.reshape(*self.shape, 2)
+
+    def at(self, pos: np.ndarray) -> np.ndarray:
+        idx = np.clip((pos / self.cell).astype(int), 0, self.shape - 1)
+        return self.push[idx[:, 0], idx[:, 1]]
+
+
+def _nearest_edge_push(centres, starts, ends, margin: float, speed: float) -> np.ndarray:
+    """Push away from the nearest obstacle edge, for points within `margin` of one."""
+    push = np.zeros_like(centres)
+    for chunk in np.array_split(np.arange(len(centres)), max(len(centres) // 20000, 1)):
+        closest, dist = closest_points_on_segments(centres[chunk], starts, ends)
+        rows = np.arange(len(chunk))
+        nearest = np.argmin(dist, axis=1)
+        d = dist[rows, nearest]
+        strength = np.where(d < margin, speed * (1.0 - d / margin), 0.0)
+        away = centres[chunk] - closest[rows, nearest]
+        push[chunk] = away * (strength / np.maximum(d, 1e-9))[:, None]
+    return push
 
 
 class ParticleSwarm:
@@ -80,27 +128,28 @@ class ParticleSwarm:
         self, scenario: Scenario, rng: np.random.Generator, gains: SwarmGains | None = None
     ):
         self.params = scenario.particles
-        self.gains = gains or SwarmGains()
+        self.gains = g = gains or SwarmGains()
         self.static = scenario.particles.motion == "static"
         self.rng = rng
-        self.seg_start, self.seg_end = obstacle_segments(scenario)
+        self.weight_scale = np.array([g.best, g.alignment, g.robots, g.rest])
+        self.walls = (
+            None if self.static else WallField(scenario, g.wall_margin, self.params.max_speed)
+        )
 
     def velocities(self, pos, vel, robot_pos, robot_vel) -> np.ndarray:
         """(M, 2) desired velocities for this control tick."""
         if self.static or len(pos) == 0:
             return np.zeros_like(pos)
         g, p = self.gains, self.params
-        pair = pos[:, None, :] - pos[None, :, :]
-        dist = np.linalg.norm(pair, axis=2)
+        dist = distances(pos, pos)
         neighbours = dist < g.neighbour_radius
-        to_robot = pos[:, None, :] - robot_pos[None, :, :]
-        robot_dist = np.linalg.norm(to_robot, axis=2)
+        robot_dist = distances(pos, robot_pos)
         near_robots = robot_dist < g.robot_radius
         robot_mean = _masked_mean(near_robots, robot_vel)
         has_robots = near_robots.any(axis=1)
-        weights = self.rng.random((len(pos), 4)) * np.array([g.best, g.alignment, g.robots, g.rest])
-        weights[:, :1] *= has_robots[:, None]
-        weights[:, 2:3] *= has_robots[:, None]
+        weights = self.rng.random((len(pos), 4)) * self.weight_scale
+        weights[~has_robots, 0] = 0.0
+        weights[~has_robots, 2] = 0.0
         targets = (
             weights[:, :1] * _best_velocity(vel, neighbours, robot_mean)
             + weights[:, 1:2] * _masked_mean(neighbours, vel)
@@ -108,18 +157,12 @@ class ParticleSwarm:
         ) / np.maximum(weights.sum(axis=1, keepdims=True), 1e-9)
         steer = (1.0 - g.inertia) * targets + g.cohesion * (_masked_mean(neighbours, pos) - pos)
         push = (
-            _repulsion(to_robot, robot_dist, p.flee_radius, p.max_speed)
-            + _repulsion(pair, dist, 2 * p.safety_radius, 0.5 * p.max_speed)
-            + self._wall_repulsion(pos)
+            repulsion(pos, robot_pos, robot_dist, p.flee_radius, p.max_speed)
+            + repulsion(pos, pos, dist, 2 * p.safety_radius, 0.5 * p.max_speed)
+            + self.walls.at(pos)
         )
         noise = self.rng.normal(0.0, g.noise, pos.shape)
         return clip_speed(g.inertia * vel + steer + push + noise, p.max_speed)
-
-    def _wall_repulsion(self, pos: np.ndarray) -> np.ndarray:
-        closest, dist = closest_points_on_segments(pos, self.seg_start, self.seg_end)
-        return _repulsion(
-            pos[:, None, :] - closest, dist, self.gains.wall_margin, self.params.max_speed
-        )
 
 
 def _masked_mean(mask: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -129,13 +172,6 @@ def _masked_mean(mask: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 def _best_velocity(vel, neighbours, robot_mean) -> np.ndarray:
     """Per particle, the neighbour velocity closest in direction to the nearby robots' mean."""
-    unit = vel / np.maximum(np.linalg.norm(vel, axis=1, keepdims=True), 1e-9)
-    target = robot_mean / np.maximum(np.linalg.norm(robot_mean, axis=1, keepdims=True), 1e-9)
-    alignment = np.where(neighbours, target @ unit.T, -np.inf)
+    unit = vel / np.maximum(np.sqrt((vel * vel).sum(axis=1)), 1e-9)[:, None]
+    alignment = np.where(neighbours, robot_mean @ unit.T, -np.inf)
     return vel[np.argmax(alignment, axis=1)]
-
-
-def _repulsion(offset: np.ndarray, dist: np.ndarray, radius: float, speed: float) -> np.ndarray:
-    """Sum of pushes away from everything closer than `radius`, linear in the intrusion."""
-    strength = np.where((dist < radius) & (dist > 1e-9), speed * (1.0 - dist / radius), 0.0)
-    return np.einsum("me,mej->mj", strength / np.maximum(dist, 1e-9), offset)

@@ -19,7 +19,7 @@ from sklearn.cluster import DBSCAN
 
 CELL = 0.1
 CLUSTER_EPS = 1.0
-FREE_STEP = 0.5  # ray samples per cell, for marking free cells
+FREE_STEP = 0.7  # ray sample spacing in cells, for marking free cells
 
 
 class SharedMap:
@@ -47,18 +47,18 @@ class SharedMap:
     def cell_centres(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
         return np.stack([(ix + 0.5) * self.cell, (iy + 0.5) * self.cell], axis=-1)
 
-    def integrate_rays(self, origins: np.ndarray, directions: np.ndarray, dists: np.ndarray) -> int:
+    def integrate_rays(
+        self, origins: np.ndarray, directions: np.ndarray, dists: np.ndarray, mark_free: bool = True
+    ) -> int:
         """Add one scan: (R, 2) origins, (K, 2) unit directions, (R, K) distances (-1: no hit).
 
-        Returns the number of new obstacle cells.
+        Free cells change nothing the controller decides from tick to tick, so callers
+        may mark them at a lower rate (`mark_free`). Returns the number of new
+        obstacle cells.
         """
         hit = (dists >= 0.0) & (dists < self.max_range - 1e-6)
-        reach = np.where(hit, dists, self.max_range)
-        samples = self._fractions[None, None, :]
-        along = samples < (reach[..., None] - 0.5 * self.cell)
-        points = origins[:, None, None, :] + directions[None, :, None, :] * samples[..., None]
-        fx, fy = self.cells_of(points[along])
-        self.free[fx, fy] = True
+        if mark_free:
+            self._mark_free(origins, directions, np.where(hit, dists, self.max_range))
         if not hit.any():
             return 0
         hits = origins[:, None, :] + directions[None, :, :] * dists[..., None]
@@ -68,6 +68,14 @@ class SharedMap:
             self.obstacle[hx, hy] = True
             self.version += 1
         return new
+
+    def _mark_free(self, origins: np.ndarray, directions: np.ndarray, reach: np.ndarray) -> None:
+        samples = self._fractions
+        along = samples[None, None, :] < (reach[..., None] - 0.5 * self.cell)
+        offsets = directions[:, None, :] * samples[None, :, None]
+        points = origins[:, None, None, :] + offsets[None]
+        fx, fy = self.cells_of(points[along])
+        self.free[fx, fy] = True
 
     def mark_explored(self, centres: np.ndarray, radius: float) -> None:
         """Mark the cells within `radius` of each centre as explored."""

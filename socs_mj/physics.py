@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 
-from socs_mj.scenario import Scenario
+from socs_mj.scenario import Scenario, ScenarioError
 from socs_mj.world import build_model
 
 
@@ -23,6 +23,8 @@ class SocsPhysics(dm_mujoco.Physics):
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> SocsPhysics:
+        if scenario.dims != 2:
+            raise ScenarioError(scenario.source, "dims", "3D scenes are not implemented yet")
         root = build_model(scenario)
         physics = cls.from_xml_string(root.to_xml_string(), assets=root.get_assets())
         physics.bind_layout(scenario)
@@ -60,16 +62,23 @@ class SocsPhysics(dm_mujoco.Physics):
         self.particle_damping = float(self.model.ptr.dof_damping[split]) if m else 0.0
 
     def step(self, nstep: int = 1) -> None:
-        """Advance `nstep` substeps; sensors are computed on the last one only."""
-        model = self.model.ptr
-        if nstep > 1:
+        """Advance `nstep` substeps with sensors off, then read the sensors once.
+
+        mj_step evaluates sensors before it integrates, so the rangefinders are
+        computed after the last substep (kinematics, then the position-stage
+        sensors) to describe the state the controller will see. One invalid-state
+        check (dm_control's PhysicsError on a MuJoCo warning) covers the call.
+        """
+        model, data = self.model.ptr, self.data.ptr
+        with self.check_invalid_state():
             flags = model.opt.disableflags
             model.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_SENSOR
             try:
-                super().step(nstep - 1)
+                mujoco.mj_step(model, data, nstep)
             finally:
                 model.opt.disableflags = flags
-        super().step(1)
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_sensorPos(model, data)
 
     def robot_xy(self) -> np.ndarray:
         return self.robot_qpos

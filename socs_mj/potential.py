@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from socs_mj.geometry import distances
+
 
 @dataclass(frozen=True)
 class FieldGains:
@@ -32,18 +34,16 @@ class FieldGains:
 
 def khatib(rho: np.ndarray, influence: float, gain: float) -> np.ndarray:
     """Magnitude of Khatib's repulsion at clearance `rho` (0 beyond `influence`)."""
-    rho = np.maximum(rho, 1e-3)
-    return np.where(rho < influence, gain * (1.0 / rho - 1.0 / influence) / rho**2, 0.0)
+    safe = np.maximum(rho, 1e-3)
+    return np.where(rho < influence, gain * (1.0 / safe - 1.0 / influence) / safe**2, 0.0)
 
 
 def robot_repulsion(xy: np.ndarray, others: np.ndarray, radius: float, gains: FieldGains):
     """(n, 2) push of each robot away from every other robot (flock or parked)."""
-    offset = xy[:, None, :] - others[None, :, :]
-    dist = np.linalg.norm(offset, axis=2)
-    magnitude = np.where(
-        dist > 1e-9, khatib(dist - 2 * radius, gains.robot_influence, gains.robot_gain), 0.0
-    )
-    return np.einsum("ij,ijk->ik", magnitude / np.maximum(dist, 1e-9), offset)
+    dist = distances(xy, others)
+    clearance = np.where(dist > 1e-9, dist - 2 * radius, np.inf)
+    scale = khatib(clearance, gains.robot_influence, gains.robot_gain) / np.maximum(dist, 1e-9)
+    return xy * scale.sum(axis=1)[:, None] - scale @ others
 
 
 def obstacle_repulsion(
@@ -69,11 +69,10 @@ def particle_repulsion(
     """(n, 2) push of each robot away from the caged particles it is about to crush."""
     if len(caged) == 0:
         return np.zeros_like(xy)
-    offset = xy[:, None, :] - caged[None, :, :]
-    dist = np.linalg.norm(offset, axis=2)
+    dist = distances(xy, caged)
     rho = dist - robot_radius - particle_radius
-    magnitude = khatib(rho, gains.particle_influence, gains.particle_gain)
-    return np.einsum("ij,ijk->ik", magnitude / np.maximum(dist, 1e-9), offset)
+    scale = khatib(rho, gains.particle_influence, gains.particle_gain) / np.maximum(dist, 1e-9)
+    return xy * scale.sum(axis=1)[:, None] - scale @ caged
 
 
 def clip_speed(velocity: np.ndarray, limit: float) -> np.ndarray:

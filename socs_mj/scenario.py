@@ -476,8 +476,14 @@ def _depot_grid(depot: Depot, radius: float) -> np.ndarray:
 
 
 def depot_slots(scenario: Scenario) -> np.ndarray:
-    """(robots.count, dims) start positions: the depot grid, row by row from its low corner."""
-    return _depot_grid(scenario.depot, scenario.robots.radius)[: scenario.robots.count]
+    """(robots.count, dims) start positions on the depot grid, nearest the arena centre first.
+
+    The robots nearest the workspace are the ones that leave first.
+    """
+    grid = _depot_grid(scenario.depot, scenario.robots.radius)
+    centre = np.asarray(scenario.arena.size[:2]) / 2
+    order = np.argsort(np.linalg.norm(grid[:, :2] - centre, axis=1), kind="stable")
+    return grid[order][: scenario.robots.count]
 
 
 def _depot(t: _Table, dims: int, arena: Arena, robots: Robots, obstacles) -> Depot:

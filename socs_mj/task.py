@@ -28,8 +28,7 @@ from socs_mj.controller import FlockController
 from socs_mj.metrics import EpisodeMetrics, summary
 from socs_mj.particles import ParticleSwarm
 from socs_mj.physics import SocsPhysics
-from socs_mj.scenario import Scenario, load_scenario, sample_particles
-from socs_mj.world import depot_slots
+from socs_mj.scenario import Scenario, depot_slots, load_scenario, sample_particles
 
 
 class SocsTask(base.Task):

@@ -34,21 +34,6 @@ def robot_rest_height(scenario: Scenario) -> float:
     return scenario.robots.radius
 
 
-def depot_slots(scenario: Scenario) -> np.ndarray:
-    """(N, 2) parking positions on a grid inside the depot, nearest the arena centre first."""
-    spacing = 2.5 * scenario.robots.radius
-    cx, cy = scenario.depot.center[:2]
-    sx, sy = scenario.depot.size[:2]
-    cols = max(int((sx - spacing) // spacing) + 1, 1)
-    rows = max(int((sy - spacing) // spacing) + 1, 1)
-    xs = cx + (np.arange(cols) - (cols - 1) / 2) * spacing
-    ys = cy + (np.arange(rows) - (rows - 1) / 2) * spacing
-    grid = np.array([(x, y) for y in ys for x in xs])
-    centre = np.asarray(scenario.arena.size[:2]) / 2
-    order = np.argsort(np.linalg.norm(grid - centre, axis=1), kind="stable")
-    return grid[order][: scenario.robots.count]
-
-
 def build_model(scenario: Scenario) -> mjcf.RootElement:
     """The full MJCF scene of a scenario (particles start at the origin)."""
     root = mjcf.from_path(str(models_dir() / "arena.xml"))

@@ -1,0 +1,106 @@
+"""Waypoints around mapped obstacles (socs_mj.navigation.Navigator)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from socs_mj.navigation import Navigator
+from socs_mj.perception import SharedMap
+
+SIZE = (10.0, 10.0)
+INFLATION = 0.4
+START = np.array([5.0, 4.5])
+GOAL = np.array([5.0, 8.5])
+
+
+def mark_box(shared: SharedMap, x0: float, y0: float, x1: float, y1: float) -> None:
+    """Mark the fine cells of the box [x0, x1] x [y0, y1] as obstacle."""
+    ix0, ix1, iy0, iy1 = (int(round(v / shared.cell)) for v in (x0, x1, y0, y1))
+    shared.obstacle[ix0:ix1, iy0:iy1] = True
+    shared.version += 1
+
+
+def u_shaped_map() -> SharedMap:
+    """A cup open toward the start (south), its bottom between start and goal."""
+    shared = SharedMap(SIZE, max_range=3.0)
+    mark_box(shared, 3.0, 6.0, 7.0, 6.3)  # bottom of the cup, across the way
+    mark_box(shared, 3.0, 3.0, 3.3, 6.3)  # west arm
+    mark_box(shared, 6.7, 3.0, 7.0, 6.3)  # east arm
+    return shared
+
+
+def test_free_map_waypoint_is_the_goal():
+    nav = Navigator(SharedMap(SIZE, max_range=3.0))
+    np.testing.assert_array_equal(nav.waypoint(START, GOAL, INFLATION), GOAL)
+    assert nav.path_length(START, GOAL, INFLATION) == pytest.approx(np.linalg.norm(GOAL - START))
+
+
+def walk(nav: Navigator, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """Points visited moving 0.2 m toward the current waypoint per iteration (8 per move)."""
+    position, points = np.asarray(start, float), [np.asarray(start, float)]
+    for _ in range(300):
+        if np.linalg.norm(position - goal) < 0.2:
+            break
+        offset = nav.waypoint(position, goal, INFLATION) - position
+        step = offset * min(1.0, 0.2 / max(np.linalg.norm(offset), 1e-12))
+        points += [position + t * step for t in np.linspace(0.0, 1.0, 9)[1:]]
+        position = position + step
+    return np.array(points)
+
+
+def test_waypoint_leads_out_of_a_u_shaped_trap():
+    shared = u_shaped_map()
+    nav = Navigator(shared)
+    assert np.linalg.norm(nav.waypoint(START, GOAL, INFLATION) - GOAL) > 1.0
+    path = walk(nav, START, GOAL)
+    assert np.linalg.norm(path[-1] - GOAL) < 0.2
+    assert not shared.obstacle[shared.cells_of(path)].any()
+    clearance = np.linalg.norm(path[:, None] - shared.obstacle_points()[None], axis=2).min()
+    assert clearance > 0.5 * INFLATION
+
+
+def test_walk_toward_waypoints_stays_out_of_blocked_cells():
+    nav = Navigator(u_shaped_map())
+    path = walk(nav, START, GOAL)
+    blocked = nav.blocked(INFLATION)
+    entered = [p for p in path if blocked[nav._cell(p)]]
+    assert not entered, entered[:3]
+
+
+def test_waypoint_from_within_the_inflation_does_not_cut_through_the_obstacle():
+    # 0.15 m below the bottom of the cup: inside the inflated zone, not inside the obstacle.
+    shared = u_shaped_map()
+    nav = Navigator(shared)
+    start = np.array([5.0, 5.85])
+    assert not shared.obstacle[shared.cells_of(start[None])][0]
+    waypoint = nav.waypoint(start, GOAL, INFLATION)
+    segment = start + np.linspace(0.0, 1.0, 200)[:, None] * (waypoint - start)
+    assert not shared.obstacle[shared.cells_of(segment)].any(), waypoint
+    assert np.isfinite(nav.path_length(start, GOAL, INFLATION))
+    assert nav.reachable(start, INFLATION)[nav._cell(GOAL)]
+
+
+def test_path_length_is_at_least_the_straight_line():
+    nav = Navigator(u_shaped_map())
+    straight = float(np.linalg.norm(GOAL - START))
+    length = nav.path_length(START, GOAL, INFLATION)
+    assert np.isfinite(length)
+    # Out of the cup (1.5 m down to its mouth) and around an arm: far longer than 4 m.
+    assert length >= straight + 3.0
+
+
+def test_reachable_excludes_an_enclosed_region():
+    shared = SharedMap(SIZE, max_range=3.0)
+    mark_box(shared, 2.0, 2.0, 6.0, 2.3)
+    mark_box(shared, 2.0, 5.7, 6.0, 6.0)
+    mark_box(shared, 2.0, 2.0, 2.3, 6.0)
+    mark_box(shared, 5.7, 2.0, 6.0, 6.0)
+    nav = Navigator(shared)
+    outside = nav.reachable(np.array([8.0, 8.0]), 0.2)
+    inside = nav.reachable(np.array([4.0, 4.0]), 0.2)
+    assert outside[nav._cell((8.0, 8.0))] and outside[nav._cell((0.5, 9.5))]
+    assert not outside[nav._cell((4.0, 4.0))]
+    assert inside[nav._cell((4.0, 4.0))] and not inside[nav._cell((8.0, 8.0))]
+    assert not (inside & outside).any()
+    assert np.isinf(nav.path_length(np.array([4.0, 4.0]), np.array([8.0, 8.0]), 0.2))
