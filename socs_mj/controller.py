@@ -50,10 +50,14 @@ LAG_SCALE = 0.3  # m: slot error that halves the flock's speed
 TURN_RATE = 0.25  # rad/s: fastest rotation of the arc
 RADIUS_RATE = 0.05  # m/s: fastest opening or closing of the arc
 REACHED_FRACTION = 0.5  # of R_F: temporary goal reached
+AIM_THROUGH = 0.5  # of R_F: how far beyond a cluster's centroid the flock aims
 GOAL_PATIENCE = 60.0  # s: a temporary goal not reached by then is given up
+IGNORE_LEFTOVERS = 60.0  # s: particles a finished goal left uncaged are not chased again
 RANDOM_GOAL_SCALE = 4.0  # m: travel that halves a random temporary goal's appeal
 RANDOM_CANDIDATES = 32  # random cells weighed when choosing a random temporary goal
 PLANNING_MARGIN = 0.15  # m: clearance the planner keeps beyond the arc's robots
+DELIVERY_SPAN = math.pi  # rad: arc span while pushing the load into the goal
+SPAN_RATE = 0.2  # rad/s: fastest opening or closing of the arc's span
 LAG_RESET = 0.6  # m: slot error at which the formation re-centres on its robots
 
 
@@ -79,6 +83,7 @@ class FlockState:
     centre: np.ndarray
     heading: float
     radius: float
+    span: float  # current arc span (rad): the configured one, opened while delivering
     members: np.ndarray  # robot indices in arc order
     behaviour: Behaviour = Behaviour.EXPLORATION
     formed: bool = False
@@ -120,6 +125,7 @@ class FlockController:
         self.memory = ParticleMemory(
             scenario.particles_total, scenario.robots.sensors.particle_range
         )
+        self.ignored_until = np.zeros(scenario.particles_total)
         self.ticks = 0
         self.waypoint: np.ndarray | None = None
         self.state = self._initial_state()
@@ -171,7 +177,9 @@ class FlockController:
             np.linalg.norm(self.parking[members][:, None, :] - slots[None, :, :], axis=2)
         )
         arc_order = members[np.argsort(order)]
-        state = FlockState(centre=centre, heading=heading, radius=radius, members=arc_order)
+        state = FlockState(
+            centre=centre, heading=heading, radius=radius, span=self.span, members=arc_order
+        )
         state.caged = np.zeros(self.scenario.particles_total, dtype=bool)
         state.capacity = self.capacity(n)
         return state
@@ -249,18 +257,23 @@ class FlockController:
     def _update_temporary_goal(self, time_s: float) -> None:
         state = self.state
         current = state.temporary_goal
-        if current is not None and not self._goal_done(current, time_s):
-            if current.kind == "cluster":
-                alive = current.members[
-                    self.memory.known[current.members] & ~state.caged[current.members]
-                ]
-                current.position = self.memory.position[alive].mean(axis=0)
-            return
+        if current is not None:
+            if not self._goal_done(current, time_s):
+                if current.kind == "cluster":
+                    alive = current.members[
+                        self.memory.known[current.members] & ~state.caged[current.members]
+                    ]
+                    current.position = self.memory.position[alive].mean(axis=0)
+                return
+            # What a finished goal left uncaged is out of reach for now: let it be a while.
+            left = current.members[~state.caged[current.members]]
+            self.ignored_until[left] = time_s + IGNORE_LEFTOVERS
         near_goal = (
             np.linalg.norm(self.memory.position - self.goal, axis=1)
             < self.scenario.goal.radius + state.radius
         )
-        clusters = self.memory.clusters(exclude=state.caged | near_goal)
+        ignored = self.ignored_until > time_s
+        clusters = self.memory.clusters(exclude=state.caged | near_goal | ignored)
         goal = self._best_cluster(clusters, time_s) if clusters else self._random_goal(time_s)
         if goal is None:
             self._start_exploitation(time_s, "explored")
@@ -286,7 +299,8 @@ class FlockController:
         state = self.state
         if time_s - goal.chosen_at > GOAL_PATIENCE:
             return True
-        if np.linalg.norm(goal.position - state.centre) < REACHED_FRACTION * state.radius:
+        reachable_point = self.navigator.open_point(goal.position, self._inflation())
+        if np.linalg.norm(reachable_point - state.centre) < REACHED_FRACTION * state.radius:
             return True
         if np.linalg.norm(goal.position - self.goal) < self.scenario.goal.radius + state.radius:
             return True
@@ -336,10 +350,24 @@ class FlockController:
 
     # ---------------------------------------------------------------- motion
     def _target(self) -> np.ndarray | None:
+        """The final goal, or the temporary one; a cluster is aimed through, not at.
+
+        Particles flee the arc's back, so aiming the centre at a cluster's centroid
+        stalls the flock behind it; aiming half a radius beyond lets the cage pass
+        over the cluster.
+        """
         state = self.state
         if state.behaviour == Behaviour.EXPLOITATION:
             return self.goal
-        return None if state.temporary_goal is None else state.temporary_goal.position
+        goal = state.temporary_goal
+        if goal is None:
+            return None
+        if goal.kind != "cluster":
+            return goal.position
+        offset = goal.position - state.centre
+        return goal.position + AIM_THROUGH * state.radius * offset / max(
+            np.linalg.norm(offset), 1e-9
+        )
 
     def _flock_commands(self, time_s: float, robot_xy, ranges) -> np.ndarray:
         state = self.state
@@ -369,7 +397,7 @@ class FlockController:
     def _slots(self) -> np.ndarray:
         state = self.state
         return formation.arc_slots(
-            state.centre, state.heading, state.radius, len(state.members), self.span
+            state.centre, state.heading, state.radius, len(state.members), state.span
         )
 
     def _inflation(self) -> float:
@@ -389,14 +417,13 @@ class FlockController:
         )
 
     def _flock_velocity(self, lag: float) -> np.ndarray:
-        """Cruise toward the waypoint, slowing near it and while robots lag their slots."""
+        """Cruise toward the waypoint, slowing while robots lag their slots."""
         state = self.state
         if self.waypoint is None:
             return np.zeros(2)
         offset = self.waypoint - state.centre
         dist = float(np.linalg.norm(offset))
-        speed = self.scenario.flock.cruise_speed * min(1.0, dist / max(state.radius, 1e-3))
-        speed /= 1.0 + lag / LAG_SCALE
+        speed = self.scenario.flock.cruise_speed / (1.0 + lag / LAG_SCALE)
         return speed * offset / max(dist, 1e-9)
 
     def _advance(self, velocity: np.ndarray) -> None:
@@ -420,15 +447,20 @@ class FlockController:
             self.scenario.robots.radius,
             self.span,
         )
-        wanted_radius = (
-            load_radius if self._delivering() else max(load_radius, self._nominal_radius(n))
-        )
+        wanted_radius = max(load_radius, self._nominal_radius(n))
         step = RADIUS_RATE * self.dt
         state.radius = float(np.clip(wanted_radius, state.radius - step, state.radius + step))
+        wanted_span = DELIVERY_SPAN if self._delivering() else self.span
+        turn = SPAN_RATE * self.dt
+        state.span = float(np.clip(wanted_span, state.span - turn, state.span + turn))
         state.radius = float(np.clip(state.radius, lo, hi))
 
     def _delivering(self) -> bool:
-        """Near the goal in Exploitation: close the arc around the load so it fits the goal."""
+        """Near the goal in Exploitation, the arc opens into a pushing line (DELIVERY_SPAN).
+
+        The run ends when the robots' mean enters the goal; a half circle keeps that
+        mean well behind the particles it pushes, so they are inside by then.
+        """
         state = self.state
         reach = self.scenario.goal.radius + 2 * state.radius
         return state.behaviour == Behaviour.EXPLOITATION and (

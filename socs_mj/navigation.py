@@ -133,6 +133,16 @@ class Navigator:
         label = labels[self._nearest_open(self._cell(start))]
         return labels == label if label else np.zeros(self.shape, dtype=bool)
 
+    def open_point(self, point: np.ndarray, inflation: float) -> np.ndarray:
+        """`point` itself if the flock's centre may stand there, else the nearest open cell."""
+        blocked = self.blocked(inflation)
+        cell = self._cell(point)
+        return (
+            np.asarray(point, dtype=float)
+            if not blocked[cell]
+            else self._centre(self._nearest_open(cell))
+        )
+
     def _nearest_open(self, cell: tuple[int, int]) -> tuple[int, int]:
         """The open coarse cell nearest to `cell` (itself when open)."""
         if not self._blocked[cell]:

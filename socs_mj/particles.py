@@ -11,6 +11,9 @@ number from the episode's generator:
   from the average direction of the robots near it (the paper's definition),
 * its neighbours' average motion,
 * the average velocity of the robots near it,
+
+(the first and the third only as far as the robots near it surround it: a particle
+caged by the arc moves with the flock, one in front of its mouth does not),
 * rest (zero velocity), so that a particle nobody disturbs settles down.
 
 The blend is a weighted mean, so a caged particle keeps pace with its flock instead
@@ -45,7 +48,9 @@ class SwarmGains:
     rest: float = 0.3
     cohesion: float = 0.05
     neighbour_radius: float = 1.0
-    robot_radius: float = 1.6
+    robot_radius: float = 2.0
+    enclosure_start: float = 0.25  # enclosure at which a particle starts to follow robots
+    enclosure_span: float = 0.3  # ... and follows them fully 0.3 later
     wall_margin: float = 0.3
     noise: float = 0.02
 
@@ -146,10 +151,11 @@ class ParticleSwarm:
         robot_dist = distances(pos, robot_pos)
         near_robots = robot_dist < g.robot_radius
         robot_mean = _masked_mean(near_robots, robot_vel)
-        has_robots = near_robots.any(axis=1)
+        enclosed = _enclosure(pos, robot_pos, robot_dist, near_robots)
+        follow = np.clip((enclosed - g.enclosure_start) / g.enclosure_span, 0.0, 1.0)
         weights = self.rng.random((len(pos), 4)) * self.weight_scale
-        weights[~has_robots, 0] = 0.0
-        weights[~has_robots, 2] = 0.0
+        weights[:, 0] *= follow
+        weights[:, 2] *= follow
         targets = (
             weights[:, :1] * _best_velocity(vel, neighbours, robot_mean)
             + weights[:, 1:2] * _masked_mean(neighbours, vel)
@@ -163,6 +169,21 @@ class ParticleSwarm:
         )
         noise = self.rng.normal(0.0, g.noise, pos.shape)
         return clip_speed(g.inertia * vel + steer + push + noise, p.max_speed)
+
+
+def _enclosure(pos, robot_pos, robot_dist, near) -> np.ndarray:
+    """How much the nearby robots surround each particle, from 0 (all on one side) to 1.
+
+    One minus the length of the mean offset to the nearby robots over their mean
+    distance: 1 at the centre of a ring, about 0.6 inside a 240-degree arc, near 0
+    in front of the arc's mouth.
+    """
+    mask = near.astype(float)
+    count = np.maximum(mask.sum(axis=1), 1.0)
+    mean_offset = (mask @ robot_pos) / count[:, None] - pos
+    mean_dist = (mask * robot_dist).sum(axis=1) / count
+    ratio = np.sqrt((mean_offset * mean_offset).sum(axis=1)) / np.maximum(mean_dist, 1e-9)
+    return np.where(near.any(axis=1), 1.0 - ratio, 0.0)
 
 
 def _masked_mean(mask: np.ndarray, values: np.ndarray) -> np.ndarray:
