@@ -50,6 +50,8 @@ LAG_SCALE = 0.3  # m: slot error that halves the flock's speed
 TURN_RATE = 0.25  # rad/s: fastest rotation of the arc
 RADIUS_RATE = 0.05  # m/s: fastest opening or closing of the arc
 REACHED_FRACTION = 0.5  # of R_F: temporary goal reached
+CLUSTER_TRAVEL_SCALE = 4.0  # m: travel that halves a cluster's gain when choosing one
+MIN_CLUSTER_GAIN = 2.0  # particles at hand: a cluster worth less is not a goal
 AIM_THROUGH = 0.5  # of R_F: how far beyond a cluster's centroid the flock aims
 GOAL_PATIENCE = 60.0  # s: a temporary goal not reached by then is given up
 IGNORE_LEFTOVERS = 60.0  # s: particles a finished goal left uncaged are not chased again
@@ -274,7 +276,9 @@ class FlockController:
         )
         ignored = self.ignored_until > time_s
         clusters = self.memory.clusters(exclude=state.caged | near_goal | ignored)
-        goal = self._best_cluster(clusters, time_s) if clusters else self._random_goal(time_s)
+        goal = self._best_cluster(clusters, time_s) if clusters else None
+        if goal is None:
+            goal = self._random_goal(time_s)
         if goal is None:
             self._start_exploitation(time_s, "explored")
             return
@@ -309,17 +313,26 @@ class FlockController:
             return not (self.memory.known[members] & ~state.caged[members]).any()
         return False
 
-    def _best_cluster(self, clusters, time_s: float) -> TemporaryGoal:
-        """Largest gain first (what can still be caged), nearest breaking ties."""
+    def _best_cluster(self, clusters, time_s: float) -> TemporaryGoal | None:
+        """The cluster with the largest gain, as the flock would see it on arrival.
+
+        Its gain is G_p times the particles the flock still has room for, discounted
+        by the travel: ``gain / (1 + distance / CLUSTER_TRAVEL_SCALE)``. Without the
+        discount a remembered cluster across the map outbids the one at hand and the
+        flock shuttles between them (the paper's Exploitation likewise turns to
+        "the closest dense area"). A cluster worth less than MIN_CLUSTER_GAIN
+        particles at hand is left for later: exploring pays more.
+        """
         room = max(self.capacity(len(self.state.members)) - self.state.collected, 1)
+        gain = self.scenario.particles.gain
 
-        def key(cluster):
-            return (
-                -min(cluster.count, room),
-                float(np.linalg.norm(cluster.centre - self.state.centre)),
-            )
+        def value(cluster):
+            travel = float(np.linalg.norm(cluster.centre - self.state.centre))
+            return gain * min(cluster.count, room) / (1.0 + travel / CLUSTER_TRAVEL_SCALE)
 
-        best = min(clusters, key=key)
+        best = max(clusters, key=value)
+        if value(best) < gain * MIN_CLUSTER_GAIN:
+            return None
         return TemporaryGoal(best.centre.copy(), "cluster", best.members, time_s, best.count)
 
     def _random_goal(self, time_s: float) -> TemporaryGoal | None:
