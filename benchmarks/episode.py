@@ -1,17 +1,18 @@
-"""Time one full episode against the bare physics of the same scene.
+"""Time one full episode against the controller-free physics of the same scene.
 
 1. The full closed-loop episode: `socs_mj.task.environment` stepped from reset to its
    last step (controller, particle behaviour, metrics, rangefinders at the control rate).
-2. The same scenario compiled into a fresh `SocsPhysics`, put in the same initial state
-   by the task's `initialize_episode`, then stepped with `mujoco.mj_step` on the raw
-   model and data for the same simulated time, with zero ctrl and no particle forces
-   (MuJoCo computes the rangefinders on every step, as it does by default). For
-   reference it is also timed with the rangefinders only at the control rate, as the
-   episode runs them; that line is informational and not part of the JSON.
+2. Controller-free: the same scenario compiled into a fresh `SocsPhysics`, put in the
+   same initial state by the task's `initialize_episode`, then stepped for the same
+   simulated time exactly as the episode steps it (`SocsPhysics.step`, rangefinders
+   once per control period), with zero ctrl and no particle forces.
+3. For reference, raw `mujoco.mj_step` on that model, which computes the rangefinders on
+   every step as MuJoCo does by default.
 
-Prints one readable line per measurement and, last, one JSON object:
-realtime_factor (simulated s / wall s of the full episode), overhead_ratio (full
-episode wall / controller-free wall), episode_wall_s, physics_wall_s, sim_time_s,
+Each measurement is repeated (--repeat, interleaved) and the fastest kept. Prints one
+readable line per measurement and, last, one JSON object: realtime_factor (simulated s /
+wall s of the full episode), overhead_ratio (full episode wall / controller-free wall),
+raw_mj_step_ratio (full episode wall / raw mj_step wall), the wall times, sim_time_s,
 scenario, seed.
 
     MUJOCO_GL=disable python benchmarks/episode.py [--scenario paper_fig8] [--seed 0]
@@ -44,70 +45,72 @@ def time_episode(scenario, seed: int) -> tuple[float, float, dict]:
     return wall, float(env.physics.time()), env.task.summary(env.physics)
 
 
-def time_bare_physics(
-    scenario, seed: int, sim_time: float, sensor_every: int = 1
-) -> tuple[float, int]:
-    """Wall seconds and step count of raw mj_step from the episode's initial state.
-
-    With `sensor_every` > 1 the rangefinders run only on every sensor_every-th step,
-    as the episode runs them (at the control rate).
-    """
+def _initial_physics(scenario, seed: int) -> SocsPhysics:
     physics = SocsPhysics.from_scenario(scenario)
     task = SocsTask(scenario, seed)
     with physics.reset_context():
         task.initialize_episode(physics)
     physics.data.ctrl[:] = 0.0
     physics.data.qfrc_applied[:] = 0.0
-    model, data = physics.model.ptr, physics.data.ptr
-    nstep = round(sim_time / model.opt.timestep)
-    if sensor_every == 1:
-        start = time.perf_counter()
-        mujoco.mj_step(model, data, nstep)
-        return time.perf_counter() - start, nstep
-    flags = model.opt.disableflags
+    return physics
+
+
+def time_controller_free(scenario, seed: int, sim_time: float) -> float:
+    """Wall seconds of stepping the episode's physics, as the episode does, with no controller."""
+    physics = _initial_physics(scenario, seed)
+    per_tick = scenario.sim.steps_per_control
+    ticks = round(sim_time / (per_tick * scenario.sim.timestep))
     start = time.perf_counter()
-    for _ in range(nstep // sensor_every):
-        model.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_SENSOR
-        mujoco.mj_step(model, data, sensor_every - 1)
-        model.opt.disableflags = flags
-        mujoco.mj_step(model, data)
-    return time.perf_counter() - start, nstep // sensor_every * sensor_every
+    for _ in range(ticks):
+        physics.step(per_tick)
+    return time.perf_counter() - start
+
+
+def time_raw_mj_step(scenario, seed: int, sim_time: float) -> float:
+    """Wall seconds of raw mj_step (rangefinders on every step) for the same time."""
+    physics = _initial_physics(scenario, seed)
+    model, data = physics.model.ptr, physics.data.ptr
+    start = time.perf_counter()
+    mujoco.mj_step(model, data, round(sim_time / model.opt.timestep))
+    return time.perf_counter() - start
 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="paper_fig8", help="bundled name or TOML path")
     parser.add_argument("--seed", type=int, help="episode seed (default: the scenario's)")
+    parser.add_argument("--repeat", type=int, default=3, help="repetitions; the fastest counts")
     args = parser.parse_args(argv)
     scenario = load_scenario(args.scenario)
     seed = scenario.seed if args.seed is None else args.seed
 
-    episode_wall, sim_time, summary = time_episode(scenario, seed)
+    runs = []
+    for _ in range(args.repeat):
+        episode_wall, sim_time, summary = time_episode(scenario, seed)
+        free_wall = time_controller_free(scenario, seed, sim_time)
+        raw_wall = time_raw_mj_step(scenario, seed, sim_time)
+        runs.append((episode_wall, free_wall, raw_wall))
+    episode_wall, free_wall, raw_wall = (min(column) for column in zip(*runs, strict=True))
     print(
-        f"episode  {scenario.name} seed {seed}: {sim_time:.1f} s simulated in "
+        f"episode          {scenario.name} seed {seed}: {sim_time:.1f} s simulated in "
         f"{episode_wall:.2f} s wall ({sim_time / episode_wall:.0f}x real time); "
         f"reached_goal {summary['reached_goal']}, net_score {summary['net_score']}"
     )
-    physics_wall, nstep = time_bare_physics(scenario, seed, sim_time)
     print(
-        f"physics  same model, no controller: {nstep} mj_step in {physics_wall:.2f} s wall "
-        f"({sim_time / physics_wall:.0f}x real time, "
-        f"{1e6 * physics_wall / nstep:.1f} us per step)"
+        f"controller-free  same physics, same stepping: {free_wall:.2f} s wall "
+        f"({sim_time / free_wall:.0f}x real time)"
     )
-    every = scenario.sim.steps_per_control
-    control_rate_wall, _ = time_bare_physics(scenario, seed, sim_time, sensor_every=every)
     print(
-        f"physics  same, rangefinders only every {every} steps (as in the episode): "
-        f"{control_rate_wall:.2f} s wall ({sim_time / control_rate_wall:.0f}x real time); "
-        f"full episode / this: {episode_wall / control_rate_wall:.2f}x"
+        f"raw mj_step      rangefinders every step: {raw_wall:.2f} s wall "
+        f"({sim_time / raw_wall:.0f}x real time)"
     )
-    ratio = episode_wall / physics_wall
-    print(f"overhead full episode / bare physics: {ratio:.2f}x")
     result = {
         "realtime_factor": sim_time / episode_wall,
-        "overhead_ratio": ratio,
+        "overhead_ratio": episode_wall / free_wall,
+        "raw_mj_step_ratio": episode_wall / raw_wall,
         "episode_wall_s": episode_wall,
-        "physics_wall_s": physics_wall,
+        "controller_free_wall_s": free_wall,
+        "raw_mj_step_wall_s": raw_wall,
         "sim_time_s": sim_time,
         "scenario": scenario.name,
         "seed": seed,
