@@ -131,6 +131,7 @@ class FlockController:
         self.ticks = 0
         self.waypoint: np.ndarray | None = None
         self.state = self._initial_state()
+        self.slots = self._slots()  # where the robots should be now (kept between ticks)
 
     # ----------------------------------------------------------------- set-up
     def initial_flock_size(self) -> int:
@@ -191,16 +192,16 @@ class FlockController:
         """Velocity commands (N, 2) for all robots, from this tick's sensing.
 
         Mapping obstacles, sensing particles and the potential fields run every tick;
-        free and explored cells, the supervisor and the planner at the supervisor's
-        rate, which is all their decisions need.
+        free and explored cells, the cage count Q, the supervisor and the planner at
+        the supervisor's rate, which is all their decisions need.
         """
         members = self.state.members
         xy = robot_xy[members]
         slow = self.ticks % self.supervisor_every == 0
         self.map.integrate_rays(xy, self.ray_directions, ranges[members], mark_free=slow)
         sensed = self.memory.sense(xy, particle_xy)
-        self._update_cage(xy, sensed)
         if slow:
+            self._update_cage(xy, sensed)
             self.map.mark_explored(xy, self.scenario.robots.sensors.particle_range)
             self._supervise(time_s, xy)
             self._plan()
@@ -387,8 +388,8 @@ class FlockController:
         s = self.scenario
         members = state.members
         xy = robot_xy[members]
-        slots = self._slots()
-        lag = float(np.linalg.norm(slots - xy, axis=1).max())
+        slots = self.slots if len(self.slots) == len(members) else self._slots()
+        lag = float(np.sqrt(((slots - xy) ** 2).sum(axis=1).max()))
         if state.formed and lag > LAG_RESET:
             state.centre = state.centre + (xy - slots).mean(axis=0)
         if not state.formed and lag < FORMED_ERROR:
@@ -396,11 +397,12 @@ class FlockController:
             state.events.append((time_s, "formed", {"robots": int(len(members))}))
         velocity = self._flock_velocity(lag) if state.formed else np.zeros(2)
         self._advance(velocity)
+        self.slots = self._slots()
         caged_xy = self.memory.position[state.caged]
         radius = s.robots.radius
         command = (
             velocity
-            + self.gains.slot * (self._slots() - xy)
+            + self.gains.slot * (self.slots - xy)
             + robot_repulsion(xy, robot_xy, radius, self.gains)
             + obstacle_repulsion(ranges[members], self.ray_directions, radius, self.gains)
             + particle_repulsion(xy, caged_xy, radius, s.particles.radius, self.gains)
@@ -435,7 +437,7 @@ class FlockController:
         if self.waypoint is None:
             return np.zeros(2)
         offset = self.waypoint - state.centre
-        dist = float(np.linalg.norm(offset))
+        dist = math.hypot(*offset)
         speed = self.scenario.flock.cruise_speed / (1.0 + lag / LAG_SCALE)
         return speed * offset / max(dist, 1e-9)
 
@@ -443,11 +445,11 @@ class FlockController:
         """Move the virtual centre, turn the heading toward the motion, size the arc."""
         state = self.state
         state.centre = state.centre + velocity * self.dt
-        speed = float(np.linalg.norm(velocity))
+        speed = math.hypot(*velocity)
         if speed > 1e-3:
             wanted = math.atan2(velocity[1], velocity[0])
             turn = (wanted - state.heading + math.pi) % (2 * math.pi) - math.pi
-            state.heading += float(np.clip(turn, -TURN_RATE * self.dt, TURN_RATE * self.dt))
+            state.heading += _clamp(turn, -TURN_RATE * self.dt, TURN_RATE * self.dt)
         n = len(state.members)
         lo, hi = self._radius_range(n)
         f, p = self.scenario.flock, self.scenario.particles
@@ -462,11 +464,11 @@ class FlockController:
         )
         wanted_radius = max(load_radius, self._nominal_radius(n))
         step = RADIUS_RATE * self.dt
-        state.radius = float(np.clip(wanted_radius, state.radius - step, state.radius + step))
+        state.radius = _clamp(wanted_radius, state.radius - step, state.radius + step)
         wanted_span = DELIVERY_SPAN if self._delivering() else self.span
         turn = SPAN_RATE * self.dt
-        state.span = float(np.clip(wanted_span, state.span - turn, state.span + turn))
-        state.radius = float(np.clip(state.radius, lo, hi))
+        state.span = _clamp(wanted_span, state.span - turn, state.span + turn)
+        state.radius = _clamp(state.radius, lo, hi)
 
     def _delivering(self) -> bool:
         """Near the goal in Exploitation, the arc opens into a pushing line (DELIVERY_SPAN).
@@ -495,3 +497,8 @@ def _disc_kernel(radius_cells: float) -> np.ndarray:
     r = int(np.ceil(radius_cells))
     x, y = np.mgrid[-r : r + 1, -r : r + 1]
     return (x * x + y * y <= radius_cells * radius_cells).astype(float)
+
+
+def _clamp(value: float, lo: float, hi: float) -> float:
+    """Scalar clip: np.clip costs microseconds per call on Python floats."""
+    return float(min(max(value, lo), hi))

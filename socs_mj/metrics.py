@@ -5,6 +5,7 @@ Metrics observe the run and never steer it: the controller does not read them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,7 +49,7 @@ class EpisodeMetrics:
         xy = robot_xy[members]
         centre = xy.mean(axis=0)
         if self.last_centre is not None:
-            self.path_length_m += float(np.linalg.norm(centre - self.last_centre))
+            self.path_length_m += math.hypot(*(centre - self.last_centre))
         self.last_centre = centre
         self.centre_path.append(centre.copy())
         self.robots_used = max(self.robots_used, len(members))
@@ -61,12 +62,13 @@ class EpisodeMetrics:
 
     @property
     def collect_every(self) -> int:
-        """Ticks between checks of which particles are caged: twice a simulated second."""
-        return max(int(round(self.scenario.sim.control_hz / 2)), 1)
+        """Ticks between checks of which particles are caged: once a simulated second."""
+        return max(int(round(self.scenario.sim.control_hz)), 1)
 
     def in_goal(self, points: np.ndarray) -> np.ndarray:
         goal = self.scenario.goal
-        return np.linalg.norm(points - np.asarray(goal.center[:2]), axis=1) < goal.radius
+        offset = points - np.asarray(goal.center[:2])
+        return (offset * offset).sum(axis=1) < goal.radius**2
 
     def centre_in_goal(self) -> bool:
         return self.last_centre is not None and bool(self.in_goal(self.last_centre[None])[0])

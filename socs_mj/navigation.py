@@ -51,6 +51,7 @@ class Navigator:
         self._nearest_key = -1
         self._nearest = None
         self._keep_out: tuple = ()
+        self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._blocked = np.zeros(self.shape, dtype=bool)
         self._distance = None
 
@@ -62,6 +63,7 @@ class Navigator:
         """
         if discs != self._keep_out:
             self._keep_out = discs
+            self._keep_out_cells = self._keep_out_mask()
             self._blocked_key = None
 
     def blocked(self, inflation: float) -> np.ndarray:
@@ -74,7 +76,7 @@ class Navigator:
         if key != self._blocked_key:
             coarse = coarsen(self.map.obstacle, self.factor, self.shape)
             clearance = ndimage.distance_transform_edt(~coarse) * self.cell
-            blocked = coarse | (clearance < inflation) | self._keep_out_mask()
+            blocked = coarse | (clearance < inflation) | self._keep_out_cells
             if not np.array_equal(blocked, self._blocked):
                 self._blocked = blocked
                 self.blocked_version += 1
@@ -216,10 +218,9 @@ class Navigator:
         )
 
     def _cells(self, points: np.ndarray):
-        idx = np.floor(points / self.cell).astype(int)
-        return (
-            np.clip(idx[..., 0], 0, self.shape[0] - 1),
-            np.clip(idx[..., 1], 0, self.shape[1] - 1),
+        idx = (np.maximum(points, 0.0) / self.cell).astype(int)
+        return np.minimum(idx[..., 0], self.shape[0] - 1), np.minimum(
+            idx[..., 1], self.shape[1] - 1
         )
 
     def _cell(self, point) -> tuple[int, int]:
@@ -236,7 +237,10 @@ def coarsen(
     """Coarse cells in which more than `fraction` of the fine cells are set."""
     padded = np.zeros((shape[0] * factor, shape[1] * factor), dtype=bool)
     padded[: fine.shape[0], : fine.shape[1]] = fine
-    return padded.reshape(shape[0], factor, shape[1], factor).mean(axis=(1, 3)) > fraction
+    blocks = padded.reshape(shape[0], factor, shape[1], factor)
+    if fraction == 0.0:
+        return blocks.any(axis=(1, 3))
+    return np.count_nonzero(blocks, axis=(1, 3)) > fraction * factor * factor
 
 
 def _grid_edges(shape: tuple[int, int], cell: float):

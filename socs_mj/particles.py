@@ -28,6 +28,7 @@ obstacle geometry.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,14 +75,15 @@ def closest_points_on_segments(points: np.ndarray, starts: np.ndarray, ends: np.
     return closest, np.sqrt(np.einsum("mej,mej->me", offset, offset))
 
 
-def repulsion(a: np.ndarray, b: np.ndarray, dist: np.ndarray, radius: float, speed: float):
+def repulsion(a: np.ndarray, b: np.ndarray, dist: np.ndarray, radius, speed) -> np.ndarray:
     """(A, 2) pushes of the rows of a away from the rows of b closer than `radius`.
 
-    Each push is linear in the intrusion; the sum over b of scale * (a - b) is
-    written as two matrix products.
+    Each push is linear in the intrusion, up to `speed` (radius and speed are scalars
+    or one value per row of b); the sum over b of scale * (a - b) is written as two
+    matrix products.
     """
-    strength = np.where((dist < radius) & (dist > 1e-9), speed * (1.0 - dist / radius), 0.0)
-    scale = strength / np.maximum(dist, 1e-9)
+    intrusion = np.maximum(1.0 - dist / radius, 0.0)
+    scale = np.where(dist > 1e-9, speed * intrusion / np.maximum(dist, 1e-9), 0.0)
     return a * scale.sum(axis=1)[:, None] - scale @ b
 
 
@@ -108,7 +110,7 @@ class WallField:
         self.push = push.reshape(*self.shape, 2)
 
     def at(self, pos: np.ndarray) -> np.ndarray:
-        idx = np.clip((pos / self.cell).astype(int), 0, self.shape - 1)
+        idx = np.minimum((np.maximum(pos, 0.0) / self.cell).astype(int), self.shape - 1)
         return self.push[idx[:, 0], idx[:, 1]]
 
 
@@ -141,32 +143,44 @@ class ParticleSwarm:
             None if self.static else WallField(scenario, g.wall_margin, self.params.max_speed)
         )
 
+    @functools.cache  # noqa: B019 - one swarm per episode, a handful of sizes
+    def _push_profile(self, m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Radius and speed of the push from each of m particles, then from each of n robots."""
+        p = self.params
+        radius = np.r_[np.full(m, 2 * p.safety_radius), np.full(n, p.flee_radius)]
+        speed = np.r_[np.full(m, 0.5 * p.max_speed), np.full(n, p.max_speed)]
+        return radius, speed
+
     def velocities(self, pos, vel, robot_pos, robot_vel) -> np.ndarray:
         """(M, 2) desired velocities for this control tick."""
         if self.static or len(pos) == 0:
             return np.zeros_like(pos)
         g, p = self.gains, self.params
-        dist = distances(pos, pos)
-        neighbours = dist < g.neighbour_radius
-        robot_dist = distances(pos, robot_pos)
+        m = len(pos)
+        # One distance matrix for particles and robots: one matrix product, not two.
+        dist_all = distances(pos, np.concatenate([pos, robot_pos]))
+        dist, robot_dist = dist_all[:, :m], dist_all[:, m:]
+        neighbours = (dist < g.neighbour_radius).astype(float)
         near_robots = robot_dist < g.robot_radius
         robot_mean = _masked_mean(near_robots, robot_vel)
         enclosed = _enclosure(pos, robot_pos, robot_dist, near_robots)
         follow = np.clip((enclosed - g.enclosure_start) / g.enclosure_span, 0.0, 1.0)
-        weights = self.rng.random((len(pos), 4)) * self.weight_scale
+        weights = self.rng.random((m, 4)) * self.weight_scale
         weights[:, 0] *= follow
         weights[:, 2] *= follow
+        neighbour_mean = (neighbours @ np.concatenate([vel, pos], axis=1)) / neighbours.sum(
+            axis=1, keepdims=True
+        )
         targets = (
-            weights[:, :1] * _best_velocity(vel, neighbours, robot_mean)
-            + weights[:, 1:2] * _masked_mean(neighbours, vel)
+            weights[:, :1] * _best_velocity(vel, neighbours > 0, robot_mean)
+            + weights[:, 1:2] * neighbour_mean[:, :2]
             + weights[:, 2:3] * robot_mean
         ) / np.maximum(weights.sum(axis=1, keepdims=True), 1e-9)
-        steer = (1.0 - g.inertia) * targets + g.cohesion * (_masked_mean(neighbours, pos) - pos)
-        push = (
-            repulsion(pos, robot_pos, robot_dist, p.flee_radius, p.max_speed)
-            + repulsion(pos, pos, dist, 2 * p.safety_radius, 0.5 * p.max_speed)
-            + self.walls.at(pos)
-        )
+        steer = (1.0 - g.inertia) * targets + g.cohesion * (neighbour_mean[:, 2:] - pos)
+        push_radius, push_speed = self._push_profile(m, len(robot_pos))
+        push = repulsion(
+            pos, np.concatenate([pos, robot_pos]), dist_all, push_radius, push_speed
+        ) + self.walls.at(pos)
         noise = self.rng.normal(0.0, g.noise, pos.shape)
         return clip_speed(g.inertia * vel + steer + push + noise, p.max_speed)
 

@@ -17,9 +17,17 @@ from dataclasses import dataclass
 import numpy as np
 from sklearn.cluster import DBSCAN
 
+from socs_mj.geometry import distances
+
 CELL = 0.1
 CLUSTER_EPS = 1.0
-FREE_STEP = 0.7  # ray sample spacing in cells, for marking free cells
+FREE_STEP = 1.0  # ray sample spacing in cells, for marking free cells
+
+
+def grid_index(points: np.ndarray, cell: float, shape) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of the grid cell holding each point, clipped to the grid."""
+    idx = (np.maximum(points, 0.0) / cell).astype(int)
+    return np.minimum(idx[..., 0], shape[0] - 1), np.minimum(idx[..., 1], shape[1] - 1)
 
 
 class SharedMap:
@@ -38,10 +46,9 @@ class SharedMap:
 
     def cells_of(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Grid indices of points, clipped to the grid."""
-        idx = np.floor(points / self.cell).astype(int)
-        return (
-            np.clip(idx[..., 0], 0, self.shape[0] - 1),
-            np.clip(idx[..., 1], 0, self.shape[1] - 1),
+        idx = (np.maximum(points, 0.0) / self.cell).astype(int)
+        return np.minimum(idx[..., 0], self.shape[0] - 1), np.minimum(
+            idx[..., 1], self.shape[1] - 1
         )
 
     def cell_centres(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
@@ -120,13 +127,12 @@ class ParticleMemory:
         A remembered particle whose last position is in range but which is no
         longer seen there has moved away; it is forgotten until sensed again.
         """
-        diff = particle_xy[:, None, :] - robot_xy[None, :, :]
-        sensed = (np.einsum("mnj,mnj->mn", diff, diff) < self.range**2).any(axis=1)
+        sensed = (distances(particle_xy, robot_xy) < self.range).any(axis=1)
         self.position[sensed] = particle_xy[sensed]
         remembered = self.known & ~sensed
         if remembered.any():
-            stale = self.position[remembered][:, None, :] - robot_xy[None, :, :]
-            gone = (np.einsum("mnj,mnj->mn", stale, stale) < (0.8 * self.range) ** 2).any(axis=1)
+            stale = distances(self.position[remembered], robot_xy)
+            gone = (stale < 0.8 * self.range).any(axis=1)
             self.known[np.flatnonzero(remembered)[gone]] = False
         self.known |= sensed
         return sensed
