@@ -426,10 +426,12 @@ class FlockController:
         keep_out = self.scenario.goal.radius + state.radius
         self.navigator.set_keep_out(((tuple(self.goal), keep_out),) if exploring else ())
         target = self._target()
-        inflation = self._inflation()
-        self.waypoint = (
-            None if target is None else self.navigator.waypoint(state.centre, target, inflation)
-        )
+        if target is None:
+            self.waypoint = None
+            return
+        least = self.scenario.robots.radius + PLANNING_MARGIN
+        inflation = self.navigator.squeeze(state.centre, target, self._inflation(), least)
+        self.waypoint = self.navigator.waypoint(state.centre, target, inflation)
 
     def _flock_velocity(self, lag: float) -> np.ndarray:
         """Cruise toward the waypoint, slowing while robots lag their slots."""

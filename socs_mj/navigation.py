@@ -28,6 +28,7 @@ from scipy.sparse.csgraph import dijkstra
 from socs_mj.perception import SharedMap
 
 COARSE = 0.3
+SQUEEZE_LEVELS = 5  # clearances tried between the flock's own and the least
 LOOKAHEAD = 40  # cells followed down the wavefront when picking a waypoint
 
 
@@ -51,6 +52,8 @@ class Navigator:
         self._nearest_key = -1
         self._nearest = None
         self._keep_out: tuple = ()
+        self._clearance_key = -1
+        self._coarse_clearance = None
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._blocked = np.zeros(self.shape, dtype=bool)
         self._distance = None
@@ -74,14 +77,37 @@ class Navigator:
         """
         key = (self.map.version, round(inflation, 2))
         if key != self._blocked_key:
-            coarse = coarsen(self.map.obstacle, self.factor, self.shape)
-            clearance = ndimage.distance_transform_edt(~coarse) * self.cell
+            coarse, clearance = self._clearance()
             blocked = coarse | (clearance < inflation) | self._keep_out_cells
             if not np.array_equal(blocked, self._blocked):
                 self._blocked = blocked
                 self.blocked_version += 1
             self._blocked_key = key
         return self._blocked
+
+    def _clearance(self) -> tuple[np.ndarray, np.ndarray]:
+        """Coarse obstacle cells and every cell's distance to them, per map version."""
+        if self._clearance_key != self.map.version:
+            coarse = coarsen(self.map.obstacle, self.factor, self.shape)
+            self._coarse_clearance = coarse, ndimage.distance_transform_edt(~coarse) * self.cell
+            self._clearance_key = self.map.version
+        return self._coarse_clearance
+
+    def squeeze(self, start: np.ndarray, goal: np.ndarray, wanted: float, least: float) -> float:
+        """The largest clearance, from `wanted` down to `least`, that still links start to goal.
+
+        A flock too wide for the only way to its goal plans with less clearance and
+        lets its robots' obstacle repulsion bend the arc through the gap.
+        """
+        coarse, clearance = self._clearance()
+        start_cell, goal_cell = self._cell(start), self._cell(goal)
+        for inflation in np.linspace(wanted, least, SQUEEZE_LEVELS):
+            open_cells = ~(coarse | (clearance < inflation) | self._keep_out_cells)
+            labels, _ = ndimage.label(open_cells)
+            a, b = _nearest_label(labels, start_cell), _nearest_label(labels, goal_cell)
+            if a and a == b:
+                return float(inflation)
+        return float(least)
 
     def _keep_out_mask(self) -> np.ndarray:
         mask = np.zeros(self.shape, dtype=bool)
@@ -258,3 +284,14 @@ def _grid_edges(shape: tuple[int, int], cell: float):
         cols += [b, a]
         weights += [w, w]
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+
+
+def _nearest_label(labels: np.ndarray, cell: tuple[int, int]) -> int:
+    """Label of the open region at `cell`, or of the open cell nearest to it (0: none)."""
+    if labels[cell]:
+        return int(labels[cell])
+    open_cells = np.argwhere(labels > 0)
+    if len(open_cells) == 0:
+        return 0
+    nearest = open_cells[np.argmin(((open_cells - np.asarray(cell)) ** 2).sum(axis=1))]
+    return int(labels[tuple(nearest)])
