@@ -79,7 +79,59 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     run.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    run.add_argument("--no-log", action="store_true", help="do not write the MCAP log run.mcap")
     run.set_defaults(handler=cmd_run)
+    replay = sub.add_parser(
+        "replay",
+        help="rebuild a run's summary, pictures and video from its MCAP log",
+        description="Read a run.mcap written by `socs run` (a cut-short log of a killed run "
+        "too) and print the run's summary; optionally draw it, film it or re-simulate it.",
+    )
+    replay.add_argument("log", type=Path, help="run.mcap written by `socs run`")
+    replay.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    replay.add_argument("--plot", type=Path, metavar="PNG", help="draw the Figure-9 picture")
+    replay.add_argument(
+        "--timeseries", type=Path, metavar="PNG", help="plot Q, D, D_C, FD and the behaviour"
+    )
+    replay.add_argument(
+        "--video", type=Path, metavar="MP4", help="render the episode (top and chase cameras)"
+    )
+    replay.add_argument(
+        "--fps", type=float, default=30.0, help="video frames per second (default 30)"
+    )
+    replay.add_argument(
+        "--verify",
+        action="store_true",
+        help="re-simulate from the attached scenario and seed; check the trajectory is identical",
+    )
+    replay.add_argument(
+        "--repair", type=Path, metavar="MCAP", help="write the readable part as a valid MCAP file"
+    )
+    replay.set_defaults(handler=cmd_replay)
+    fuzzy = sub.add_parser(
+        "plot-fuzzy",
+        help="draw the fuzzy supervisor's membership functions (Figure 7)",
+        description="Draw the membership functions of the supervisor's three inputs for a "
+        "scenario's parameters, as in the paper's Figure 7.",
+    )
+    fuzzy.add_argument(
+        "scenario",
+        nargs="?",
+        default=DEFAULT_SCENARIO,
+        help="bundled scenario name or path to a TOML file",
+    )
+    fuzzy.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key (repeatable)",
+    )
+    fuzzy.add_argument(
+        "--out", type=Path, default=Path("fuzzy.png"), help="PNG to write (default fuzzy.png)"
+    )
+    fuzzy.set_defaults(handler=cmd_plot_fuzzy)
     listing = sub.add_parser(
         "list",
         help="list the bundled scenarios",
@@ -101,22 +153,56 @@ def cmd_run(args) -> int:
     from socs_mj.plots import draw_run
     from socs_mj.runner import run_episode
 
-    result = run_episode(scenario, seed, progress=not args.no_progress and sys.stderr.isatty())
     out.mkdir(parents=True, exist_ok=True)
+    logger = None
+    if not args.no_log:
+        from socs_mj.mcaplog import LogWriter
+
+        logger = LogWriter(out / "run.mcap", scenario, seed, overrides)
+    result = run_episode(
+        scenario,
+        seed,
+        progress=not args.no_progress and sys.stderr.isatty(),
+        observer=logger,
+    )
     (out / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
     draw_run(result.picture, out / "run.png")
+    written = [out / "summary.json", out / "run.png"] + ([] if args.no_log else [out / "run.mcap"])
     if args.json:
         print(json.dumps(result.summary))
     else:
-        _print_summary(result.summary, out)
+        _print_summary(result.summary, written)
+    if result.interrupted:
+        print(f"socs run: interrupted at t={result.summary['finish_time_s']} s", file=sys.stderr)
+        return 130
     return 0
 
 
-def _print_summary(summary: dict, out: Path) -> None:
+def _print_summary(summary: dict, written: list[Path]) -> None:
     width = max(len(key) for key in SUMMARY_KEYS)
     for key in SUMMARY_KEYS:
         print(f"{key:<{width}}  {summary[key]}")
-    print(f"{'written':<{width}}  {out / 'summary.json'}, {out / 'run.png'}")
+    print(f"{'written':<{width}}  {', '.join(str(path) for path in written)}")
+
+
+def cmd_replay(args) -> int:
+    from socs_mj.mcaplog import LogError
+    from socs_mj.replay import replay_main
+
+    try:
+        return replay_main(args)
+    except LogError as error:
+        raise InputError(f"socs replay: {error}") from None
+
+
+def cmd_plot_fuzzy(args) -> int:
+    from socs_mj.fuzzyplot import draw_membership
+
+    overrides = dict(parse_override(text) for text in args.overrides)
+    scenario = load_scenario(args.scenario, overrides or None)
+    draw_membership(scenario, args.out)
+    print(f"written  {args.out}")
+    return 0
 
 
 def cmd_list(args) -> int:

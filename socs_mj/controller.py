@@ -24,6 +24,7 @@ Life of a run:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -38,9 +39,8 @@ from socs_mj.perception import ParticleMemory, SharedMap
 from socs_mj.potential import (
     FieldGains,
     clip_speed,
+    neighbour_repulsion,
     obstacle_repulsion,
-    particle_repulsion,
-    robot_repulsion,
 )
 from socs_mj.scenario import Scenario, depot_slots
 from socs_mj.supervisor import Behaviour, SupervisorInput, make_supervisor
@@ -60,6 +60,7 @@ RANDOM_CANDIDATES = 32  # random cells weighed when choosing a random temporary 
 PLANNING_MARGIN = 0.15  # m: clearance the planner keeps beyond the arc's robots
 DELIVERY_SPAN = math.pi  # rad: arc span while pushing the load into the goal
 SPAN_RATE = 0.2  # rad/s: fastest opening or closing of the arc's span
+PARK_STEP = 0.3  # m: largest slot error a parked robot corrects at full gain
 LAG_RESET = 0.6  # m: slot error at which the formation re-centres on its robots
 
 
@@ -147,18 +148,21 @@ class FlockController:
             self.span,
         )
 
+    @functools.cache  # noqa: B019 - one controller per episode, a few flock sizes
     def capacity(self, n: int) -> int:
         s = self.scenario
         return formation.capacity(
             n, s.flock.d_rmax, s.particles.safety_radius, s.robots.radius, self.span
         )
 
+    @functools.cache  # noqa: B019 - one controller per episode, a few flock sizes
     def _radius_range(self, n: int) -> tuple[float, float]:
         f = self.scenario.flock
         return formation.arc_radius(n, f.d_rmin, self.span), formation.arc_radius(
             n, f.d_rmax, self.span
         )
 
+    @functools.cache  # noqa: B019 - one controller per episode, a few flock sizes
     def _nominal_radius(self, n: int) -> float:
         f = self.scenario.flock
         return formation.arc_radius(n, 0.5 * (f.d_rmin + f.d_rmax), self.span)
@@ -403,9 +407,8 @@ class FlockController:
         command = (
             velocity
             + self.gains.slot * (self.slots - xy)
-            + robot_repulsion(xy, robot_xy, radius, self.gains)
+            + neighbour_repulsion(xy, robot_xy, caged_xy, radius, s.particles.radius, self.gains)
             + obstacle_repulsion(ranges[members], self.ray_directions, radius, self.gains)
-            + particle_repulsion(xy, caged_xy, radius, s.particles.radius, self.gains)
         )
         return clip_speed(command, s.robots.max_speed)
 
@@ -429,8 +432,10 @@ class FlockController:
         if target is None:
             self.waypoint = None
             return
-        least = self.scenario.robots.radius + PLANNING_MARGIN
-        inflation = self.navigator.squeeze(state.centre, target, self._inflation(), least)
+        inflation = self._inflation()
+        if not self.navigator.visible(state.centre, target, inflation):
+            least = self.scenario.robots.radius + PLANNING_MARGIN
+            inflation = self.navigator.squeeze(state.centre, target, inflation, least)
         self.waypoint = self.navigator.waypoint(state.centre, target, inflation)
 
     def _flock_velocity(self, lag: float) -> np.ndarray:
@@ -486,9 +491,7 @@ class FlockController:
 
     def _park_idle(self, robot_xy: np.ndarray) -> np.ndarray:
         """Parked robots hold their depot slots."""
-        return clip_speed(
-            self.gains.slot * (self.parking - robot_xy), self.scenario.robots.max_speed
-        )
+        return self.gains.slot * np.clip(self.parking - robot_xy, -PARK_STEP, PARK_STEP)
 
     def flock_centre(self, robot_xy: np.ndarray) -> np.ndarray:
         """Average position of the flock's robots (eq. 2's X̄_R)."""

@@ -53,16 +53,17 @@ class EpisodeMetrics:
         self.last_centre = centre
         self.centre_path.append(centre.copy())
         self.robots_used = max(self.robots_used, len(members))
-        if self.ticks % self.collect_every == 0 and len(members) >= 3 and len(particle_xy):
-            self.ever_collected |= point_in_polygon(particle_xy, xy)
+        if self.ticks % self.collect_every == 0:
+            if len(members) >= 3 and len(particle_xy):
+                self.ever_collected |= point_in_polygon(particle_xy, xy)
+            self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
         self.ticks += 1
         self.delivered = int(self.in_goal(particle_xy).sum())
         self.max_penetration_m = max(self.max_penetration_m, penetration)
-        self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
 
     @property
     def collect_every(self) -> int:
-        """Ticks between checks of which particles are caged: once a simulated second."""
+        """Ticks between the slower checks (caged particles, NaNs): once a simulated second."""
         return max(int(round(self.scenario.sim.control_hz)), 1)
 
     def in_goal(self, points: np.ndarray) -> np.ndarray:

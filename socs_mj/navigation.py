@@ -46,17 +46,16 @@ class Navigator:
         graph.sort_indices()
         self._graph = (graph, graph.data.copy())
         self._edge_ends = (np.repeat(np.arange(size), np.diff(graph.indptr)), graph.indices)
-        self._key = None
-        self._blocked_key = None
+        self._grids: dict = {}  # clearance -> (map state, blocked grid, grid version)
+        self._versions = 0
         self.blocked_version = 0
-        self._nearest_key = -1
-        self._nearest = None
+        self._nearest: dict = {}  # grid version -> nearest open cell indices
+        self._distances: dict = {}  # (goal cell, grid version) -> wavefront
         self._keep_out: tuple = ()
         self._clearance_key = -1
         self._coarse_clearance = None
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._blocked = np.zeros(self.shape, dtype=bool)
-        self._distance = None
 
     def set_keep_out(self, discs: tuple[tuple[tuple[float, float], float], ...]) -> None:
         """Discs (centre, radius) the flock's centre must not enter, on top of obstacles.
@@ -67,7 +66,6 @@ class Navigator:
         if discs != self._keep_out:
             self._keep_out = discs
             self._keep_out_cells = self._keep_out_mask()
-            self._blocked_key = None
 
     def blocked(self, inflation: float) -> np.ndarray:
         """Coarse cells within `inflation` of a mapped obstacle, or in a keep-out disc.
@@ -75,14 +73,18 @@ class Navigator:
         `blocked_version` only changes when the coarse grid does, so the wavefront
         survives new hits on obstacles the planner already knew.
         """
-        key = (self.map.version, round(inflation, 2))
-        if key != self._blocked_key:
+        key = round(inflation, 2)
+        entry = self._grids.get(key)
+        if entry is None or entry[0] != (self.map.version, self._keep_out):
             coarse, clearance = self._clearance()
             blocked = coarse | (clearance < inflation) | self._keep_out_cells
-            if not np.array_equal(blocked, self._blocked):
-                self._blocked = blocked
-                self.blocked_version += 1
-            self._blocked_key = key
+            if entry is None or not np.array_equal(blocked, entry[1]):
+                self._versions += 1
+                entry = ((self.map.version, self._keep_out), blocked, self._versions)
+            else:
+                entry = ((self.map.version, self._keep_out), entry[1], entry[2])
+            self._grids[key] = entry
+        _, self._blocked, self.blocked_version = entry
         return self._blocked
 
     def _clearance(self) -> tuple[np.ndarray, np.ndarray]:
@@ -116,6 +118,11 @@ class Navigator:
             for centre, radius in self._keep_out:
                 mask |= np.linalg.norm(centres - np.asarray(centre), axis=-1) < radius
         return mask
+
+    def visible(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> bool:
+        """True when the flock's centre can go straight from start to goal."""
+        blocked = self.blocked(inflation)
+        return not blocked[self._cell(start)] and self._visible(start, goal, blocked)
 
     def waypoint(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> np.ndarray:
         """Where the flock's attraction should point to reach `goal` from `start`.
@@ -175,26 +182,28 @@ class Navigator:
         """The open coarse cell nearest to `cell` (itself when open)."""
         if not self._blocked[cell]:
             return cell
-        if self._nearest_key != self.blocked_version:
-            self._nearest = ndimage.distance_transform_edt(
+        nearest = self._nearest.get(self.blocked_version)
+        if nearest is None:
+            nearest = ndimage.distance_transform_edt(
                 self._blocked, return_distances=False, return_indices=True
             )
-            self._nearest_key = self.blocked_version
-        return int(self._nearest[0][cell]), int(self._nearest[1][cell])
+            _remember(self._nearest, self.blocked_version, nearest)
+        return int(nearest[0][cell]), int(nearest[1][cell])
 
     def _wavefront(self, goal, blocked) -> np.ndarray:
         """Geodesic distance of every coarse cell to the goal's (nearest open) cell, cached."""
         goal_cell = self._nearest_open(self._cell(goal))
         key = (goal_cell, self.blocked_version)
-        if key != self._key:
+        distance = self._distances.get(key)
+        if distance is None:
             graph, base = self._graph
             open_cells = ~blocked.ravel()
             rows, cols = self._edge_ends
             graph.data = np.where(open_cells[rows] & open_cells[cols], base, np.inf)
             source = np.ravel_multi_index(goal_cell, self.shape)
-            self._distance = dijkstra(graph, indices=source).reshape(self.shape)
-            self._key = key
-        return self._distance
+            distance = dijkstra(graph, indices=source).reshape(self.shape)
+            _remember(self._distances, key, distance)
+        return distance
 
     def _first_step(self, start, cell, distance, blocked) -> np.ndarray:
         """The lowest downhill neighbour `start` sees, or its own cell's centre."""
@@ -295,3 +304,10 @@ def _nearest_label(labels: np.ndarray, cell: tuple[int, int]) -> int:
         return 0
     nearest = open_cells[np.argmin(((open_cells - np.asarray(cell)) ** 2).sum(axis=1))]
     return int(labels[tuple(nearest)])
+
+
+def _remember(cache: dict, key, value, size: int = 4) -> None:
+    """Keep `value` under `key`, dropping the oldest entries beyond `size`."""
+    cache[key] = value
+    while len(cache) > size:
+        del cache[next(iter(cache))]

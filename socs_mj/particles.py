@@ -128,20 +128,31 @@ def _nearest_edge_push(centres, starts, ends, margin: float, speed: float) -> np
     return push
 
 
+def wall_field(scenario: Scenario, gains: SwarmGains | None = None) -> WallField:
+    """The wall and obstacle push particles feel in `scenario`."""
+    gains = gains or SwarmGains()
+    return WallField(scenario, gains.wall_margin, scenario.particles.max_speed)
+
+
 class ParticleSwarm:
     """Desired velocities of all particles, from their state and the robots'."""
 
     def __init__(
-        self, scenario: Scenario, rng: np.random.Generator, gains: SwarmGains | None = None
+        self,
+        scenario: Scenario,
+        rng: np.random.Generator,
+        gains: SwarmGains | None = None,
+        walls: WallField | None = None,
     ):
+        """`walls` may be shared between episodes of a scenario: it is the costly part."""
         self.params = scenario.particles
         self.gains = g = gains or SwarmGains()
         self.static = scenario.particles.motion == "static"
         self.rng = rng
         self.weight_scale = np.array([g.best, g.alignment, g.robots, g.rest])
-        self.walls = (
-            None if self.static else WallField(scenario, g.wall_margin, self.params.max_speed)
-        )
+        if walls is None and not self.static:
+            walls = wall_field(scenario, g)
+        self.walls = walls
 
     @functools.cache  # noqa: B019 - one swarm per episode, a handful of sizes
     def _push_profile(self, m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -161,9 +172,7 @@ class ParticleSwarm:
         dist_all = distances(pos, np.concatenate([pos, robot_pos]))
         dist, robot_dist = dist_all[:, :m], dist_all[:, m:]
         neighbours = (dist < g.neighbour_radius).astype(float)
-        near_robots = robot_dist < g.robot_radius
-        robot_mean = _masked_mean(near_robots, robot_vel)
-        enclosed = _enclosure(pos, robot_pos, robot_dist, near_robots)
+        robot_mean, enclosed = _nearby_robots(pos, robot_pos, robot_vel, robot_dist, g.robot_radius)
         follow = np.clip((enclosed - g.enclosure_start) / g.enclosure_span, 0.0, 1.0)
         weights = self.rng.random((m, 4)) * self.weight_scale
         weights[:, 0] *= follow
@@ -172,7 +181,7 @@ class ParticleSwarm:
             axis=1, keepdims=True
         )
         targets = (
-            weights[:, :1] * _best_velocity(vel, neighbours > 0, robot_mean)
+            weights[:, :1] * _best_velocity(vel, neighbours, robot_mean, follow > 0)
             + weights[:, 1:2] * neighbour_mean[:, :2]
             + weights[:, 2:3] * robot_mean
         ) / np.maximum(weights.sum(axis=1, keepdims=True), 1e-9)
@@ -185,28 +194,31 @@ class ParticleSwarm:
         return clip_speed(g.inertia * vel + steer + push + noise, p.max_speed)
 
 
-def _enclosure(pos, robot_pos, robot_dist, near) -> np.ndarray:
-    """How much the nearby robots surround each particle, from 0 (all on one side) to 1.
+def _nearby_robots(pos, robot_pos, robot_vel, robot_dist, radius: float):
+    """Mean velocity of the robots within `radius` of each particle, and how much they
+    surround it: from 0 (all on one side) to 1.
 
-    One minus the length of the mean offset to the nearby robots over their mean
-    distance: 1 at the centre of a ring, about 0.6 inside a 240-degree arc, near 0
-    in front of the arc's mouth.
+    The enclosure is one minus the length of the mean offset to those robots over
+    their mean distance: 1 at the centre of a ring, about 0.6 inside a 240-degree
+    arc, near 0 in front of the arc's mouth. One matrix product gives both.
     """
-    mask = near.astype(float)
-    count = np.maximum(mask.sum(axis=1), 1.0)
-    mean_offset = (mask @ robot_pos) / count[:, None] - pos
-    mean_dist = (mask * robot_dist).sum(axis=1) / count
+    near = (robot_dist < radius).astype(float)
+    sums = near @ np.concatenate([robot_pos, robot_vel, np.ones((len(robot_pos), 1))], axis=1)
+    count = sums[:, 4:]
+    safe = np.maximum(count, 1.0)
+    mean_offset = sums[:, :2] / safe - pos
+    mean_dist = (near * robot_dist).sum(axis=1) / safe[:, 0]
     ratio = np.sqrt((mean_offset * mean_offset).sum(axis=1)) / np.maximum(mean_dist, 1e-9)
-    return np.where(near.any(axis=1), 1.0 - ratio, 0.0)
+    return sums[:, 2:4] / safe, np.where(count[:, 0] > 0, 1.0 - ratio, 0.0)
 
 
-def _masked_mean(mask: np.ndarray, values: np.ndarray) -> np.ndarray:
-    counts = mask.sum(axis=1, keepdims=True)
-    return (mask.astype(float) @ values) / np.maximum(counts, 1)
-
-
-def _best_velocity(vel, neighbours, robot_mean) -> np.ndarray:
-    """Per particle, the neighbour velocity closest in direction to the nearby robots' mean."""
-    unit = vel / np.maximum(np.sqrt((vel * vel).sum(axis=1)), 1e-9)[:, None]
-    alignment = np.where(neighbours, robot_mean @ unit.T, -np.inf)
-    return vel[np.argmax(alignment, axis=1)]
+def _best_velocity(vel, neighbours, robot_mean, following) -> np.ndarray:
+    """Per following particle, the neighbour velocity closest in direction to the nearby
+    robots' mean (the paper's "best" velocity); the others keep their own (unused)."""
+    best = vel.copy()
+    rows = np.flatnonzero(following)
+    if len(rows):
+        unit = vel / np.maximum(np.sqrt((vel * vel).sum(axis=1)), 1e-9)[:, None]
+        alignment = np.where(neighbours[rows] > 0, robot_mean[rows] @ unit.T, -np.inf)
+        best[rows] = vel[np.argmax(alignment, axis=1)]
+    return best

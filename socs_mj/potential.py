@@ -38,12 +38,26 @@ def khatib(rho: np.ndarray, influence: float, gain: float) -> np.ndarray:
     return np.where(rho < influence, gain * (1.0 / safe - 1.0 / influence) / safe**2, 0.0)
 
 
-def robot_repulsion(xy: np.ndarray, others: np.ndarray, radius: float, gains: FieldGains):
-    """(n, 2) push of each robot away from every other robot (flock or parked)."""
+def repulsion_from(xy: np.ndarray, others: np.ndarray, contact, influence, gain) -> np.ndarray:
+    """(n, 2) Khatib push of each robot away from every one of `others`.
+
+    The clearance is the centre distance minus `contact` (the sum of the two radii);
+    `contact`, `influence` and `gain` are scalars or one value per row of `others`,
+    so robots and caged particles are handled in one matrix.
+    """
     dist = distances(xy, others)
-    clearance = np.where(dist > 1e-9, dist - 2 * radius, np.inf)
-    scale = khatib(clearance, gains.robot_influence, gains.robot_gain) / np.maximum(dist, 1e-9)
+    rho = np.where(dist > 1e-9, dist - contact, np.inf)
+    scale = khatib(rho, influence, gain) / np.maximum(dist, 1e-9)
     return xy * scale.sum(axis=1)[:, None] - scale @ others
+
+
+def neighbour_repulsion(xy, robot_xy, caged_xy, robot_radius, particle_radius, gains: FieldGains):
+    """(n, 2) push away from the other robots (flock or parked) and the caged particles."""
+    n, k = len(robot_xy), len(caged_xy)
+    contact = np.r_[np.full(n, 2 * robot_radius), np.full(k, robot_radius + particle_radius)]
+    influence = np.r_[np.full(n, gains.robot_influence), np.full(k, gains.particle_influence)]
+    gain = np.r_[np.full(n, gains.robot_gain), np.full(k, gains.particle_gain)]
+    return repulsion_from(xy, np.concatenate([robot_xy, caged_xy]), contact, influence, gain)
 
 
 def obstacle_repulsion(
@@ -59,22 +73,6 @@ def obstacle_repulsion(
     return -magnitude[:, None] * directions[nearest]
 
 
-def particle_repulsion(
-    xy: np.ndarray,
-    caged: np.ndarray,
-    robot_radius: float,
-    particle_radius: float,
-    gains: FieldGains,
-) -> np.ndarray:
-    """(n, 2) push of each robot away from the caged particles it is about to crush."""
-    if len(caged) == 0:
-        return np.zeros_like(xy)
-    dist = distances(xy, caged)
-    rho = dist - robot_radius - particle_radius
-    scale = khatib(rho, gains.particle_influence, gains.particle_gain) / np.maximum(dist, 1e-9)
-    return xy * scale.sum(axis=1)[:, None] - scale @ caged
-
-
 def clip_speed(velocity: np.ndarray, limit: float) -> np.ndarray:
-    speed = np.linalg.norm(velocity, axis=-1, keepdims=True)
+    speed = np.sqrt((velocity * velocity).sum(axis=-1, keepdims=True))
     return velocity * np.minimum(1.0, limit / np.maximum(speed, 1e-12))

@@ -16,32 +16,70 @@ from socs_mj.task import environment
 class RunResult:
     summary: dict
     picture: RunPicture
+    interrupted: bool = False  # Ctrl-C ended the run early; summary and log cover it so far
 
 
-def run_episode(scenario: Scenario, seed: int | None = None, progress: bool = False) -> RunResult:
-    """Run the scenario to its end (goal or time cap) and summarise it."""
+def run_episode(
+    scenario: Scenario, seed: int | None = None, progress: bool = False, observer=None
+) -> RunResult:
+    """Run the scenario to its end (goal or time cap) and summarise it.
+
+    `observer` (e.g. socs_mj.mcaplog.LogWriter) sees every control tick, the state
+    after reset included, through `observer.on_tick(task, physics)`, and the summary
+    through `observer.close(summary)`, which runs even when the run fails. Ctrl-C
+    ends the run early: the result, marked `interrupted`, covers the run so far.
+    """
     env = environment(scenario, seed)
     env.reset()
     task, physics = env.task, env.physics
     start = physics.particle_xy().copy()
     limit = 2 * scenario.supervisor.t_max
-    with tqdm(total=round(limit), unit="sim s", disable=not progress, leave=False) as bar:
-        step = env.step()
-        while not step.last():
+    summary = None
+    interrupted = False
+    try:
+        if observer is not None:
+            observer.on_tick(task, physics)
+        with tqdm(total=round(limit), unit="sim s", disable=not progress, leave=False) as bar:
             step = env.step()
-            bar.update(round(physics.time()) - bar.n)
+            while True:
+                if observer is not None:
+                    observer.on_tick(task, physics)
+                if step.last():
+                    break
+                step = env.step()
+                bar.update(round(physics.time()) - bar.n)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if observer is not None:
+            if summary is None and task.metrics is not None:
+                summary = _final_summary(task, physics, interrupted)
+            observer.close(summary)
+    summary = summary or _final_summary(task, physics, interrupted)
+    picture = _picture(scenario, task, physics, start, summary)
+    return RunResult(summary, picture, interrupted)
+
+
+def _final_summary(task, physics, interrupted: bool) -> dict:
     summary = task.summary(physics)
-    return RunResult(summary, _picture(scenario, task, physics, start, summary))
+    if interrupted:
+        summary["interrupted"] = True
+    return summary
+
+
+def run_title(scenario: Scenario, summary: dict) -> str:
+    """The run picture's title line."""
+    return (
+        f"{scenario.name}  seed {summary['seed']}:  {summary['particles_delivered']}/"
+        f"{summary['particles_total']} delivered, net {summary['net_score']:.1f}, "
+        f"{summary['finish_time_s']:.0f} s, {summary['robots_used']} robots"
+    )
 
 
 def _picture(scenario: Scenario, task, physics, start: np.ndarray, summary: dict) -> RunPicture:
     metrics, controller = task.metrics, task.controller
     end = physics.particle_xy().copy()
-    title = (
-        f"{scenario.name}  seed {summary['seed']}:  {summary['particles_delivered']}/"
-        f"{summary['particles_total']} delivered, net {summary['net_score']:.1f}, "
-        f"{summary['finish_time_s']:.0f} s, {summary['robots_used']} robots"
-    )
+    title = run_title(scenario, summary)
     return RunPicture(
         scenario=scenario,
         centre_path=np.asarray(metrics.centre_path),

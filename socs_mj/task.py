@@ -26,7 +26,7 @@ from dm_env import specs
 
 from socs_mj.controller import FlockController
 from socs_mj.metrics import EpisodeMetrics, summary
-from socs_mj.particles import ParticleSwarm
+from socs_mj.particles import ParticleSwarm, wall_field
 from socs_mj.physics import SocsPhysics
 from socs_mj.scenario import Scenario, depot_slots, load_scenario, sample_particles
 
@@ -41,6 +41,7 @@ class SocsTask(base.Task):
         self.controller: FlockController | None = None
         self.swarm: ParticleSwarm | None = None
         self.metrics: EpisodeMetrics | None = None
+        self.walls = wall_field(scenario) if scenario.particles.motion == "pso" else None
         self._reward = 0.0
         super().__init__(random=np.random.RandomState(self.seed))
 
@@ -59,7 +60,7 @@ class SocsTask(base.Task):
         physics.data.qfrc_applied[:] = 0.0
         mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
         self.controller = FlockController(scenario, control_rng)
-        self.swarm = ParticleSwarm(scenario, motion)
+        self.swarm = ParticleSwarm(scenario, motion, walls=self.walls)
         self.metrics = EpisodeMetrics(scenario, self.seed)
         self._delivered_before = 0
         self._reward = 0.0

@@ -1,0 +1,744 @@
+"""MCAP trajectory logs of SOCS runs: the writer (a run observer), the reader, crash salvage.
+
+One log holds one episode and carries everything needed to look at it again or
+re-run it: the scenario file as an attachment, the seed, any overrides, and the
+package and MuJoCo versions as metadata. Every control tick (the state after
+reset, then after each environment step) records:
+
+- ``/robots``: foxglove.PointCloud with float64 x, y, vx, vy per robot (exact state);
+- ``/particles``: foxglove.PointCloud with float64 x, y per particle (exact state);
+- ``/scene/flock``: foxglove.SceneUpdate with the robots, the formation arc through its
+  slots, the heading and the temporary goal (``/scene/static`` has the obstacles, walls,
+  goal and depot once, at t = 0);
+- ``/ranges``: foxglove.PointCloud of the rangefinder hits (float32 x, y);
+- ``/flock``: JSON (schema FLOCK_SCHEMA): centre, heading, R_F, span, members, slots,
+  behaviour, temporary goal, Q, D, D_C, FD, C(n), and the metrics inputs.
+
+Map updates go to ``/map/updates`` (JSON: the obstacle cells new since the last tick)
+and, at most once per simulated second, to ``/map`` (PointCloud of all obstacle cells).
+Events go to ``/events`` (foxglove.Log, for people) and ``/events/json`` (the same
+events as data); the final summary to ``/summary``. Timestamps are simulated time
+in nanoseconds from the epoch, all in the ``world`` frame.
+
+The writer flushes (closes its chunk) every `flush_every_s` simulated seconds, so a
+killed run leaves a file whose finished chunks `read_log` still reads; it then sets
+`RunLog.complete` False. `salvage` rewrites such a file as a valid, indexed one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from foxglove_schemas_protobuf.Color_pb2 import Color
+from foxglove_schemas_protobuf.Log_pb2 import Log
+from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
+from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
+from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from mcap.exceptions import McapError
+from mcap.records import (
+    Attachment,
+    Channel,
+    DataEnd,
+    Footer,
+    Header,
+    Message,
+    Metadata,
+    Schema,
+)
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+from mcap_protobuf.schema import build_file_descriptor_set
+
+import socs_mj
+from socs_mj.geometry import convex_decomposition
+from socs_mj.scenario import Scenario, parse_scenario
+
+PROFILE = "socs_mj"
+FORMAT = "socs_mj.log/1"
+FRAME = "world"
+SCENARIO_ATTACHMENT = "scenario.toml"
+METADATA_NAME = "socs_mj"
+OBSTACLE_HEIGHT = 0.6  # as socs_mj.world draws them
+ROBOT_Z = 0.15
+
+F32, F64 = PackedElementField.FLOAT32, PackedElementField.FLOAT64
+
+_NUMBER = {"type": "number"}
+_XY = {"type": "array", "items": _NUMBER, "minItems": 2, "maxItems": 2}
+_TIME = {
+    "type": "object",
+    "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}},
+    "required": ["sec", "nsec"],
+}
+
+FLOCK_SCHEMA = {
+    "title": "socs_mj.FlockState",
+    "description": "The flock's state after one control tick (Q, D, D_C, FD, C(n), ...)",
+    "type": "object",
+    "properties": {
+        "timestamp": _TIME,
+        "t": _NUMBER,
+        "behaviour": {"type": "string", "enum": ["exploration", "exploitation"]},
+        "behaviour_code": {"type": "integer"},
+        "formed": {"type": "boolean"},
+        "centre": _XY,
+        "heading": _NUMBER,
+        "radius": _NUMBER,
+        "span": _NUMBER,
+        "members": {"type": "array", "items": {"type": "integer"}},
+        "slots": {"type": "array", "items": _XY},
+        "temporary_goal": {"oneOf": [_XY, {"type": "null"}]},
+        "temporary_goals": {"type": "integer"},
+        "Q": {"type": "integer"},
+        "D": _NUMBER,
+        "D_C": _NUMBER,
+        "FD": _NUMBER,
+        "C": {"type": "integer"},
+        "exploit_time": {"oneOf": [_NUMBER, {"type": "null"}]},
+        "exploit_reason": {"type": "string"},
+        "delivered": {"type": "integer"},
+        "collected": {"type": "integer"},
+        "max_penetration_m": _NUMBER,
+        "warnings": {"type": "object", "additionalProperties": {"type": "integer"}},
+    },
+    "required": ["timestamp", "t", "behaviour", "centre", "members", "Q", "D", "D_C", "FD", "C"],
+}
+EVENT_SCHEMA = {
+    "title": "socs_mj.Event",
+    "description": "One event of the run: behaviour switch, temporary goal, collected, ...",
+    "type": "object",
+    "properties": {
+        "timestamp": _TIME,
+        "t": _NUMBER,
+        "kind": {"type": "string"},
+        "data": {"type": "object"},
+    },
+    "required": ["timestamp", "t", "kind", "data"],
+}
+MAP_SCHEMA = {
+    "title": "socs_mj.MapUpdate",
+    "description": "Obstacle cells of the shared map that are new since the last tick",
+    "type": "object",
+    "properties": {
+        "timestamp": _TIME,
+        "t": _NUMBER,
+        "cell": _NUMBER,
+        "cells": {
+            "type": "array",
+            "items": {
+                "type": "array",
+                "items": {"type": "integer"},
+                "minItems": 2,
+                "maxItems": 2,
+            },
+        },
+    },
+    "required": ["timestamp", "t", "cell", "cells"],
+}
+SUMMARY_SCHEMA = {
+    "title": "socs_mj.Summary",
+    "description": "The run's summary.json, written when the run ends",
+    "type": "object",
+    "properties": {"scenario": {"type": "string"}, "seed": {"type": "integer"}},
+    "required": ["scenario", "seed"],
+}
+
+PROTO_TOPICS = {
+    "/robots": PointCloud,
+    "/particles": PointCloud,
+    "/ranges": PointCloud,
+    "/map": PointCloud,
+    "/scene/static": SceneUpdate,
+    "/scene/flock": SceneUpdate,
+    "/events": Log,
+}
+JSON_TOPICS = {
+    "/flock": FLOCK_SCHEMA,
+    "/events/json": EVENT_SCHEMA,
+    "/map/updates": MAP_SCHEMA,
+    "/summary": SUMMARY_SCHEMA,
+}
+
+
+class LogError(Exception):
+    """The file is not a readable socs_mj log; the message is one line."""
+
+
+def _ns(time_s: float) -> int:
+    return int(round(time_s * 1e9))
+
+
+def _stamp(ns: int) -> dict:
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def _fields(names: str, kind: int) -> list[PackedElementField]:
+    size = 8 if kind == F64 else 4
+    return [
+        PackedElementField(name=name, offset=size * i, type=kind) for i, name in enumerate(names)
+    ]
+
+
+def _color(r: float, g: float, b: float, a: float = 1.0) -> Color:
+    return Color(r=r, g=g, b=b, a=a)
+
+
+# ------------------------------------------------------------------------ writer
+class LogWriter:
+    """Run observer that writes the MCAP log: `on_tick(task, physics)`, then `close(summary)`.
+
+    It only reads the task's public state (controller state, slots, shared map, metrics)
+    and the physics views; it never changes them.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        scenario: Scenario,
+        seed: int,
+        overrides: dict | None = None,
+        flush_every_s: float = 5.0,
+    ):
+        self.path = Path(path)
+        self.scenario = scenario
+        self.seed = int(seed)
+        self.flush_every_s = flush_every_s
+        self._file = open(self.path, "wb")  # noqa: SIM115 - closed in close()
+        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
+        self._writer.start(profile=PROFILE, library=f"socs_mj {socs_mj.__version__}")
+        self._channels = self._register()
+        self._writer.add_attachment(
+            create_time=0,
+            log_time=0,
+            name=SCENARIO_ATTACHMENT,
+            media_type="application/toml",
+            data=scenario.text.encode("utf-8"),
+        )
+        self._writer.add_metadata(
+            METADATA_NAME,
+            {
+                "format": FORMAT,
+                "package_version": socs_mj.__version__,
+                "mujoco_version": mujoco.__version__,
+                "seed": str(self.seed),
+                "scenario": scenario.name,
+                "scenario_source": str(scenario.source),
+                "overrides": json.dumps(overrides or {}, sort_keys=True, default=str),
+                "robots": str(scenario.robots.count),
+                "particles": str(scenario.particles_total),
+                "control_hz": repr(float(scenario.sim.control_hz)),
+            },
+        )
+        self._ticks = 0
+        self._last_flush = 0.0
+        self._last_map_publish = -math.inf
+        self._map_seen: np.ndarray | None = None
+        self._map_version = -1
+        self._map_dirty = False
+        self._events_seen = 0
+        self._goals_seen = 0
+        self._behaviour = None
+        self._delivered = 0
+        self._collected = 0
+        self._caged: np.ndarray | None = None
+        self._closed = False
+        self._robot_fields = _fields(("x", "y", "vx", "vy"), F64)
+        self._particle_fields = _fields(("x", "y"), F64)
+        self._hit_fields = _fields(("x", "y"), F32)
+        self._robot_buf = np.zeros((scenario.robots.count, 4))
+        self._writer.flush()
+
+    def _register(self) -> dict[str, int]:
+        channels = {}
+        for topic, cls in PROTO_TOPICS.items():
+            schema = self._writer.register_schema(
+                name=cls.DESCRIPTOR.full_name,
+                encoding="protobuf",
+                data=build_file_descriptor_set(cls).SerializeToString(),
+            )
+            channels[topic] = self._writer.register_channel(topic, "protobuf", schema)
+        for topic, body in JSON_TOPICS.items():
+            schema = self._writer.register_schema(
+                name=body["title"], encoding="jsonschema", data=json.dumps(body).encode()
+            )
+            channels[topic] = self._writer.register_channel(topic, "json", schema)
+        return channels
+
+    def _put(self, topic: str, ns: int, data: bytes) -> None:
+        self._writer.add_message(self._channels[topic], ns, data, ns)
+
+    def _put_json(self, topic: str, ns: int, body: dict) -> None:
+        body["timestamp"] = _stamp(ns)
+        self._put(topic, ns, json.dumps(body, separators=(",", ":")).encode())
+
+    def _cloud(self, ns: int, fields, stride: int, data: bytes) -> bytes:
+        cloud = PointCloud(frame_id=FRAME, point_stride=stride, fields=fields, data=data)
+        cloud.timestamp.FromNanoseconds(ns)
+        cloud.pose.orientation.w = 1.0
+        return cloud.SerializeToString()
+
+    # ------------------------------------------------------------- per tick
+    def on_tick(self, task, physics) -> None:
+        """Record the state after one control tick (call after reset and after each step)."""
+        t = float(physics.time())
+        ns = _ns(t)
+        if self._ticks == 0:
+            self._put("/scene/static", ns, static_scene(self.scenario, ns).SerializeToString())
+        state, controller, metrics = task.controller.state, task.controller, task.metrics
+        buf = self._robot_buf
+        buf[:, :2] = physics.robot_qpos
+        buf[:, 2:] = physics.robot_qvel
+        self._put("/robots", ns, self._cloud(ns, self._robot_fields, 32, buf.tobytes()))
+        self._put(
+            "/particles",
+            ns,
+            self._cloud(ns, self._particle_fields, 16, physics.particle_qpos.tobytes()),
+        )
+        self._put("/ranges", ns, self._cloud(ns, self._hit_fields, 8, self._hits(task, physics)))
+        self._put("/scene/flock", ns, flock_scene(state, controller.slots, physics, ns))
+        self._put_json("/flock", ns, self._flock(t, state, controller, metrics, physics))
+        self._map(t, ns, controller.map)
+        self._events(t, ns, state, metrics)
+        self._ticks += 1
+        if t - self._last_flush >= self.flush_every_s - 1e-9:
+            self._writer.flush()
+            self._last_flush = t
+
+    def _hits(self, task, physics) -> bytes:
+        ranges = physics.range_data
+        hit = ranges >= 0.0
+        if not hit.any():
+            return b""
+        directions = task.controller.ray_directions
+        points = physics.robot_qpos[:, None, :] + directions[None] * ranges[..., None]
+        return points[hit].astype(np.float32).tobytes()
+
+    def _flock(self, t, state, controller, metrics, physics) -> dict:
+        goal = state.temporary_goal
+        return {
+            "t": t,
+            "behaviour": state.behaviour.name.lower(),
+            "behaviour_code": int(state.behaviour),
+            "formed": bool(state.formed),
+            "centre": [float(v) for v in state.centre[:2]],
+            "heading": float(state.heading),
+            "radius": float(state.radius),
+            "span": float(state.span),
+            "members": [int(i) for i in state.members],
+            "slots": np.round(np.asarray(controller.slots, dtype=float), 4).tolist(),
+            "temporary_goal": None if goal is None else [float(v) for v in goal.position[:2]],
+            "temporary_goals": len(state.temporary_goals),
+            "Q": int(state.collected),
+            "D": float(state.distance_to_goal),
+            "D_C": float(state.critical_distance),
+            "FD": float(state.fd),
+            "C": int(state.capacity),
+            "exploit_time": state.exploit_time,
+            "exploit_reason": state.exploit_reason,
+            "delivered": int(metrics.delivered),
+            "collected": int(self._collected),
+            "max_penetration_m": float(metrics.max_penetration_m),
+            "warnings": physics.warnings(),
+        }
+
+    def _map(self, t: float, ns: int, shared_map) -> None:
+        if self._map_seen is None:
+            self._map_seen = np.zeros_like(shared_map.obstacle)
+        if shared_map.version != self._map_version:
+            self._map_version = shared_map.version
+            new = shared_map.obstacle & ~self._map_seen
+            if new.any():
+                self._map_seen |= new
+                cells = np.argwhere(new).tolist()
+                self._put_json(
+                    "/map/updates", ns, {"t": t, "cell": shared_map.cell, "cells": cells}
+                )
+                self._map_dirty = True
+        if self._map_dirty and t - self._last_map_publish >= 1.0 - 1e-9:
+            points = shared_map.cell_centres(*np.nonzero(self._map_seen))
+            data = points.astype(np.float32).tobytes()
+            self._put("/map", ns, self._cloud(ns, self._hit_fields, 8, data))
+            self._map_dirty = False
+            self._last_map_publish = t
+
+    def _events(self, t: float, ns: int, state, metrics) -> None:
+        events = []
+        for time_s, kind, data in state.events[self._events_seen :]:
+            events.append((time_s, kind, dict(data)))
+        self._events_seen = len(state.events)
+        for index in range(self._goals_seen, len(state.temporary_goals)):
+            goal = state.temporary_goals[index]
+            for event in events:  # attach the exact origin to the controller's own event
+                if event[1] == "temporary_goal" and "origin" not in event[2]:
+                    event[2]["origin"] = [float(v) for v in goal.origin[:2]]
+                    event[2]["index"] = index
+                    break
+            else:
+                origin = [float(v) for v in goal.origin[:2]]
+                events.append((t, "temporary_goal", {"origin": origin, "index": index}))
+        self._goals_seen = len(state.temporary_goals)
+        behaviour = state.behaviour.name.lower()
+        if self._behaviour is not None and behaviour != self._behaviour:
+            if not any(kind == "behaviour" for _, kind, _ in events):
+                events.append((t, "behaviour", {"behaviour": behaviour}))
+        self._behaviour = behaviour
+        collected = np.flatnonzero(metrics.ever_collected)
+        if len(collected) > self._collected:
+            events.append((t, "collected", {"total": int(len(collected))}))
+            self._collected = len(collected)
+        if metrics.delivered != self._delivered:
+            kind = "delivered" if metrics.delivered > self._delivered else "escaped_goal"
+            events.append(
+                (t, kind, {"delivered": int(metrics.delivered), "was": int(self._delivered)})
+            )
+            self._delivered = metrics.delivered
+        caged = state.caged
+        if caged is not None and self._ticks % metrics.collect_every == 0:
+            if self._caged is not None and len(self._caged) == len(caged):
+                lost = np.flatnonzero(self._caged & ~caged)
+                if len(lost):
+                    events.append((t, "escaped_cage", {"particles": lost.tolist()}))
+            self._caged = np.array(caged, dtype=bool)
+        for time_s, kind, data in events:
+            self._event(_ns(time_s), time_s, kind, data)
+
+    def _event(self, ns: int, time_s: float, kind: str, data: dict, level: int = Log.INFO) -> None:
+        text = f"{kind}: " + ", ".join(f"{k}={_short(v)}" for k, v in data.items())
+        log = Log(level=level, message=text, name="socs_mj", file="", line=0)
+        log.timestamp.FromNanoseconds(ns)
+        self._put("/events", ns, log.SerializeToString())
+        self._put_json("/events/json", ns, {"t": time_s, "kind": kind, "data": data})
+
+    # --------------------------------------------------------------- closing
+    def close(self, summary: dict | None = None) -> None:
+        """Write the summary (if any), finish the index and close the file; idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if summary is not None:
+                ns = _ns(float(summary.get("finish_time_s") or 0.0))
+                self._put("/summary", ns, json.dumps(summary).encode())
+            self._writer.finish()
+        finally:
+            self._file.close()
+
+
+def _short(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.3f}"
+    if isinstance(value, list) and len(value) > 6:
+        return f"[{len(value)} items]"
+    return str(value)
+
+
+# ----------------------------------------------------------------- scene markup
+def static_scene(scenario: Scenario, ns: int) -> SceneUpdate:
+    """Obstacles (prisms), arena walls, goal and depot, kept for the whole run."""
+    update = SceneUpdate()
+    sx, sy = scenario.arena.size[:2]
+    walls = _entity(update, ns, "arena")
+    loop = walls.lines.add(type=2, thickness=0.1, scale_invariant=False)  # LINE_LOOP
+    loop.pose.orientation.w = 1.0
+    loop.color.CopyFrom(_color(0.45, 0.45, 0.5))
+    for x, y in ((0, 0), (sx, 0), (sx, sy), (0, sy)):
+        loop.points.add(x=x, y=y, z=0.05)
+    floor = walls.cubes.add()
+    _place(floor, sx / 2, sy / 2, -0.01)
+    floor.pose.orientation.w = 1.0
+    floor.size.x, floor.size.y, floor.size.z = sx, sy, 0.01
+    floor.color.CopyFrom(_color(0.9, 0.9, 0.87))
+    obstacles = _entity(update, ns, "obstacles")
+    tris = obstacles.triangles.add()
+    tris.pose.orientation.w = 1.0
+    tris.color.CopyFrom(_color(0.3, 0.32, 0.38))
+    for obstacle in scenario.obstacles:
+        _prism(tris, obstacle.polygon, OBSTACLE_HEIGHT)
+    goal = _entity(update, ns, "goal")
+    gx, gy = scenario.goal.center[:2]
+    disc = goal.cylinders.add()
+    _place(disc, gx, gy, 0.005)
+    disc.pose.orientation.w = 1.0
+    d = 2 * scenario.goal.radius
+    disc.size.x, disc.size.y, disc.size.z = d, d, 0.01
+    disc.bottom_scale = disc.top_scale = 1.0
+    disc.color.CopyFrom(_color(0.2, 0.75, 0.3, 0.45))
+    depot = _entity(update, ns, "depot")
+    (dx, dy), (wx, wy) = scenario.depot.center[:2], scenario.depot.size[:2]
+    box = depot.cubes.add()
+    _place(box, dx, dy, 0.005)
+    box.pose.orientation.w = 1.0
+    box.size.x, box.size.y, box.size.z = wx, wy, 0.01
+    box.color.CopyFrom(_color(0.3, 0.45, 0.85, 0.35))
+    return update
+
+
+def _place(primitive, x: float, y: float, z: float) -> None:
+    position = primitive.pose.position
+    position.x, position.y, position.z = float(x), float(y), float(z)
+
+
+def _entity(update: SceneUpdate, ns: int, name: str) -> SceneEntity:
+    entity = update.entities.add(frame_id=FRAME, id=name)
+    entity.timestamp.FromNanoseconds(ns)
+    return entity
+
+
+def _prism(tris, polygon, height: float) -> None:
+    """Side walls and top face of an extruded polygon, as a triangle list."""
+    poly = np.asarray(polygon, dtype=float)
+    for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
+        for x, y, z in (
+            (a[0], a[1], 0),
+            (b[0], b[1], 0),
+            (b[0], b[1], height),
+            (a[0], a[1], 0),
+            (b[0], b[1], height),
+            (a[0], a[1], height),
+        ):
+            tris.points.add(x=x, y=y, z=z)
+    for piece in convex_decomposition(polygon):
+        for i in range(1, len(piece) - 1):
+            for x, y in (piece[0], piece[i], piece[i + 1]):
+                tris.points.add(x=float(x), y=float(y), z=height)
+
+
+def flock_scene(state, slots, physics, ns: int) -> bytes:
+    """Robots (flock members blue, idle grey), the arc through the slots, heading, goal."""
+    update = SceneUpdate()
+    robots = update.entities.add(frame_id=FRAME, id="robots")
+    robots.timestamp.FromNanoseconds(ns)
+    member = np.zeros(len(physics.robot_qpos), dtype=bool)
+    member[state.members] = True
+    d = 2 * physics.model.geom_size[_first_robot_geom(physics)][0]
+    for (x, y), active in zip(physics.robot_qpos.tolist(), member.tolist(), strict=True):
+        sphere = robots.spheres.add()
+        sphere.pose.position.x, sphere.pose.position.y, sphere.pose.position.z = x, y, ROBOT_Z
+        sphere.pose.orientation.w = 1.0
+        sphere.size.x = sphere.size.y = sphere.size.z = d
+        c = sphere.color
+        c.r, c.g, c.b, c.a = (0.12, 0.42, 0.9, 1.0) if active else (0.55, 0.55, 0.6, 1.0)
+    arc = update.entities.add(frame_id=FRAME, id="formation")
+    arc.timestamp.FromNanoseconds(ns)
+    strip = arc.lines.add(type=0, thickness=0.04)  # LINE_STRIP
+    strip.pose.orientation.w = 1.0
+    strip.color.r, strip.color.g, strip.color.b, strip.color.a = 0.1, 0.2, 0.6, 1.0
+    for x, y in np.asarray(slots, dtype=float).tolist():
+        strip.points.add(x=x, y=y, z=0.05)
+    cx, cy = float(state.centre[0]), float(state.centre[1])
+    arrow = arc.arrows.add(shaft_length=0.5, shaft_diameter=0.05, head_length=0.2)
+    arrow.head_diameter = 0.15
+    arrow.pose.position.x, arrow.pose.position.y, arrow.pose.position.z = cx, cy, 0.05
+    h = float(state.heading)
+    arrow.pose.orientation.z, arrow.pose.orientation.w = math.sin(h / 2), math.cos(h / 2)
+    arrow.color.r, arrow.color.g, arrow.color.b, arrow.color.a = 0.1, 0.2, 0.6, 1.0
+    goal = update.entities.add(frame_id=FRAME, id="temporary_goal")
+    goal.timestamp.FromNanoseconds(ns)
+    if state.temporary_goal is not None:
+        gx, gy = (float(v) for v in state.temporary_goal.position[:2])
+        marker = goal.cylinders.add()
+        marker.pose.position.x, marker.pose.position.y, marker.pose.position.z = gx, gy, 0.3
+        marker.pose.orientation.w = 1.0
+        marker.size.x = marker.size.y = 0.25
+        marker.size.z = 0.6
+        marker.bottom_scale = marker.top_scale = 1.0
+        marker.color.r, marker.color.g, marker.color.b, marker.color.a = 0.58, 0.0, 0.83, 0.9
+    return update.SerializeToString()
+
+
+def _first_robot_geom(physics) -> int:
+    cached = getattr(physics, "_log_robot_geom", None)
+    if cached is None:
+        cached = int(np.flatnonzero(physics.robot_geom)[0])
+        physics._log_robot_geom = cached
+    return cached
+
+
+# ------------------------------------------------------------------------ reader
+@dataclass
+class RunLog:
+    """What a socs_mj log holds, as arrays and plain dicts."""
+
+    path: Path
+    metadata: dict[str, str]
+    scenario_text: str
+    complete: bool
+    times: np.ndarray  # (T,) simulated seconds of the recorded ticks
+    robot_xy: np.ndarray  # (T, N, 2)
+    robot_vel: np.ndarray  # (T, N, 2)
+    particle_xy: np.ndarray  # (T, M, 2)
+    flock: list[dict]  # (T,) /flock messages
+    events: list[dict] = field(default_factory=list)
+    map_updates: list[dict] = field(default_factory=list)
+    summary: dict | None = None
+    error: str = ""  # why reading stopped early, for truncated files
+    topic_counts: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def seed(self) -> int:
+        return int(self.metadata["seed"])
+
+    @property
+    def overrides(self) -> dict:
+        return json.loads(self.metadata.get("overrides", "{}"))
+
+    def scenario(self) -> Scenario:
+        """The scenario as it was run: the attached file plus the logged overrides."""
+        source = f"{self.path}:{SCENARIO_ATTACHMENT}"
+        return parse_scenario(self.scenario_text, source, self.overrides or None)
+
+    @property
+    def ticks(self) -> int:
+        return len(self.times)
+
+    def obstacle_cells(self) -> tuple[np.ndarray, float]:
+        """(K, 2) integer cells the map marked as obstacles, and the cell size."""
+        cells = [u["cells"] for u in self.map_updates if u["cells"]]
+        cell = self.map_updates[0]["cell"] if self.map_updates else 0.1
+        if not cells:
+            return np.zeros((0, 2), dtype=int), cell
+        return np.unique(np.concatenate([np.asarray(c, dtype=int) for c in cells]), axis=0), cell
+
+
+def read_records(path: str | Path) -> tuple[list, bool, str]:
+    """Every record of the file in order, whether it ended properly, and why it stopped.
+
+    A file cut short (a killed writer) yields the records of its finished chunks and
+    the error that stopped the reading. Raises LogError if it is not MCAP at all.
+    """
+    records: list = []
+    complete = False
+    error = ""
+    try:
+        with open(path, "rb") as stream:
+            reader = StreamReader(stream)
+            try:
+                for record in reader.records:
+                    records.append(record)
+                    if isinstance(record, Footer):
+                        complete = True
+            except (McapError, EOFError, ValueError, KeyError, IndexError) as err:
+                if not records:
+                    raise LogError(f"{path}: not an MCAP file ({_why(err)})") from None
+                error = _why(err) or type(err).__name__
+    except OSError as err:
+        raise LogError(f"{path}: cannot read: {err.strerror or err}") from None
+    except (McapError, EOFError, ValueError) as err:
+        raise LogError(f"{path}: not an MCAP file ({_why(err)})") from None
+    if not records or not isinstance(records[0], Header):
+        raise LogError(f"{path}: not an MCAP file")
+    return records, complete, error
+
+
+def _why(err: Exception) -> str:
+    return str(err).splitlines()[0] if str(err) else type(err).__name__
+
+
+def read_log(path: str | Path) -> RunLog:
+    """Read a socs_mj log, complete or cut short; LogError (one line) if it is not one."""
+    path = Path(path)
+    records, complete, error = read_records(path)
+    header = records[0]
+    metadata = next(
+        (r.metadata for r in records if isinstance(r, Metadata) and r.name == METADATA_NAME), None
+    )
+    if header.profile != PROFILE or metadata is None or metadata.get("format") != FORMAT:
+        raise LogError(f"{path}: an MCAP file, but not a socs_mj log (profile {header.profile!r})")
+    text = next(
+        (r.data for r in records if isinstance(r, Attachment) and r.name == SCENARIO_ATTACHMENT),
+        None,
+    )
+    if text is None:
+        raise LogError(f"{path}: socs_mj log without its scenario attachment")
+    channels = {r.id: r.topic for r in records if isinstance(r, Channel)}
+    by_topic: dict[str, list[bytes]] = {}
+    for record in records:
+        if isinstance(record, Message):
+            by_topic.setdefault(channels.get(record.channel_id, "?"), []).append(record.data)
+    n, m = int(metadata["robots"]), int(metadata["particles"])
+    robots = [np.frombuffer(_cloud_data(d), dtype=np.float64) for d in by_topic.get("/robots", [])]
+    particles = [
+        np.frombuffer(_cloud_data(d), dtype=np.float64) for d in by_topic.get("/particles", [])
+    ]
+    flock = [json.loads(d) for d in by_topic.get("/flock", [])]
+    ticks = min(len(robots), len(particles), len(flock))  # a cut may split the last tick
+    robot_state = np.array(robots[:ticks]).reshape(ticks, n, 4)
+    summaries = by_topic.get("/summary", [])
+    return RunLog(
+        path=path,
+        metadata=dict(metadata),
+        scenario_text=text.decode("utf-8"),
+        complete=complete and any(isinstance(r, DataEnd) for r in records),
+        times=np.array([f["t"] for f in flock[:ticks]]),
+        robot_xy=robot_state[..., :2].copy(),
+        robot_vel=robot_state[..., 2:].copy(),
+        particle_xy=np.array(particles[:ticks]).reshape(ticks, m, 2),
+        flock=flock[:ticks],
+        events=[json.loads(d) for d in by_topic.get("/events/json", [])],
+        map_updates=[json.loads(d) for d in by_topic.get("/map/updates", [])],
+        summary=json.loads(summaries[-1]) if summaries else None,
+        error=error,
+        topic_counts={topic: len(data) for topic, data in by_topic.items()},
+    )
+
+
+def _cloud_data(data: bytes) -> bytes:
+    cloud = PointCloud()
+    cloud.ParseFromString(data)
+    return cloud.data
+
+
+def salvage(src: str | Path, dst: str | Path) -> int:
+    """Rewrite what can be read of `src` (e.g. a killed run's log) as a valid, indexed `dst`.
+
+    Returns the number of messages kept.
+    """
+    records, _, _ = read_records(src)
+    header = records[0]
+    kept = 0
+    with open(dst, "wb") as out:
+        writer = Writer(out, compression=CompressionType.ZSTD)
+        writer.start(profile=header.profile, library=header.library)
+        schemas: dict[int, int] = {}
+        channels: dict[int, int] = {}
+        for record in records:
+            if isinstance(record, Schema) and record.id not in schemas:
+                schemas[record.id] = writer.register_schema(
+                    record.name, record.encoding, record.data
+                )
+            elif isinstance(record, Channel) and record.id not in channels:
+                channels[record.id] = writer.register_channel(
+                    record.topic,
+                    record.message_encoding,
+                    schemas.get(record.schema_id, 0),
+                    record.metadata,
+                )
+            elif isinstance(record, Message) and record.channel_id in channels:
+                writer.add_message(
+                    channels[record.channel_id],
+                    record.log_time,
+                    record.data,
+                    record.publish_time,
+                    record.sequence,
+                )
+                kept += 1
+            elif isinstance(record, Attachment):
+                writer.add_attachment(
+                    record.create_time,
+                    record.log_time,
+                    record.name,
+                    record.media_type,
+                    record.data,
+                )
+            elif isinstance(record, Metadata):
+                writer.add_metadata(record.name, record.metadata)
+            elif isinstance(record, DataEnd):
+                break
+        writer.finish()
+    return kept
