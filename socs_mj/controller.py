@@ -326,13 +326,17 @@ class FlockController:
         discount a remembered cluster across the map outbids the one at hand and the
         flock shuttles between them (the paper's Exploitation likewise turns to
         "the closest dense area"). A cluster worth less than MIN_CLUSTER_GAIN
-        particles at hand is left for later: exploring pays more.
+        particles at hand is left for later: exploring pays more. So is one the flock
+        could not visit and still reach the goal within the critical distance D_C.
         """
-        room = max(self.capacity(len(self.state.members)) - self.state.collected, 1)
+        state = self.state
+        room = max(self.capacity(len(state.members)) - state.collected, 1)
         gain = self.scenario.particles.gain
 
         def value(cluster):
-            travel = float(np.linalg.norm(cluster.centre - self.state.centre))
+            travel = math.hypot(*(cluster.centre - state.centre))
+            if travel + math.hypot(*(cluster.centre - self.goal)) > state.critical_distance:
+                return 0.0
             return gain * min(cluster.count, room) / (1.0 + travel / CLUSTER_TRAVEL_SCALE)
 
         best = max(clusters, key=value)
