@@ -12,9 +12,8 @@ Life of a run:
 * Depot start: the n0 robots nearest the workspace (socs_mj.formation gives n0)
   take slots on an arc just outside the depot, mouth toward the workspace, while
   the others stay parked. The flock waits until its slots are filled.
-* Exploration: the sensed, uncaged particles are clustered (DBSCAN); the cluster
-  with the largest gain becomes the temporary goal. With nothing sensed, a random
-  reachable cell the flock has not explored becomes it.
+* Exploration: temporary goals from socs_mj.exploration, clusters of sensed
+  particles first, random unexplored cells otherwise.
 * Exploitation, when the supervisor says so: the final goal.
 * Motion: the centre moves toward a waypoint (socs_mj.navigation) at cruise speed,
   slowed while the robots lag their slots; the heading turns toward the motion at a
@@ -29,12 +28,12 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
 from scipy.optimize import linear_sum_assignment
 
 from socs_mj import formation
+from socs_mj.exploration import Explorer, TemporaryGoal
 from socs_mj.geometry import point_in_polygon
-from socs_mj.navigation import Navigator, coarsen
+from socs_mj.navigation import Navigator
 from socs_mj.perception import ParticleMemory, SharedMap
 from socs_mj.potential import (
     FieldGains,
@@ -49,34 +48,12 @@ FORMED_ERROR = 0.25  # m: slot error under which the flock leaves the depot
 LAG_SCALE = 0.3  # m: slot error that halves the flock's speed
 TURN_RATE = 0.25  # rad/s: fastest rotation of the arc
 RADIUS_RATE = 0.05  # m/s: fastest opening or closing of the arc
-REACHED_FRACTION = 0.5  # of R_F: temporary goal reached
-CLUSTER_TRAVEL_SCALE = 4.0  # m: travel that halves a cluster's gain when choosing one
-MIN_CLUSTER_GAIN = 2.0  # particles at hand: a cluster worth less is not a goal
 AIM_THROUGH = 0.5  # of R_F: how far beyond a cluster's centroid the flock aims
-GOAL_PATIENCE = 60.0  # s: a temporary goal not reached by then is given up
-IGNORE_LEFTOVERS = 60.0  # s: particles a finished goal left uncaged are not chased again
-RANDOM_GOAL_SCALE = 4.0  # m: travel that halves a random temporary goal's appeal
-RANDOM_CANDIDATES = 32  # random cells weighed when choosing a random temporary goal
 PLANNING_MARGIN = 0.15  # m: clearance the planner keeps beyond the arc's robots
 DELIVERY_SPAN = math.pi  # rad: arc span while pushing the load into the goal
 SPAN_RATE = 0.2  # rad/s: fastest opening or closing of the arc's span
 PARK_STEP = 0.3  # m: largest slot error a parked robot corrects at full gain
 LAG_RESET = 0.6  # m: slot error at which the formation re-centres on its robots
-
-
-@dataclass
-class TemporaryGoal:
-    position: np.ndarray
-    kind: str  # "cluster" or "random"
-    members: np.ndarray  # particle ids of the cluster (empty for random goals)
-    chosen_at: float
-    count: int
-    origin: np.ndarray = field(
-        init=False
-    )  # where it was when chosen (position follows the cluster)
-
-    def __post_init__(self):
-        self.origin = np.array(self.position, dtype=float)
 
 
 @dataclass
@@ -128,7 +105,7 @@ class FlockController:
         self.memory = ParticleMemory(
             scenario.particles_total, scenario.robots.sensors.particle_range
         )
-        self.ignored_until = np.zeros(scenario.particles_total)
+        self.explorer = Explorer(scenario, rng, self.map, self.navigator, self.memory)
         self.ticks = 0
         self.waypoint: np.ndarray | None = None
         self.state = self._initial_state()
@@ -263,112 +240,16 @@ class FlockController:
 
     def _update_temporary_goal(self, time_s: float) -> None:
         state = self.state
-        current = state.temporary_goal
-        if current is not None:
-            if not self._goal_done(current, time_s):
-                if current.kind == "cluster":
-                    alive = current.members[
-                        self.memory.known[current.members] & ~state.caged[current.members]
-                    ]
-                    current.position = self.memory.position[alive].mean(axis=0)
-                return
-            # What a finished goal left uncaged is out of reach for now: let it be a while.
-            left = current.members[~state.caged[current.members]]
-            self.ignored_until[left] = time_s + IGNORE_LEFTOVERS
-        near_goal = (
-            np.linalg.norm(self.memory.position - self.goal, axis=1)
-            < self.scenario.goal.radius + state.radius
+        goal = self.explorer.update(
+            state, time_s, self._inflation(), self.capacity(len(state.members))
         )
-        ignored = self.ignored_until > time_s
-        clusters = self.memory.clusters(exclude=state.caged | near_goal | ignored)
-        goal = self._best_cluster(clusters, time_s) if clusters else None
-        if goal is None:
-            goal = self._random_goal(time_s)
         if goal is None:
             self._start_exploitation(time_s, "explored")
-            return
-        state.temporary_goal = goal
-        state.temporary_goals.append(goal)
-        state.events.append(
-            (
-                time_s,
-                "temporary_goal",
-                {
-                    "kind": goal.kind,
-                    "x": float(goal.position[0]),
-                    "y": float(goal.position[1]),
-                    "count": goal.count,
-                },
-            )
-        )
-
-    def _goal_done(self, goal: TemporaryGoal, time_s: float) -> bool:
-        """Reached, emptied, given up on, or drifted next to the final goal (which
-        exploring must not enter)."""
-        state = self.state
-        if time_s - goal.chosen_at > GOAL_PATIENCE:
-            return True
-        reachable_point = self.navigator.open_point(goal.position, self._inflation())
-        if np.linalg.norm(reachable_point - state.centre) < REACHED_FRACTION * state.radius:
-            return True
-        if np.linalg.norm(goal.position - self.goal) < self.scenario.goal.radius + state.radius:
-            return True
-        if goal.kind == "cluster":
-            members = goal.members
-            return not (self.memory.known[members] & ~state.caged[members]).any()
-        return False
-
-    def _best_cluster(self, clusters, time_s: float) -> TemporaryGoal | None:
-        """The cluster with the largest gain, as the flock would see it on arrival.
-
-        Its gain is G_p times the particles the flock still has room for, discounted
-        by the travel: ``gain / (1 + distance / CLUSTER_TRAVEL_SCALE)``. Without the
-        discount a remembered cluster across the map outbids the one at hand and the
-        flock shuttles between them (the paper's Exploitation likewise turns to
-        "the closest dense area"). A cluster worth less than MIN_CLUSTER_GAIN
-        particles at hand is left for later: exploring pays more. So is one the flock
-        could not visit and still reach the goal within the critical distance D_C.
-        """
-        state = self.state
-        room = max(self.capacity(len(state.members)) - state.collected, 1)
-        gain = self.scenario.particles.gain
-
-        def value(cluster):
-            travel = math.hypot(*(cluster.centre - state.centre))
-            if travel + math.hypot(*(cluster.centre - self.goal)) > state.critical_distance:
-                return 0.0
-            return gain * min(cluster.count, room) / (1.0 + travel / CLUSTER_TRAVEL_SCALE)
-
-        best = max(clusters, key=value)
-        if value(best) < gain * MIN_CLUSTER_GAIN:
-            return None
-        return TemporaryGoal(best.centre.copy(), "cluster", best.members, time_s, best.count)
-
-    def _random_goal(self, time_s: float) -> TemporaryGoal | None:
-        """A random temporary goal in an unexplored, reachable area.
-
-        Candidates are drawn at random among the reachable unexplored cells; the one
-        that would uncover the most unexplored area per metre travelled wins, so the
-        flock sweeps the workspace instead of zigzagging across it.
-        """
-        nav = self.navigator
-        reachable = nav.reachable(self.state.centre, self._inflation())
-        unexplored = reachable & ~coarsen(self.map.explored, nav.factor, nav.shape, fraction=0.5)
-        candidates = np.argwhere(unexplored)
-        if len(candidates) == 0:
-            return None
-        picks = candidates[
-            self.rng.choice(len(candidates), min(RANDOM_CANDIDATES, len(candidates)), replace=False)
-        ]
-        footprint = self.state.radius + self.scenario.robots.sensors.particle_range
-        uncovered = ndimage.convolve(
-            unexplored.astype(float), _disc_kernel(footprint / nav.cell), mode="constant"
-        )
-        centres = (picks + 0.5) * nav.cell
-        travel = np.linalg.norm(centres - self.state.centre, axis=1)
-        score = uncovered[picks[:, 0], picks[:, 1]] / (travel + RANDOM_GOAL_SCALE)
-        best = int(np.argmax(score))
-        return TemporaryGoal(centres[best], "random", np.zeros(0, dtype=int), time_s, 0)
+        elif goal is not state.temporary_goal:
+            state.temporary_goal = goal
+            state.temporary_goals.append(goal)
+            event = {"kind": goal.kind, "x": float(goal.position[0]), "y": float(goal.position[1])}
+            state.events.append((time_s, "temporary_goal", {**event, "count": goal.count}))
 
     # ---------------------------------------------------------------- motion
     def _target(self) -> np.ndarray | None:
@@ -500,12 +381,6 @@ class FlockController:
     def flock_centre(self, robot_xy: np.ndarray) -> np.ndarray:
         """Average position of the flock's robots (eq. 2's X̄_R)."""
         return robot_xy[self.state.members].mean(axis=0)
-
-
-def _disc_kernel(radius_cells: float) -> np.ndarray:
-    r = int(np.ceil(radius_cells))
-    x, y = np.mgrid[-r : r + 1, -r : r + 1]
-    return (x * x + y * y <= radius_cells * radius_cells).astype(float)
 
 
 def _clamp(value: float, lo: float, hi: float) -> float:
