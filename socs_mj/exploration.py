@@ -59,7 +59,7 @@ class Explorer:
         self.navigator = navigator
         self.memory = memory
         self.goal = np.asarray(scenario.goal.center[:2], dtype=float)
-        self.ignored_until = np.zeros(scenario.particles_total)
+        self.ignored_until = np.zeros(len(memory.known))
 
     def update(self, state, time_s: float, inflation: float, capacity: int) -> TemporaryGoal | None:
         """The current temporary goal while it lasts, else the next; None: all explored.

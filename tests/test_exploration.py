@@ -1,0 +1,79 @@
+"""Temporary goals: which cluster, which unexplored cell, and when a goal is done."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from socs_mj.exploration import Explorer
+from socs_mj.navigation import Navigator
+from socs_mj.perception import ParticleMemory, SharedMap
+from socs_mj.scenario import load_scenario
+
+START = np.array([4.0, 4.0])
+
+
+def make_explorer(positions: np.ndarray):
+    scenario = load_scenario("paper_fig8")
+    shared = SharedMap(scenario.arena.size, 3.0)
+    memory = ParticleMemory(len(positions), 2.0)
+    memory.position[:] = positions
+    memory.known[:] = True
+    explorer = Explorer(scenario, np.random.default_rng(0), shared, Navigator(shared), memory)
+    state = SimpleNamespace(
+        centre=START.copy(),
+        radius=1.0,
+        collected=0,
+        caged=np.zeros(len(positions), bool),
+        critical_distance=100.0,
+        temporary_goal=None,
+    )
+    return explorer, state
+
+
+def group(centre, count):
+    return np.asarray(centre) + 0.1 * np.arange(count)[:, None] * np.array([1.0, 0.0])
+
+
+def test_a_near_cluster_beats_a_bigger_one_across_the_map():
+    # 4 particles 2 m away are worth 3*4/1.5 = 8; 10 particles 14 m away 3*10/4.5 = 6.7.
+    explorer, state = make_explorer(np.concatenate([group((6, 4), 4), group((18, 4), 10)]))
+    goal = explorer.update(state, 0.0, 1.0, capacity=50)
+    assert goal.kind == "cluster" and goal.count == 4
+    np.testing.assert_allclose(goal.position, (6.15, 4.0))
+
+
+def test_the_room_left_caps_a_clusters_gain():
+    # Room for 50: 10 particles 5 m away (3*10/2.4 = 12.7) beat 4 at 2 m (3*4/1.5 = 7.8).
+    # Room for 4: both are worth 4 particles at most, and the nearer wins (7.8 against 5.1).
+    positions = np.concatenate([group((6, 4), 4), group((9, 4), 10)])
+    explorer, state = make_explorer(positions)
+    assert explorer.update(state, 0.0, 1.0, capacity=50).count == 10
+    explorer, state = make_explorer(positions)
+    assert explorer.update(state, 0.0, 1.0, capacity=4).count == 4
+
+
+def test_a_lone_far_particle_is_left_for_exploring():
+    explorer, state = make_explorer(group((16, 16), 1))
+    goal = explorer.update(state, 0.0, 1.0, capacity=50)
+    assert goal.kind == "random"
+    assert not explorer.map.explored[explorer.map.cells_of(goal.position[None])].any()
+
+
+def test_clusters_the_flock_could_not_visit_in_time_are_skipped():
+    explorer, state = make_explorer(group((6, 4), 6))
+    state.critical_distance = 5.0  # 2 m there, then ~15 m to the goal: too far
+    assert explorer.update(state, 0.0, 1.0, capacity=50).kind == "random"
+
+
+@pytest.mark.parametrize("elapsed", [61.0])
+def test_a_goal_is_given_up_after_its_patience(elapsed):
+    explorer, state = make_explorer(group((12, 4), 5))
+    first = explorer.update(state, 0.0, 1.0, capacity=50)
+    state.temporary_goal = first
+    assert explorer.update(state, 10.0, 1.0, capacity=50) is first
+    later = explorer.update(state, elapsed, 1.0, capacity=50)
+    assert later is not first
+    assert (explorer.ignored_until[first.members] > elapsed).all()
