@@ -9,7 +9,6 @@ which exploring must not enter (the run would end).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -81,7 +80,9 @@ class Explorer:
         )
         ignored = self.ignored_until > time_s
         clusters = self.memory.clusters(exclude=state.caged | near_goal | ignored)
-        goal = self._best_cluster(clusters, state, time_s, capacity) if clusters else None
+        goal = (
+            self._best_cluster(clusters, state, time_s, capacity, inflation) if clusters else None
+        )
         return goal or self._random_goal(state, time_s, inflation)
 
     def _follow(self, goal: TemporaryGoal, state) -> None:
@@ -104,11 +105,14 @@ class Explorer:
             return not (self.memory.known[members] & ~state.caged[members]).any()
         return False
 
-    def _best_cluster(self, clusters, state, time_s: float, capacity: int) -> TemporaryGoal | None:
+    def _best_cluster(
+        self, clusters, state, time_s: float, capacity: int, inflation: float
+    ) -> TemporaryGoal | None:
         """The cluster with the largest gain, as the flock would see it on arrival.
 
         Its gain is G_p times the particles the flock still has room for, discounted
-        by the travel: ``gain / (1 + distance / CLUSTER_TRAVEL_SCALE)``. Without the
+        by the travel around known obstacles: ``gain / (1 + travel /
+        CLUSTER_TRAVEL_SCALE)``. Without the
         discount a remembered cluster across the map outbids the one at hand and the
         flock shuttles between them (the paper's Exploitation likewise turns to
         "the closest dense area"). A cluster worth less than MIN_CLUSTER_GAIN
@@ -117,24 +121,25 @@ class Explorer:
         """
         room = max(capacity - state.collected, 1)
         gain = self.scenario.particles.gain
-
-        def value(cluster):
-            travel = math.hypot(*(cluster.centre - state.centre))
-            if travel + math.hypot(*(cluster.centre - self.goal)) > state.critical_distance:
-                return 0.0
-            return gain * min(cluster.count, room) / (1.0 + travel / CLUSTER_TRAVEL_SCALE)
-
-        best = max(clusters, key=value)
-        if value(best) < gain * MIN_CLUSTER_GAIN:
+        centres = np.array([cluster.centre for cluster in clusters])
+        travel = self.navigator.travel(state.centre, centres, inflation)
+        onward = np.linalg.norm(centres - self.goal, axis=1)
+        counts = np.minimum([cluster.count for cluster in clusters], room)
+        value = gain * counts / (1.0 + travel / CLUSTER_TRAVEL_SCALE)
+        value[travel + onward > state.critical_distance] = 0.0
+        pick = int(np.argmax(value))
+        if value[pick] < gain * MIN_CLUSTER_GAIN:
             return None
+        best = clusters[pick]
         return TemporaryGoal(best.centre.copy(), "cluster", best.members, time_s, best.count)
 
     def _random_goal(self, state, time_s: float, inflation: float) -> TemporaryGoal | None:
         """A random temporary goal in an unexplored, reachable area.
 
         Candidates are drawn at random among the reachable unexplored cells; the one
-        that would uncover the most unexplored area per metre travelled wins, so the
-        flock sweeps the workspace instead of zigzagging across it.
+        that would uncover the most unexplored area per metre travelled (around the
+        obstacles it knows) wins, so the flock sweeps the workspace instead of
+        zigzagging across it.
         """
         nav = self.navigator
         reachable = nav.reachable(state.centre, inflation)
@@ -149,7 +154,7 @@ class Explorer:
             unexplored.astype(float), _disc_kernel(footprint / nav.cell), mode="constant"
         )
         centres = (picks + 0.5) * nav.cell
-        travel = np.linalg.norm(centres - state.centre, axis=1)
+        travel = nav.travel(state.centre, centres, inflation)
         score = uncovered[picks[:, 0], picks[:, 1]] / (travel + RANDOM_GOAL_SCALE)
         best = int(np.argmax(score))
         return TemporaryGoal(centres[best], "random", np.zeros(0, dtype=int), time_s, 0)

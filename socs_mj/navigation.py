@@ -161,6 +161,17 @@ class Navigator:
         detour = float(np.linalg.norm(self._centre(cell) - start))
         return detour + float(self._wavefront(goal, blocked)[cell])
 
+    def travel(self, start: np.ndarray, points: np.ndarray, inflation: float) -> np.ndarray:
+        """Geodesic distance from `start` to each of `points` around mapped obstacles.
+
+        Points cut off from the start get inf. One wavefront serves them all.
+        """
+        blocked = self.blocked(inflation)
+        field = self._wavefront(start, blocked)
+        ix, iy = self._cells(np.asarray(points, dtype=float))
+        detour = np.linalg.norm(self._centre(self._nearest_open(self._cell(start))) - start)
+        return field[ix, iy] + detour
+
     def reachable(self, start: np.ndarray, inflation: float) -> np.ndarray:
         """Coarse cells connected to `start` (or its nearest open cell) through open cells."""
         free = ~self.blocked(inflation)
