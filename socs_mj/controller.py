@@ -109,6 +109,7 @@ class FlockController:
         self.ticks = 0
         self.waypoint: np.ndarray | None = None
         self.state = self._initial_state()
+        self.navigator.least = self._least_clearance(len(self.state.members))
         self.slots = self._slots()  # where the robots should be now (kept between ticks)
 
     # ----------------------------------------------------------------- set-up
@@ -303,6 +304,10 @@ class FlockController:
             state.centre, state.heading, state.radius, len(state.members), state.span
         )
 
+    def _least_clearance(self, n: int) -> float:
+        """Clearance of the flock squeezed to its tightest arc (neighbours D_Rmin apart)."""
+        return self._radius_range(n)[0] + self.scenario.robots.radius + PLANNING_MARGIN
+
     def _inflation(self) -> float:
         """Clearance the flock's centre needs from obstacles: the arc and its robots."""
         return self.state.radius + self.scenario.robots.radius + PLANNING_MARGIN
@@ -317,11 +322,7 @@ class FlockController:
         if target is None:
             self.waypoint = None
             return
-        inflation = self._inflation()
-        if not self.navigator.visible(state.centre, target, inflation):
-            least = self.scenario.robots.radius + PLANNING_MARGIN
-            inflation = self.navigator.squeeze(state.centre, target, inflation, least)
-        self.waypoint = self.navigator.waypoint(state.centre, target, inflation)
+        self.waypoint = self.navigator.waypoint(state.centre, target, self._inflation())
 
     def _flock_velocity(self, lag: float) -> np.ndarray:
         """Cruise toward the waypoint, slowing while robots lag their slots."""
@@ -354,7 +355,8 @@ class FlockController:
             self.scenario.robots.radius,
             self.span,
         )
-        wanted_radius = max(load_radius, self._nominal_radius(n))
+        room = self.navigator.clearance_at(state.centre) - self.scenario.robots.radius
+        wanted_radius = min(max(load_radius, self._nominal_radius(n)), room - PLANNING_MARGIN)
         step = RADIUS_RATE * self.dt
         state.radius = _clamp(wanted_radius, state.radius - step, state.radius + step)
         wanted_span = DELIVERY_SPAN if self._delivering() else self.span

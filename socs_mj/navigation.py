@@ -10,11 +10,16 @@ therefore aims its attraction at a waypoint rather than at the goal itself:
 2. If the straight segment to the goal crosses no inflated cell, the waypoint is
    the goal: pure potential-field motion.
 3. Otherwise a Dijkstra wavefront from the goal (8-connected grid, scipy's
-   csgraph) gives every cell its geodesic distance to the goal, a navigation
-   function with no local minima. The waypoint is the farthest point along its
-   descent that the flock still sees in a straight line.
+   csgraph) gives every cell its travel cost to the goal, a navigation function
+   with no local minima. The waypoint is the farthest point along its descent that
+   the flock still sees in a straight line.
 
-The wavefront is cached per goal and map version, so it runs only when the
+Squeezing. With a `least` clearance (what a single robot needs), cells closer to an
+obstacle than the flock's half-width but farther than `least` are not blocked but
+costly: up to 1 + SQUEEZE_COST times their length. A narrow gap then costs less
+than a long detour, and the robots' obstacle repulsion bends the arc through it.
+
+Wavefronts are cached per goal cell and map state, so they run again only when the
 flock meets new obstacles on its way.
 """
 
@@ -25,18 +30,21 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from socs_mj.perception import SharedMap
+from socs_mj.perception import SharedMap, grid_index
 
 COARSE = 0.3
-SQUEEZE_LEVELS = 5  # clearances tried between the flock's own and the least
+SQUEEZE_COST = 3.0  # extra cost per metre through the tightest allowed clearance
 LOOKAHEAD = 40  # cells followed down the wavefront when picking a waypoint
 
 
 class Navigator:
     """Waypoints toward a goal around the obstacles the flock has mapped."""
 
-    def __init__(self, shared_map: SharedMap, cell: float = COARSE):
+    def __init__(self, shared_map: SharedMap, cell: float = COARSE, least: float | None = None):
+        """`least`: the clearance below which a cell is blocked whatever the flock's
+        width; None plans with the flock's full clearance only (no squeezing)."""
         self.map = shared_map
+        self.least = least
         self.factor = max(int(round(cell / shared_map.cell)), 1)
         self.cell = shared_map.cell * self.factor
         self.shape = tuple(int(np.ceil(s / self.factor)) for s in shared_map.shape)
@@ -46,16 +54,14 @@ class Navigator:
         graph.sort_indices()
         self._graph = (graph, graph.data.copy())
         self._edge_ends = (np.repeat(np.arange(size), np.diff(graph.indptr)), graph.indices)
-        self._grids: dict = {}  # clearance -> (map state, blocked grid, grid version)
-        self._versions = 0
-        self.blocked_version = 0
-        self._nearest: dict = {}  # grid version -> nearest open cell indices
-        self._distances: dict = {}  # (goal cell, grid version) -> wavefront
         self._keep_out: tuple = ()
+        self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._clearance_key = -1
         self._coarse_clearance = None
-        self._keep_out_cells = np.zeros(self.shape, dtype=bool)
-        self._blocked = np.zeros(self.shape, dtype=bool)
+        self._grids: dict = {}  # clearance -> (map state, blocked grid, grid version)
+        self._versions = 0
+        self._nearest: dict = {}  # grid version -> nearest open cell indices
+        self._distances: dict = {}  # wavefront key -> travel costs
 
     def set_keep_out(self, discs: tuple[tuple[tuple[float, float], float], ...]) -> None:
         """Discs (centre, radius) the flock's centre must not enter, on top of obstacles.
@@ -68,56 +74,8 @@ class Navigator:
             self._keep_out_cells = self._keep_out_mask()
 
     def blocked(self, inflation: float) -> np.ndarray:
-        """Coarse cells within `inflation` of a mapped obstacle, or in a keep-out disc.
-
-        `blocked_version` only changes when the coarse grid does, so the wavefront
-        survives new hits on obstacles the planner already knew.
-        """
-        key = round(inflation, 2)
-        entry = self._grids.get(key)
-        if entry is None or entry[0] != (self.map.version, self._keep_out):
-            coarse, clearance = self._clearance()
-            blocked = coarse | (clearance < inflation) | self._keep_out_cells
-            if entry is None or not np.array_equal(blocked, entry[1]):
-                self._versions += 1
-                entry = ((self.map.version, self._keep_out), blocked, self._versions)
-            else:
-                entry = ((self.map.version, self._keep_out), entry[1], entry[2])
-            self._grids[key] = entry
-        _, self._blocked, self.blocked_version = entry
-        return self._blocked
-
-    def _clearance(self) -> tuple[np.ndarray, np.ndarray]:
-        """Coarse obstacle cells and every cell's distance to them, per map version."""
-        if self._clearance_key != self.map.version:
-            coarse = coarsen(self.map.obstacle, self.factor, self.shape)
-            self._coarse_clearance = coarse, ndimage.distance_transform_edt(~coarse) * self.cell
-            self._clearance_key = self.map.version
-        return self._coarse_clearance
-
-    def squeeze(self, start: np.ndarray, goal: np.ndarray, wanted: float, least: float) -> float:
-        """The largest clearance, from `wanted` down to `least`, that still links start to goal.
-
-        A flock too wide for the only way to its goal plans with less clearance and
-        lets its robots' obstacle repulsion bend the arc through the gap.
-        """
-        coarse, clearance = self._clearance()
-        start_cell, goal_cell = self._cell(start), self._cell(goal)
-        for inflation in np.linspace(wanted, least, SQUEEZE_LEVELS):
-            open_cells = ~(coarse | (clearance < inflation) | self._keep_out_cells)
-            labels, _ = ndimage.label(open_cells)
-            a, b = _nearest_label(labels, start_cell), _nearest_label(labels, goal_cell)
-            if a and a == b:
-                return float(inflation)
-        return float(least)
-
-    def _keep_out_mask(self) -> np.ndarray:
-        mask = np.zeros(self.shape, dtype=bool)
-        if self._keep_out:
-            centres = self._centre(np.indices(self.shape).transpose(1, 2, 0))
-            for centre, radius in self._keep_out:
-                mask |= np.linalg.norm(centres - np.asarray(centre), axis=-1) < radius
-        return mask
+        """Coarse cells within `inflation` of a mapped obstacle, or in a keep-out disc."""
+        return self._grid(inflation)[0]
 
     def visible(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> bool:
         """True when the flock's centre can go straight from start to goal."""
@@ -127,94 +85,147 @@ class Navigator:
     def waypoint(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> np.ndarray:
         """Where the flock's attraction should point to reach `goal` from `start`.
 
-        A start inside the inflated margin (the flock squeezed next to an obstacle)
-        first heads for the nearest open cell; a goal inside it is planned to its
-        nearest open cell.
+        A start inside the blocked margin first heads for the nearest open cell; a
+        goal inside it is planned to its nearest open cell. Inside a squeeze the line
+        of sight is judged with the least clearance.
         """
-        blocked = self.blocked(inflation)
+        full, _ = self._grid(inflation)
+        hard, hard_version = self._grid(self._hard(inflation))
         start_cell = self._cell(start)
-        if blocked[start_cell]:
-            return self._centre(self._nearest_open(start_cell))
-        if self._visible(start, goal, blocked):
+        if hard[start_cell]:
+            return self._centre(self._nearest_open(start_cell, hard, hard_version))
+        if not full[start_cell] and self._visible(start, goal, full):
             return np.asarray(goal, dtype=float)
-        distance = self._wavefront(goal, blocked)
+        distance = self._wavefront(goal, inflation)
+        if not np.isfinite(distance[start_cell]):
+            return np.asarray(goal, dtype=float)
+        sight = hard if full[start_cell] else full
+        best = self._first_step(start, start_cell, distance, hard)
         cell = start_cell
-        if not np.isfinite(distance[cell]):
-            return np.asarray(goal, dtype=float)
-        best = self._first_step(start, cell, distance, blocked)
         for _ in range(LOOKAHEAD):
             cell = self._descend(cell, distance)
             if cell is None:
                 break
             centre = self._centre(cell)
-            if not self._visible(start, centre, blocked):
+            if not self._visible(start, centre, sight):
                 break
             best = centre
         return best
 
     def path_length(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> float:
-        """Geodesic length from start to goal around mapped obstacles (inf if cut off)."""
-        blocked = self.blocked(inflation)
-        if self._visible(start, goal, blocked):
+        """Travel cost from start to goal around mapped obstacles (inf if cut off)."""
+        if self.visible(start, goal, inflation):
             return float(np.linalg.norm(np.asarray(goal) - start))
-        cell = self._nearest_open(self._cell(start))
-        detour = float(np.linalg.norm(self._centre(cell) - start))
-        return detour + float(self._wavefront(goal, blocked)[cell])
+        return float(self.travel(start, np.asarray(goal, dtype=float)[None], inflation)[0])
 
     def travel(self, start: np.ndarray, points: np.ndarray, inflation: float) -> np.ndarray:
-        """Geodesic distance from `start` to each of `points` around mapped obstacles.
+        """Travel cost from `start` to each of `points` around mapped obstacles.
 
         Points cut off from the start get inf. One wavefront serves them all.
         """
-        blocked = self.blocked(inflation)
-        field = self._wavefront(start, blocked)
+        hard, version = self._grid(self._hard(inflation))
+        open_start = self._nearest_open(self._cell(start), hard, version)
+        field = self._wavefront(start, inflation)
         ix, iy = self._cells(np.asarray(points, dtype=float))
-        detour = np.linalg.norm(self._centre(self._nearest_open(self._cell(start))) - start)
-        return field[ix, iy] + detour
+        return field[ix, iy] + np.linalg.norm(self._centre(open_start) - start)
 
     def reachable(self, start: np.ndarray, inflation: float) -> np.ndarray:
-        """Coarse cells connected to `start` (or its nearest open cell) through open cells."""
-        free = ~self.blocked(inflation)
-        labels, _ = ndimage.label(free)
-        label = labels[self._nearest_open(self._cell(start))]
-        return labels == label if label else np.zeros(self.shape, dtype=bool)
+        """Cells open at `inflation` that the flock's centre can reach from `start`."""
+        hard, version = self._grid(self._hard(inflation))
+        labels, _ = ndimage.label(~hard)
+        label = labels[self._nearest_open(self._cell(start), hard, version)]
+        if not label:
+            return np.zeros(self.shape, dtype=bool)
+        return (labels == label) & ~self.blocked(inflation)
 
     def open_point(self, point: np.ndarray, inflation: float) -> np.ndarray:
         """`point` itself if the flock's centre may stand there, else the nearest open cell."""
-        blocked = self.blocked(inflation)
+        blocked, version = self._grid(inflation)
         cell = self._cell(point)
-        return (
-            np.asarray(point, dtype=float)
-            if not blocked[cell]
-            else self._centre(self._nearest_open(cell))
-        )
+        if not blocked[cell]:
+            return np.asarray(point, dtype=float)
+        return self._centre(self._nearest_open(cell, blocked, version))
 
-    def _nearest_open(self, cell: tuple[int, int]) -> tuple[int, int]:
-        """The open coarse cell nearest to `cell` (itself when open)."""
-        if not self._blocked[cell]:
+    def clearance_at(self, point: np.ndarray) -> float:
+        """Distance from `point` to the nearest mapped obstacle (cell resolution)."""
+        return float(self._clearance()[1][self._cell(point)])
+
+    def _hard(self, inflation: float) -> float:
+        return inflation if self.least is None else min(self.least, inflation)
+
+    def _grid(self, inflation: float) -> tuple[np.ndarray, int]:
+        """Blocked grid at `inflation` and its version (new only when its cells change)."""
+        key = round(inflation, 2)
+        entry = self._grids.get(key)
+        state = (self.map.version, self._keep_out)
+        if entry is None or entry[0] != state:
+            coarse, clearance = self._clearance()
+            blocked = coarse | (clearance < inflation) | self._keep_out_cells
+            if entry is None or not np.array_equal(blocked, entry[1]):
+                self._versions += 1
+                entry = (state, blocked, self._versions)
+            else:
+                entry = (state, entry[1], entry[2])
+            self._grids[key] = entry
+        return entry[1], entry[2]
+
+    def _clearance(self) -> tuple[np.ndarray, np.ndarray]:
+        """Coarse obstacle cells and every cell's distance to them, per map version."""
+        if self._clearance_key != self.map.version:
+            coarse = coarsen(self.map.obstacle, self.factor, self.shape)
+            self._coarse_clearance = coarse, ndimage.distance_transform_edt(~coarse) * self.cell
+            self._clearance_key = self.map.version
+        return self._coarse_clearance
+
+    def _keep_out_mask(self) -> np.ndarray:
+        mask = np.zeros(self.shape, dtype=bool)
+        if self._keep_out:
+            centres = self._centre(np.indices(self.shape).transpose(1, 2, 0))
+            for centre, radius in self._keep_out:
+                mask |= np.linalg.norm(centres - np.asarray(centre), axis=-1) < radius
+        return mask
+
+    def _nearest_open(self, cell, blocked: np.ndarray, version: int) -> tuple[int, int]:
+        """The open cell of `blocked` nearest to `cell` (itself when open)."""
+        if not blocked[cell]:
             return cell
-        nearest = self._nearest.get(self.blocked_version)
+        nearest = self._nearest.get(version)
         if nearest is None:
             nearest = ndimage.distance_transform_edt(
-                self._blocked, return_distances=False, return_indices=True
+                blocked, return_distances=False, return_indices=True
             )
-            _remember(self._nearest, self.blocked_version, nearest)
+            _remember(self._nearest, version, nearest)
         return int(nearest[0][cell]), int(nearest[1][cell])
 
-    def _wavefront(self, goal, blocked) -> np.ndarray:
-        """Geodesic distance of every coarse cell to the goal's (nearest open) cell, cached."""
-        goal_cell = self._nearest_open(self._cell(goal))
-        key = (goal_cell, self.blocked_version)
+    def _wavefront(self, goal, inflation: float) -> np.ndarray:
+        """Travel cost of every coarse cell to the goal's (nearest open) cell, cached."""
+        hard_clearance = self._hard(inflation)
+        hard, version = self._grid(hard_clearance)
+        goal_cell = self._nearest_open(self._cell(goal), hard, version)
+        key = (goal_cell, version, self._clearance_key, round(inflation, 2))
         distance = self._distances.get(key)
         if distance is None:
             graph, base = self._graph
-            open_cells = ~blocked.ravel()
             rows, cols = self._edge_ends
-            graph.data = np.where(open_cells[rows] & open_cells[cols], base, np.inf)
+            cost = self._squeeze_cost(inflation, hard_clearance).ravel()
+            open_cells = ~hard.ravel()
+            graph.data = np.where(
+                open_cells[rows] & open_cells[cols],
+                base * np.maximum(cost[rows], cost[cols]),
+                np.inf,
+            )
             source = np.ravel_multi_index(goal_cell, self.shape)
             distance = dijkstra(graph, indices=source).reshape(self.shape)
             _remember(self._distances, key, distance)
         return distance
+
+    def _squeeze_cost(self, inflation: float, least: float) -> np.ndarray:
+        """Cost factor per cell: 1 with the full clearance, up to 1 + SQUEEZE_COST at `least`."""
+        if inflation <= least:
+            return np.ones(self.shape)
+        _, clearance = self._clearance()
+        tight = np.clip((inflation - clearance) / (inflation - least), 0.0, 1.0)
+        return 1.0 + SQUEEZE_COST * tight
 
     def _first_step(self, start, cell, distance, blocked) -> np.ndarray:
         """The lowest downhill neighbour `start` sees, or its own cell's centre."""
@@ -264,10 +275,7 @@ class Navigator:
         )
 
     def _cells(self, points: np.ndarray):
-        idx = (np.maximum(points, 0.0) / self.cell).astype(int)
-        return np.minimum(idx[..., 0], self.shape[0] - 1), np.minimum(
-            idx[..., 1], self.shape[1] - 1
-        )
+        return grid_index(points, self.cell, self.shape)
 
     def _cell(self, point) -> tuple[int, int]:
         ix, iy = self._cells(np.asarray(point, dtype=float)[None, :])
@@ -304,17 +312,6 @@ def _grid_edges(shape: tuple[int, int], cell: float):
         cols += [b, a]
         weights += [w, w]
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
-
-
-def _nearest_label(labels: np.ndarray, cell: tuple[int, int]) -> int:
-    """Label of the open region at `cell`, or of the open cell nearest to it (0: none)."""
-    if labels[cell]:
-        return int(labels[cell])
-    open_cells = np.argwhere(labels > 0)
-    if len(open_cells) == 0:
-        return 0
-    nearest = open_cells[np.argmin(((open_cells - np.asarray(cell)) ** 2).sum(axis=1))]
-    return int(labels[tuple(nearest)])
 
 
 def _remember(cache: dict, key, value, size: int = 4) -> None:

@@ -36,13 +36,13 @@ def test_free_map_waypoint_is_the_goal():
     assert nav.path_length(START, GOAL, INFLATION) == pytest.approx(np.linalg.norm(GOAL - START))
 
 
-def walk(nav: Navigator, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+def walk(nav: Navigator, start: np.ndarray, goal: np.ndarray, inflation=INFLATION) -> np.ndarray:
     """Points visited moving 0.2 m toward the current waypoint per iteration (8 per move)."""
     position, points = np.asarray(start, float), [np.asarray(start, float)]
     for _ in range(300):
         if np.linalg.norm(position - goal) < 0.2:
             break
-        offset = nav.waypoint(position, goal, INFLATION) - position
+        offset = nav.waypoint(position, goal, inflation) - position
         step = offset * min(1.0, 0.2 / max(np.linalg.norm(offset), 1e-12))
         points += [position + t * step for t in np.linspace(0.0, 1.0, 9)[1:]]
         position = position + step
@@ -104,3 +104,24 @@ def test_reachable_excludes_an_enclosed_region():
     assert inside[nav._cell((4.0, 4.0))] and not inside[nav._cell((8.0, 8.0))]
     assert not (inside & outside).any()
     assert np.isinf(nav.path_length(np.array([4.0, 4.0]), np.array([8.0, 8.0]), 0.2))
+
+
+def gap_map() -> SharedMap:
+    """A wall across y = 5 with a 1.2 m gap at x = 5 and a 2 m opening at its east end."""
+    shared = SharedMap(SIZE, max_range=3.0)
+    mark_box(shared, 0.0, 5.0, 4.4, 5.3)
+    mark_box(shared, 5.6, 5.0, 8.0, 5.3)
+    return shared
+
+
+def test_a_flock_with_a_least_clearance_squeezes_through_the_gap():
+    start, goal = np.array([5.0, 3.0]), np.array([5.0, 7.5])
+    wide = Navigator(gap_map())  # 0.8 m clearance closes the 1.2 m gap: detour east
+    assert wide.waypoint(start, goal, 0.8)[0] > 6.5
+    squeezer = Navigator(gap_map(), least=0.4)
+    detour = wide.path_length(start, goal, 0.8)
+    through = squeezer.path_length(start, goal, 0.8)
+    assert through < detour
+    walked = walk(squeezer, start, goal, 0.8)
+    assert np.linalg.norm(walked[-1] - goal) < 0.2
+    assert np.abs(walked[:, 0] - 5.0).max() < 1.0  # it never went round the east end
