@@ -189,6 +189,8 @@ def cmd_replay(args) -> int:
     from socs_mj.mcaplog import LogError
     from socs_mj.replay import replay_main
 
+    if not args.fps > 0:
+        raise InputError("socs replay: --fps: must be > 0")
     try:
         return replay_main(args)
     except LogError as error:

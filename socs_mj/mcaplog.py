@@ -15,7 +15,7 @@ reset, then after each environment step) records:
   behaviour, temporary goal, Q, D, D_C, FD, C(n), and the metrics inputs.
 
 Map updates go to ``/map/updates`` (JSON: the obstacle cells new since the last tick)
-and, at most once per simulated second, to ``/map`` (PointCloud of all obstacle cells).
+and, at most every MAP_EVERY_S simulated seconds, to ``/map`` (PointCloud of all obstacle cells).
 Events go to ``/events`` (foxglove.Log, for people) and ``/events/json`` (the same
 events as data); the final summary to ``/summary``. Timestamps are simulated time
 in nanoseconds from the epoch, all in the ``world`` frame.
@@ -40,7 +40,7 @@ from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
 from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
-from mcap.exceptions import McapError
+from mcap.exceptions import InvalidMagic, McapError
 from mcap.records import (
     Attachment,
     Channel,
@@ -66,6 +66,7 @@ SCENARIO_ATTACHMENT = "scenario.toml"
 METADATA_NAME = "socs_mj"
 OBSTACLE_HEIGHT = 0.6  # as socs_mj.world draws them
 ROBOT_Z = 0.15
+MAP_EVERY_S = 2.0  # the whole obstacle map as a point cloud, at most this often
 
 F32, F64 = PackedElementField.FLOAT32, PackedElementField.FLOAT64
 
@@ -174,6 +175,14 @@ def _ns(time_s: float) -> int:
     return int(round(time_s * 1e9))
 
 
+_ENCODE = json.JSONEncoder(separators=(",", ":"), check_circular=False).encode
+
+
+def _set_stamp(stamp, ns: int) -> None:
+    """Fill a google.protobuf.Timestamp (FromNanoseconds is several times slower)."""
+    stamp.seconds, stamp.nanos = divmod(ns, 1_000_000_000)
+
+
 def _stamp(ns: int) -> dict:
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
@@ -248,10 +257,16 @@ class LogWriter:
         self._collected = 0
         self._caged: np.ndarray | None = None
         self._closed = False
+        self._warning_total = 0
+        self._warning_counts: dict[str, int] = {}
         self._robot_fields = _fields(("x", "y", "vx", "vy"), F64)
         self._particle_fields = _fields(("x", "y"), F64)
         self._hit_fields = _fields(("x", "y"), F32)
-        self._robot_buf = np.zeros((scenario.robots.count, 4))
+        self._directions: np.ndarray | None = None
+        self._written = 0
+        self._clouds: dict[int, PointCloud] = {}
+        self._map_points: list[np.ndarray] = []
+        self._scene = FlockScene(scenario.robots.count, scenario.robots.radius)
         self._writer.flush()
 
     def _register(self) -> dict[str, int]:
@@ -275,64 +290,92 @@ class LogWriter:
 
     def _put_json(self, topic: str, ns: int, body: dict) -> None:
         body["timestamp"] = _stamp(ns)
-        self._put(topic, ns, json.dumps(body, separators=(",", ":")).encode())
+        self._put(topic, ns, _ENCODE(body).encode())
 
     def _cloud(self, ns: int, fields, stride: int, data: bytes) -> bytes:
-        cloud = PointCloud(frame_id=FRAME, point_stride=stride, fields=fields, data=data)
-        cloud.timestamp.FromNanoseconds(ns)
-        cloud.pose.orientation.w = 1.0
+        """A serialized PointCloud; one message per layout is kept and refilled."""
+        cloud = self._clouds.get(stride)  # each layout has its own stride
+        if cloud is None:
+            cloud = PointCloud(frame_id=FRAME, point_stride=stride, fields=fields)
+            cloud.pose.orientation.w = 1.0
+            self._clouds[stride] = cloud
+        _set_stamp(cloud.timestamp, ns)
+        cloud.data = data
         return cloud.SerializeToString()
 
     # ------------------------------------------------------------- per tick
     def on_tick(self, task, physics) -> None:
-        """Record the state after one control tick (call after reset and after each step)."""
+        """Record the state after one control tick (call after reset and after each step).
+
+        (A writer thread fed with these snapshots measured slower: the GIL handovers
+        with the run's own Python cost more than the encoding saves.)
+        """
+        self._write(self._snapshot(task, physics))
+
+    def _snapshot(self, task, physics) -> tuple:
         t = float(physics.time())
-        ns = _ns(t)
-        if self._ticks == 0:
-            self._put("/scene/static", ns, static_scene(self.scenario, ns).SerializeToString())
         state, controller, metrics = task.controller.state, task.controller, task.metrics
-        buf = self._robot_buf
-        buf[:, :2] = physics.robot_qpos
-        buf[:, 2:] = physics.robot_qvel
-        self._put("/robots", ns, self._cloud(ns, self._robot_fields, 32, buf.tobytes()))
-        self._put(
-            "/particles",
-            ns,
-            self._cloud(ns, self._particle_fields, 16, physics.particle_qpos.tobytes()),
+        if self._directions is None:
+            self._directions = np.array(controller.ray_directions, dtype=float)
+        robots = np.concatenate([physics.robot_qpos, physics.robot_qvel], axis=1)
+        cells = self._new_cells(controller.map)
+        snapshot = (
+            t,
+            robots,
+            physics.particle_qpos.copy(),
+            physics.range_data.copy(),
+            np.array(controller.slots, dtype=float),
+            self._flock(t, state, metrics, physics),
+            cells,
+            controller.map.cell,
+            self._events(t, state, metrics),
         )
-        self._put("/ranges", ns, self._cloud(ns, self._hit_fields, 8, self._hits(task, physics)))
-        self._put("/scene/flock", ns, flock_scene(state, controller.slots, physics, ns))
-        self._put_json("/flock", ns, self._flock(t, state, controller, metrics, physics))
-        self._map(t, ns, controller.map)
-        self._events(t, ns, state, metrics)
         self._ticks += 1
+        return snapshot
+
+    def _write(self, snapshot: tuple) -> None:
+        """Encode and write one tick's messages; flush every flush_every_s."""
+        t, robots, particles, ranges, slots, flock, cells, cell, events = snapshot
+        ns = _ns(t)
+        if not self._written:
+            self._put("/scene/static", ns, static_scene(self.scenario, ns).SerializeToString())
+        self._written += 1
+        xy = robots[:, :2]
+        self._put("/robots", ns, self._cloud(ns, self._robot_fields, 32, robots.tobytes()))
+        self._put("/particles", ns, self._cloud(ns, self._particle_fields, 16, particles.tobytes()))
+        self._put("/ranges", ns, self._cloud(ns, self._hit_fields, 8, self._hits(xy, ranges)))
+        self._put("/scene/flock", ns, self._scene.message(flock, slots, xy, ns))
+        flock["slots"] = np.round(slots, 4).tolist()
+        self._put_json("/flock", ns, flock)
+        self._map(t, ns, cells, cell)
+        for time_s, kind, data in events:
+            self._event(_ns(time_s), time_s, kind, data)
         if t - self._last_flush >= self.flush_every_s - 1e-9:
             self._writer.flush()
             self._last_flush = t
 
-    def _hits(self, task, physics) -> bytes:
-        ranges = physics.range_data
-        hit = ranges >= 0.0
-        if not hit.any():
+    def _hits(self, xy: np.ndarray, ranges: np.ndarray) -> bytes:
+        robot, ray = np.nonzero(ranges >= 0.0)
+        if not len(robot):
             return b""
-        directions = task.controller.ray_directions
-        points = physics.robot_qpos[:, None, :] + directions[None] * ranges[..., None]
-        return points[hit].astype(np.float32).tobytes()
+        points = xy[robot] + self._directions[ray] * ranges[robot, ray][:, None]
+        return points.astype(np.float32).tobytes()
 
-    def _flock(self, t, state, controller, metrics, physics) -> dict:
+    def _flock(self, t, state, metrics, physics) -> dict:
         goal = state.temporary_goal
         return {
             "t": t,
             "behaviour": state.behaviour.name.lower(),
             "behaviour_code": int(state.behaviour),
             "formed": bool(state.formed),
-            "centre": [float(v) for v in state.centre[:2]],
+            "centre": np.asarray(state.centre[:2], dtype=float).tolist(),
             "heading": float(state.heading),
             "radius": float(state.radius),
             "span": float(state.span),
-            "members": [int(i) for i in state.members],
-            "slots": np.round(np.asarray(controller.slots, dtype=float), 4).tolist(),
-            "temporary_goal": None if goal is None else [float(v) for v in goal.position[:2]],
+            "members": np.asarray(state.members).tolist(),
+            "temporary_goal": None
+            if goal is None
+            else np.asarray(goal.position[:2], dtype=float).tolist(),
             "temporary_goals": len(state.temporary_goals),
             "Q": int(state.collected),
             "D": float(state.distance_to_goal),
@@ -344,30 +387,45 @@ class LogWriter:
             "delivered": int(metrics.delivered),
             "collected": int(self._collected),
             "max_penetration_m": float(metrics.max_penetration_m),
-            "warnings": physics.warnings(),
+            "warnings": self._warnings(physics),
         }
 
-    def _map(self, t: float, ns: int, shared_map) -> None:
+    def _warnings(self, physics) -> dict[str, int]:
+        """physics.warnings(), recomputed only when MuJoCo's counters moved (it is slow)."""
+        total = int(physics.data.ptr.warning.number.sum())
+        if total != self._warning_total:
+            self._warning_total = total
+            self._warning_counts = physics.warnings()
+        return dict(self._warning_counts)
+
+    def _new_cells(self, shared_map) -> np.ndarray | None:
+        """(K, 2) grid cells marked as obstacles since the last tick, or None."""
         if self._map_seen is None:
             self._map_seen = np.zeros_like(shared_map.obstacle)
-        if shared_map.version != self._map_version:
-            self._map_version = shared_map.version
-            new = shared_map.obstacle & ~self._map_seen
-            if new.any():
-                self._map_seen |= new
-                cells = np.argwhere(new).tolist()
-                self._put_json(
-                    "/map/updates", ns, {"t": t, "cell": shared_map.cell, "cells": cells}
-                )
-                self._map_dirty = True
-        if self._map_dirty and t - self._last_map_publish >= 1.0 - 1e-9:
-            points = shared_map.cell_centres(*np.nonzero(self._map_seen))
-            data = points.astype(np.float32).tobytes()
+        if shared_map.version == self._map_version:
+            return None
+        self._map_version = shared_map.version
+        new = shared_map.obstacle & ~self._map_seen
+        flat = np.flatnonzero(new)  # np.argwhere is ~10x slower on a grid
+        if not len(flat):
+            return None
+        self._map_seen |= new
+        return np.stack(np.divmod(flat, new.shape[1]), axis=1)
+
+    def _map(self, t: float, ns: int, cells: np.ndarray | None, cell: float) -> None:
+        if cells is not None:
+            self._map_points.append(((cells + 0.5) * cell).astype(np.float32))
+            self._put_json("/map/updates", ns, {"t": t, "cell": cell, "cells": cells.tolist()})
+            self._map_dirty = True
+        if self._map_dirty and t - self._last_map_publish >= MAP_EVERY_S - 1e-9:
+            self._map_points = [np.concatenate(self._map_points)]
+            data = self._map_points[0].tobytes()
             self._put("/map", ns, self._cloud(ns, self._hit_fields, 8, data))
             self._map_dirty = False
             self._last_map_publish = t
 
-    def _events(self, t: float, ns: int, state, metrics) -> None:
+    def _events(self, t: float, state, metrics) -> list[tuple[float, str, dict]]:
+        """Events since the last tick: the controller's own, and changes seen here."""
         events = []
         for time_s, kind, data in state.events[self._events_seen :]:
             events.append((time_s, kind, dict(data)))
@@ -384,14 +442,15 @@ class LogWriter:
                 events.append((t, "temporary_goal", {"origin": origin, "index": index}))
         self._goals_seen = len(state.temporary_goals)
         behaviour = state.behaviour.name.lower()
-        if self._behaviour is not None and behaviour != self._behaviour:
-            if not any(kind == "behaviour" for _, kind, _ in events):
-                events.append((t, "behaviour", {"behaviour": behaviour}))
+        switched = self._behaviour is not None and behaviour != self._behaviour
+        if switched and not any(kind == "behaviour" for _, kind, _ in events):
+            events.append((t, "behaviour", {"behaviour": behaviour}))
         self._behaviour = behaviour
-        collected = np.flatnonzero(metrics.ever_collected)
-        if len(collected) > self._collected:
-            events.append((t, "collected", {"total": int(len(collected))}))
-            self._collected = len(collected)
+        if (metrics.ticks - 1) % metrics.collect_every == 0:
+            collected = int(np.count_nonzero(metrics.ever_collected))  # changes at that rate
+            if collected > self._collected:
+                events.append((t, "collected", {"total": collected}))
+                self._collected = collected
         if metrics.delivered != self._delivered:
             kind = "delivered" if metrics.delivered > self._delivered else "escaped_goal"
             events.append(
@@ -405,13 +464,12 @@ class LogWriter:
                 if len(lost):
                     events.append((t, "escaped_cage", {"particles": lost.tolist()}))
             self._caged = np.array(caged, dtype=bool)
-        for time_s, kind, data in events:
-            self._event(_ns(time_s), time_s, kind, data)
+        return events
 
     def _event(self, ns: int, time_s: float, kind: str, data: dict, level: int = Log.INFO) -> None:
         text = f"{kind}: " + ", ".join(f"{k}={_short(v)}" for k, v in data.items())
         log = Log(level=level, message=text, name="socs_mj", file="", line=0)
-        log.timestamp.FromNanoseconds(ns)
+        _set_stamp(log.timestamp, ns)
         self._put("/events", ns, log.SerializeToString())
         self._put_json("/events/json", ns, {"t": time_s, "kind": kind, "data": data})
 
@@ -486,7 +544,7 @@ def _place(primitive, x: float, y: float, z: float) -> None:
 
 def _entity(update: SceneUpdate, ns: int, name: str) -> SceneEntity:
     entity = update.entities.add(frame_id=FRAME, id=name)
-    entity.timestamp.FromNanoseconds(ns)
+    _set_stamp(entity.timestamp, ns)
     return entity
 
 
@@ -509,55 +567,78 @@ def _prism(tris, polygon, height: float) -> None:
                 tris.points.add(x=float(x), y=float(y), z=height)
 
 
-def flock_scene(state, slots, physics, ns: int) -> bytes:
-    """Robots (flock members blue, idle grey), the arc through the slots, heading, goal."""
-    update = SceneUpdate()
-    robots = update.entities.add(frame_id=FRAME, id="robots")
-    robots.timestamp.FromNanoseconds(ns)
-    member = np.zeros(len(physics.robot_qpos), dtype=bool)
-    member[state.members] = True
-    d = 2 * physics.model.geom_size[_first_robot_geom(physics)][0]
-    for (x, y), active in zip(physics.robot_qpos.tolist(), member.tolist(), strict=True):
-        sphere = robots.spheres.add()
-        sphere.pose.position.x, sphere.pose.position.y, sphere.pose.position.z = x, y, ROBOT_Z
-        sphere.pose.orientation.w = 1.0
-        sphere.size.x = sphere.size.y = sphere.size.z = d
-        c = sphere.color
-        c.r, c.g, c.b, c.a = (0.12, 0.42, 0.9, 1.0) if active else (0.55, 0.55, 0.6, 1.0)
-    arc = update.entities.add(frame_id=FRAME, id="formation")
-    arc.timestamp.FromNanoseconds(ns)
-    strip = arc.lines.add(type=0, thickness=0.04)  # LINE_STRIP
-    strip.pose.orientation.w = 1.0
-    strip.color.r, strip.color.g, strip.color.b, strip.color.a = 0.1, 0.2, 0.6, 1.0
-    for x, y in np.asarray(slots, dtype=float).tolist():
-        strip.points.add(x=x, y=y, z=0.05)
-    cx, cy = float(state.centre[0]), float(state.centre[1])
-    arrow = arc.arrows.add(shaft_length=0.5, shaft_diameter=0.05, head_length=0.2)
-    arrow.head_diameter = 0.15
-    arrow.pose.position.x, arrow.pose.position.y, arrow.pose.position.z = cx, cy, 0.05
-    h = float(state.heading)
-    arrow.pose.orientation.z, arrow.pose.orientation.w = math.sin(h / 2), math.cos(h / 2)
-    arrow.color.r, arrow.color.g, arrow.color.b, arrow.color.a = 0.1, 0.2, 0.6, 1.0
-    goal = update.entities.add(frame_id=FRAME, id="temporary_goal")
-    goal.timestamp.FromNanoseconds(ns)
-    if state.temporary_goal is not None:
-        gx, gy = (float(v) for v in state.temporary_goal.position[:2])
-        marker = goal.cylinders.add()
-        marker.pose.position.x, marker.pose.position.y, marker.pose.position.z = gx, gy, 0.3
-        marker.pose.orientation.w = 1.0
-        marker.size.x = marker.size.y = 0.25
-        marker.size.z = 0.6
-        marker.bottom_scale = marker.top_scale = 1.0
-        marker.color.r, marker.color.g, marker.color.b, marker.color.a = 0.58, 0.0, 0.83, 0.9
-    return update.SerializeToString()
+class FlockScene:
+    """The per-tick SceneUpdate: robots (flock members blue, idle grey), the arc through
+    its slots, the heading arrow and the temporary goal.
 
+    One message is built once and only its moving parts are rewritten each tick.
+    """
 
-def _first_robot_geom(physics) -> int:
-    cached = getattr(physics, "_log_robot_geom", None)
-    if cached is None:
-        cached = int(np.flatnonzero(physics.robot_geom)[0])
-        physics._log_robot_geom = cached
-    return cached
+    MEMBER = (0.12, 0.42, 0.9, 1.0)
+    IDLE = (0.55, 0.55, 0.6, 1.0)
+
+    def __init__(self, robots: int, robot_radius: float):
+        self.update = SceneUpdate()
+        self.robots = _entity(self.update, 0, "robots")
+        d = 2 * robot_radius
+        self.spheres = []
+        for _ in range(robots):
+            sphere = self.robots.spheres.add()
+            sphere.pose.orientation.w = 1.0
+            sphere.size.x = sphere.size.y = sphere.size.z = d
+            self.spheres.append(sphere)
+        self.member = None
+        self.formation = _entity(self.update, 0, "formation")
+        self.strip = self.formation.lines.add(type=0, thickness=0.04)  # LINE_STRIP
+        self.strip.pose.orientation.w = 1.0
+        self.strip.color.CopyFrom(_color(0.1, 0.2, 0.6))
+        self.arrow = self.formation.arrows.add(
+            shaft_length=0.5, shaft_diameter=0.05, head_length=0.2, head_diameter=0.15
+        )
+        self.arrow.color.CopyFrom(_color(0.1, 0.2, 0.6))
+        self.goal = _entity(self.update, 0, "temporary_goal")
+        self.marker = None
+
+    def message(self, flock: dict, slots, robot_xy: np.ndarray, ns: int) -> bytes:
+        """The serialized SceneUpdate for one tick, from its /flock fields and slots."""
+        for entity in (self.robots, self.formation, self.goal):
+            _set_stamp(entity.timestamp, ns)
+        for sphere, (x, y) in zip(self.spheres, robot_xy.tolist(), strict=True):
+            position = sphere.pose.position
+            position.x, position.y, position.z = x, y, ROBOT_Z
+        members = tuple(flock["members"])
+        if members != self.member:
+            self.member = members
+            inside = set(members)
+            for index, sphere in enumerate(self.spheres):
+                c = sphere.color
+                c.r, c.g, c.b, c.a = self.MEMBER if index in inside else self.IDLE
+        points = self.strip.points
+        xy = np.asarray(slots, dtype=float).tolist()
+        if len(points) != len(xy):
+            del points[:]
+            for _ in xy:
+                points.add(z=0.05)
+        for point, (x, y) in zip(points, xy, strict=True):
+            point.x, point.y = x, y
+        pose = self.arrow.pose
+        pose.position.x, pose.position.y, pose.position.z = (*flock["centre"], 0.05)
+        h = flock["heading"]
+        pose.orientation.z, pose.orientation.w = math.sin(h / 2), math.cos(h / 2)
+        goal = flock["temporary_goal"]
+        if goal is None and self.marker is not None:
+            del self.goal.cylinders[:]
+            self.marker = None
+        elif goal is not None:
+            if self.marker is None:
+                self.marker = self.goal.cylinders.add(bottom_scale=1.0, top_scale=1.0)
+                self.marker.pose.orientation.w = 1.0
+                self.marker.size.x = self.marker.size.y = 0.25
+                self.marker.size.z = 0.6
+                self.marker.color.CopyFrom(_color(0.58, 0.0, 0.83, 0.9))
+            position = self.marker.pose.position
+            position.x, position.y, position.z = (*goal, 0.3)
+        return self.update.SerializeToString()
 
 
 # ------------------------------------------------------------------------ reader
@@ -623,9 +704,10 @@ def read_records(path: str | Path) -> tuple[list, bool, str]:
                     records.append(record)
                     if isinstance(record, Footer):
                         complete = True
-            except (McapError, EOFError, ValueError, KeyError, IndexError) as err:
+            except Exception as err:  # a cut file ends in any kind of broken record
                 if not records:
-                    raise LogError(f"{path}: not an MCAP file ({_why(err)})") from None
+                    detail = "" if isinstance(err, InvalidMagic) else f" ({_why(err)})"
+                    raise LogError(f"{path}: not an MCAP file{detail}") from None
                 error = _why(err) or type(err).__name__
     except OSError as err:
         raise LogError(f"{path}: cannot read: {err.strerror or err}") from None

@@ -186,9 +186,13 @@ def replay_main(args) -> int:
     if args.timeseries:
         draw_timeseries(log, args.timeseries)
     if args.video:
-        from socs_mj.render import render_video
+        from socs_mj.render import RenderUnavailable, render_video
 
-        stats = render_video(log, args.video, fps=args.fps)
+        try:
+            stats = render_video(log, args.video, fps=args.fps)
+        except RenderUnavailable as err:
+            print(f"socs replay: --video: {err}", file=sys.stderr)
+            return 1
         print(
             f"socs replay: wrote {args.video}: {stats['frames']} frames in {stats['wall_s']:.1f} s "
             f"({stats['frames_per_s']:.0f} frames/s)",

@@ -34,7 +34,7 @@ def run_episode(
     task, physics = env.task, env.physics
     start = physics.particle_xy().copy()
     limit = 2 * scenario.supervisor.t_max
-    summary = None
+    summary: dict | None = None
     interrupted = False
     try:
         if observer is not None:
@@ -52,8 +52,10 @@ def run_episode(
         interrupted = True
     finally:
         if observer is not None:
-            if summary is None and task.metrics is not None:
+            try:
                 summary = _final_summary(task, physics, interrupted)
+            except Exception:  # the run failed too badly to summarise; still close the log
+                summary = None
             observer.close(summary)
     summary = summary or _final_summary(task, physics, interrupted)
     picture = _picture(scenario, task, physics, start, summary)

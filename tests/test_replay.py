@@ -1,0 +1,117 @@
+"""`socs replay` and `socs plot-fuzzy`: summary from the log, pictures, --verify, Ctrl-C."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import pytest
+from test_mcaplog import SMALL
+
+from socs_mj.cli import main
+from socs_mj.mcaplog import LogWriter, read_log
+from socs_mj.replay import recompute, verify
+from socs_mj.runner import run_episode
+from socs_mj.scenario import parse_scenario
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    """`socs run` of SMALL with an override, its output directory."""
+    base = tmp_path_factory.mktemp("replay")
+    scenario = base / "small.toml"
+    scenario.write_text(SMALL)
+    out = base / "out"
+    argv = ["run", str(scenario), "--seed", "2", "--out", str(out), "--no-progress"]
+    assert main([*argv, "--set", "flock.cruise_speed=0.3"]) == 0
+    return out
+
+
+def test_run_writes_the_log_and_no_log_turns_it_off(run_dir, tmp_path, capsys):
+    assert (run_dir / "run.mcap").stat().st_size > 0
+    scenario = tmp_path / "small.toml"
+    scenario.write_text(SMALL)
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out), "--no-log", "--no-progress"]) == 0
+    assert (out / "summary.json").exists() and not (out / "run.mcap").exists()
+    assert "run.mcap" not in capsys.readouterr().out
+
+
+def test_replay_json_equals_summary_json(run_dir, capsys):
+    capsys.readouterr()
+    assert main(["replay", str(run_dir / "run.mcap"), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    printed = json.loads(captured.out)
+    assert printed == json.loads((run_dir / "summary.json").read_text())
+
+
+def test_summary_rebuilt_from_ticks_alone_equals_summary_json(run_dir):
+    log = read_log(run_dir / "run.mcap")
+    rebuilt, _ = recompute(log)
+    assert rebuilt == json.loads((run_dir / "summary.json").read_text())
+
+
+def test_replay_prints_readable_summary(run_dir, capsys):
+    capsys.readouterr()
+    assert main(["replay", str(run_dir / "run.mcap")]) == 0
+    out = capsys.readouterr().out
+    assert "net_score" in out and "small_log" in out
+
+
+def test_replay_draws_the_run_picture_and_the_time_series(run_dir, tmp_path):
+    plot, series = tmp_path / "plot.png", tmp_path / "series.png"
+    argv = ["replay", str(run_dir / "run.mcap"), "--plot", str(plot)]
+    assert main([*argv, "--timeseries", str(series)]) == 0
+    assert plot.read_bytes()[:8] == PNG and series.read_bytes()[:8] == PNG
+    # the picture from the log is the run's own picture
+    assert plot.read_bytes() == (run_dir / "run.png").read_bytes()
+
+
+def test_verify_passes_on_a_run_and_notices_a_changed_trajectory(run_dir, capsys):
+    capsys.readouterr()
+    assert main(["replay", str(run_dir / "run.mcap"), "--verify", "--json"]) == 0
+    assert "verify passed" in capsys.readouterr().err
+    log = read_log(run_dir / "run.mcap")
+    moved = log.particle_xy.copy()
+    moved[log.ticks // 2, 0, 0] += 1e-12
+    same, why = verify(dataclasses.replace(log, particle_xy=moved))
+    assert not same and "particle positions" in why
+
+
+class _InterruptAt:
+    """LogWriter that raises KeyboardInterrupt (as Ctrl-C would) after tick `ticks`."""
+
+    def __init__(self, writer, ticks):
+        self.writer, self.ticks, self.seen = writer, ticks, 0
+
+    def on_tick(self, task, physics):
+        self.writer.on_tick(task, physics)
+        self.seen += 1
+        if self.seen == self.ticks:
+            raise KeyboardInterrupt
+
+    def close(self, summary):
+        self.writer.close(summary)
+
+
+def test_ctrl_c_still_finishes_the_log_and_the_summary(tmp_path):
+    scenario = parse_scenario(SMALL, "small.toml")
+    path = tmp_path / "run.mcap"
+    result = run_episode(scenario, 1, observer=_InterruptAt(LogWriter(path, scenario, 1), 40))
+    assert result.interrupted and result.summary["interrupted"] is True
+    log = read_log(path)
+    assert log.complete and log.ticks == 40
+    assert log.summary == result.summary
+    assert round(float(log.times[-1]), 6) == result.summary["finish_time_s"]
+
+
+def test_plot_fuzzy_draws_figure_7(tmp_path, capsys):
+    scenario = tmp_path / "small.toml"
+    scenario.write_text(SMALL)
+    out = tmp_path / "fuzzy.png"
+    assert main(["plot-fuzzy", str(scenario), "--out", str(out)]) == 0
+    assert out.read_bytes()[:8] == PNG
+    assert main(["plot-fuzzy", "no_such_scenario", "--out", str(out)]) == 2
