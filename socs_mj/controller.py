@@ -319,10 +319,11 @@ class FlockController:
         keep_out = self.scenario.goal.radius + state.radius
         self.navigator.set_keep_out(((tuple(self.goal), keep_out),) if exploring else ())
         target = self._target()
-        if target is None:
-            self.waypoint = None
-            return
-        self.waypoint = self.navigator.waypoint(state.centre, target, self._inflation())
+        self.waypoint = (
+            None
+            if target is None
+            else self.navigator.waypoint(state.centre, target, self._inflation())
+        )
 
     def _flock_velocity(self, lag: float) -> np.ndarray:
         """Cruise toward the waypoint, slowing while robots lag their slots."""
@@ -355,8 +356,9 @@ class FlockController:
             self.scenario.robots.radius,
             self.span,
         )
-        room = self.navigator.clearance_at(state.centre) - self.scenario.robots.radius
-        wanted_radius = min(max(load_radius, self._nominal_radius(n)), room - PLANNING_MARGIN)
+        clearance = self.navigator.clearance_at(state.centre)
+        room = clearance - self.scenario.robots.radius - PLANNING_MARGIN
+        wanted_radius = min(max(load_radius, self._nominal_radius(n)), room)
         step = RADIUS_RATE * self.dt
         state.radius = _clamp(wanted_radius, state.radius - step, state.radius + step)
         wanted_span = DELIVERY_SPAN if self._delivering() else self.span

@@ -147,8 +147,14 @@ class Navigator:
         return self._centre(self._nearest_open(cell, blocked, version))
 
     def clearance_at(self, point: np.ndarray) -> float:
-        """Distance from `point` to the nearest mapped obstacle (cell resolution)."""
-        return float(self._clearance()[1][self._cell(point)])
+        """Distance from `point` to the nearest mapped obstacle (cell resolution).
+
+        It reads the clearance field of the last plan, without recomputing it for
+        obstacle cells mapped since: cheap enough for every control tick.
+        """
+        if self._coarse_clearance is None:
+            self._clearance()
+        return float(self._coarse_clearance[1][self._cell(point)])
 
     def _hard(self, inflation: float) -> float:
         return inflation if self.least is None else min(self.least, inflation)
