@@ -7,7 +7,7 @@ with --video, the time to render it to MP4 (socs replay --video). Prints readabl
 lines and, last, one JSON object: overhead (log wall / no-log wall - 1), the walls,
 log_bytes, ticks, sim_time_s and, with --video, video_wall_s and video_frames_per_s.
 
-    MUJOCO_GL=disable python benchmarks/log_overhead.py [--scenario paper_fig8] [--repeat 3] [--video]
+    MUJOCO_GL=disable python benchmarks/log_overhead.py [--scenario NAME] [--repeat 3] [--video]
 """
 
 from __future__ import annotations

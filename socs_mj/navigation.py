@@ -35,6 +35,7 @@ from socs_mj.perception import SharedMap, grid_index
 COARSE = 0.3
 SQUEEZE_COST = 3.0  # extra cost per metre through the tightest allowed clearance
 LOOKAHEAD = 40  # cells followed down the wavefront when picking a waypoint
+SIGHT_EVERY = 3  # cells between line-of-sight checks along the descent
 
 
 class Navigator:
@@ -56,7 +57,8 @@ class Navigator:
         self._edge_ends = (np.repeat(np.arange(size), np.diff(graph.indptr)), graph.indices)
         self._keep_out: tuple = ()
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
-        self._clearance_key = -1
+        self._clearance_key = -1  # map version last looked at
+        self._clearance_version = 0  # changes with the coarse obstacle grid
         self._coarse_clearance = None
         self._grids: dict = {}  # clearance -> (map state, blocked grid, grid version)
         self._versions = 0
@@ -102,10 +104,12 @@ class Navigator:
         sight = hard if full[start_cell] else full
         best = self._first_step(start, start_cell, distance, hard)
         cell = start_cell
-        for _ in range(LOOKAHEAD):
+        for step in range(1, LOOKAHEAD + 1):
             cell = self._descend(cell, distance)
             if cell is None:
                 break
+            if step % SIGHT_EVERY:
+                continue  # line-of-sight checks are the costly part: test every few cells
             centre = self._centre(cell)
             if not self._visible(start, centre, sight):
                 break
@@ -163,9 +167,10 @@ class Navigator:
         """Blocked grid at `inflation` and its version (new only when its cells change)."""
         key = round(inflation, 2)
         entry = self._grids.get(key)
-        state = (self.map.version, self._keep_out)
+        self._clearance()
+        state = (self._clearance_version, self._keep_out)
         if entry is None or entry[0] != state:
-            coarse, clearance = self._clearance()
+            coarse, clearance = self._coarse_clearance
             blocked = coarse | (clearance < inflation) | self._keep_out_cells
             if entry is None or not np.array_equal(blocked, entry[1]):
                 self._versions += 1
@@ -176,11 +181,20 @@ class Navigator:
         return entry[1], entry[2]
 
     def _clearance(self) -> tuple[np.ndarray, np.ndarray]:
-        """Coarse obstacle cells and every cell's distance to them, per map version."""
+        """Coarse obstacle cells and every cell's distance to them.
+
+        Recomputed only when a new hit changes the coarse grid, not for every fine
+        cell mapped inside an obstacle cell it already knew.
+        """
         if self._clearance_key != self.map.version:
-            coarse = coarsen(self.map.obstacle, self.factor, self.shape)
-            self._coarse_clearance = coarse, ndimage.distance_transform_edt(~coarse) * self.cell
             self._clearance_key = self.map.version
+            coarse = coarsen(self.map.obstacle, self.factor, self.shape)
+            if self._coarse_clearance is None or not np.array_equal(
+                coarse, self._coarse_clearance[0]
+            ):
+                clearance = ndimage.distance_transform_edt(~coarse) * self.cell
+                self._coarse_clearance = coarse, clearance
+                self._clearance_version += 1
         return self._coarse_clearance
 
     def _keep_out_mask(self) -> np.ndarray:
@@ -208,7 +222,7 @@ class Navigator:
         hard_clearance = self._hard(inflation)
         hard, version = self._grid(hard_clearance)
         goal_cell = self._nearest_open(self._cell(goal), hard, version)
-        key = (goal_cell, version, self._clearance_key, round(inflation, 2))
+        key = (goal_cell, version, self._clearance_version, round(inflation, 2))
         distance = self._distances.get(key)
         if distance is None:
             graph, base = self._graph

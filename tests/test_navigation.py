@@ -107,21 +107,21 @@ def test_reachable_excludes_an_enclosed_region():
 
 
 def gap_map() -> SharedMap:
-    """A wall across y = 5 with a 1.2 m gap at x = 5 and a 2 m opening at its east end."""
+    """A wall across y = 5 with a 1 m gap at x = 5 and a 2 m opening at its east end."""
     shared = SharedMap(SIZE, max_range=3.0)
-    mark_box(shared, 0.0, 5.0, 4.4, 5.3)
-    mark_box(shared, 5.6, 5.0, 8.0, 5.3)
+    mark_box(shared, 0.0, 5.0, 4.5, 5.3)
+    mark_box(shared, 5.5, 5.0, 8.0, 5.3)
     return shared
 
 
 def test_a_flock_with_a_least_clearance_squeezes_through_the_gap():
     start, goal = np.array([5.0, 3.0]), np.array([5.0, 7.5])
-    wide = Navigator(gap_map())  # 0.8 m clearance closes the 1.2 m gap: detour east
-    assert wide.waypoint(start, goal, 0.8)[0] > 6.5
-    squeezer = Navigator(gap_map(), least=0.4)
-    detour = wide.path_length(start, goal, 0.8)
-    through = squeezer.path_length(start, goal, 0.8)
+    wide = Navigator(gap_map())  # 1 m clearance closes the 1 m gap: detour east
+    assert wide.waypoint(start, goal, 1.0)[0] > 6.5
+    squeezer = Navigator(gap_map(), least=0.3)
+    detour = wide.path_length(start, goal, 1.0)
+    through = squeezer.path_length(start, goal, 1.0)
     assert through < detour
-    walked = walk(squeezer, start, goal, 0.8)
+    walked = walk(squeezer, start, goal, 1.0)
     assert np.linalg.norm(walked[-1] - goal) < 0.2
     assert np.abs(walked[:, 0] - 5.0).max() < 1.0  # it never went round the east end
