@@ -52,6 +52,7 @@ AIM_THROUGH = 0.5  # of R_F: how far beyond a cluster's centroid the flock aims
 PLANNING_MARGIN = 0.15  # m: clearance the planner keeps beyond the arc's robots
 DELIVERY_SPAN = math.pi  # rad: arc span while pushing the load into the goal
 SPAN_RATE = 0.2  # rad/s: fastest opening or closing of the arc's span
+MIN_SPEED_SHARE = 0.5  # of cruise speed: the lowest v̄ eq. 3 assumes
 PARK_STEP = 0.3  # m: largest slot error a parked robot corrects at full gain
 LAG_RESET = 0.6  # m: slot error at which the formation re-centres on its robots
 
@@ -108,6 +109,8 @@ class FlockController:
         self.explorer = Explorer(scenario, rng, self.map, self.navigator, self.memory)
         self.ticks = 0
         self.waypoint: np.ndarray | None = None
+        self.travelled = 0.0  # m the formation's centre has covered since it formed
+        self.moving_time = 0.0  # s since it formed
         self.state = self._initial_state()
         self.navigator.least = self._least_clearance(len(self.state.members))
         self.slots = self._slots()  # where the robots should be now (kept between ticks)
@@ -206,7 +209,7 @@ class FlockController:
         state = self.state
         s = self.scenario
         state.distance_to_goal = float(np.linalg.norm(self.goal - xy.mean(axis=0)))
-        state.critical_distance = s.flock.cruise_speed * (s.supervisor.t_max - time_s)
+        state.critical_distance = self._mean_speed() * (s.supervisor.t_max - time_s)
         decision = self.supervisor.decide(
             SupervisorInput(
                 time_s=time_s,
@@ -226,6 +229,14 @@ class FlockController:
             self._start_exploitation(time_s, decision.reason)
         if state.behaviour == Behaviour.EXPLORATION and state.formed:
             self._update_temporary_goal(time_s)
+
+    def _mean_speed(self) -> float:
+        """v̄ of eq. 3: the formation's mean speed since it left the depot, bounded
+        by [MIN_SPEED_SHARE, 1] times the cruise speed (its intended pace)."""
+        cruise = self.scenario.flock.cruise_speed
+        if self.moving_time <= 0.0:
+            return cruise
+        return _clamp(self.travelled / self.moving_time, MIN_SPEED_SHARE * cruise, cruise)
 
     def _start_exploitation(self, time_s: float, reason: str) -> None:
         state = self.state
@@ -339,6 +350,9 @@ class FlockController:
         """Move the virtual centre, turn the heading toward the motion, size the arc."""
         state = self.state
         state.centre = state.centre + velocity * self.dt
+        if state.formed:
+            self.travelled += math.hypot(*velocity) * self.dt
+            self.moving_time += self.dt
         speed = math.hypot(*velocity)
         if speed > 1e-3:
             wanted = math.atan2(velocity[1], velocity[0])
