@@ -25,6 +25,7 @@ cage Q_min particles, so ``n0 = min{n >= 3 : C(n) >= Q_min}`` (at most N).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -99,7 +100,15 @@ def slot_angles(n: int, heading: float, span: float) -> np.ndarray:
     back = heading + math.pi
     if n == 1:
         return np.array([back])
-    return back + span * (np.arange(n) / (n - 1) - 0.5)
+    return back + _slot_offsets(n, span)
+
+
+@functools.lru_cache(maxsize=64)
+def _slot_offsets(n: int, span: float) -> np.ndarray:
+    """Slot angles relative to the back of the arc (cached: the arc is laid every tick)."""
+    offsets = span * (np.arange(n) / (n - 1) - 0.5)
+    offsets.flags.writeable = False
+    return offsets
 
 
 def arc_slots(center: np.ndarray, heading: float, radius: float, n: int, span: float) -> np.ndarray:

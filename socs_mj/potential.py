@@ -14,6 +14,7 @@ The sum is clipped to the robot's speed limit.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,11 +54,19 @@ def repulsion_from(xy: np.ndarray, others: np.ndarray, contact, influence, gain)
 
 def neighbour_repulsion(xy, robot_xy, caged_xy, robot_radius, particle_radius, gains: FieldGains):
     """(n, 2) push away from the other robots (flock or parked) and the caged particles."""
-    n, k = len(robot_xy), len(caged_xy)
+    contact, influence, gain = _neighbour_profile(
+        len(robot_xy), len(caged_xy), robot_radius, particle_radius, gains
+    )
+    return repulsion_from(xy, np.concatenate([robot_xy, caged_xy]), contact, influence, gain)
+
+
+@functools.lru_cache(maxsize=256)
+def _neighbour_profile(n: int, k: int, robot_radius: float, particle_radius: float, gains):
+    """Contact distance, influence and gain for n robots then k particles (cached)."""
     contact = np.r_[np.full(n, 2 * robot_radius), np.full(k, robot_radius + particle_radius)]
     influence = np.r_[np.full(n, gains.robot_influence), np.full(k, gains.particle_influence)]
     gain = np.r_[np.full(n, gains.robot_gain), np.full(k, gains.particle_gain)]
-    return repulsion_from(xy, np.concatenate([robot_xy, caged_xy]), contact, influence, gain)
+    return contact, influence, gain
 
 
 def obstacle_repulsion(
