@@ -173,7 +173,7 @@ class FlockController:
         return state
 
     # ------------------------------------------------------------------ tick
-    def tick(self, time_s: float, robot_xy, robot_vel, ranges, particle_xy) -> np.ndarray:
+    def tick(self, time_s: float, robot_xy, ranges, particle_xy) -> np.ndarray:
         """Velocity commands (N, 2) for all robots, from this tick's sensing.
 
         Mapping obstacles, sensing particles and the potential fields run every tick;

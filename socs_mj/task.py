@@ -71,7 +71,6 @@ class SocsTask(base.Task):
         command = self.controller.tick(
             physics.time(),
             physics.robot_qpos,
-            physics.robot_qvel,
             physics.range_data,
             physics.particle_qpos,
         )
