@@ -396,10 +396,6 @@ class FlockController:
         """Parked robots hold their depot slots."""
         return self.gains.slot * np.clip(self.parking - robot_xy, -PARK_STEP, PARK_STEP)
 
-    def flock_centre(self, robot_xy: np.ndarray) -> np.ndarray:
-        """Average position of the flock's robots (eq. 2's X̄_R)."""
-        return robot_xy[self.state.members].mean(axis=0)
-
 
 def _clamp(value: float, lo: float, hi: float) -> float:
     """Scalar clip: np.clip costs microseconds per call on Python floats."""

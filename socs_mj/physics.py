@@ -93,7 +93,7 @@ class SocsPhysics(dm_mujoco.Physics):
         return self.particle_qvel
 
     def ranges(self) -> np.ndarray:
-        """(N, K) rangefinder distances; -1 where a ray hit nothing within its cutoff."""
+        """(N, K) rangefinder distances; R_obs (the sensor's cutoff) where nothing was hit."""
         return self.range_data
 
     def set_robot_velocity(self, velocity: np.ndarray) -> None:
