@@ -7,34 +7,12 @@ import shutil
 import subprocess
 
 import pytest
+from scenarios import tiny
 
 from socs_mj.cli import main
 from socs_mj.scenario import scenario_names
 
-TINY = """
-name = "tiny_cli"
-seed = 4
-[arena]
-size = [8.0, 8.0]
-[robots]
-count = 3
-[depot]
-center = [6.5, 1.0]
-size = [1.5, 1.0]
-[goal]
-center = [4.0, 5.0]
-radius = 1.0
-[particles]
-motion = "static"
-[[particles.points]]
-position = [5.6, 2.4]
-[[particles.points]]
-position = [4.0, 5.0]
-[supervisor]
-t_min = 2.0
-t_max = 10.0
-q_min = 1
-"""
+TINY = tiny("tiny_cli", 4, [(5.6, 2.4), (4.0, 5.0)], t_min=2.0, t_max=10.0, q_min=1)
 
 SUMMARY_KEYS = {
     "scenario",

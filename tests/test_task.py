@@ -10,6 +10,7 @@ import pytest
 from absl.testing import absltest
 from dm_control.rl import control
 from dm_env import test_utils
+from scenarios import tiny as tiny_toml
 
 import socs_mj
 from socs_mj import formation
@@ -30,32 +31,7 @@ OBSERVATION_KEYS = [
 ]
 
 # 8 x 8 m, 3 robots, static particles just in front of the depot (one already in the goal).
-TINY = """
-name = "tiny"
-seed = 1
-[arena]
-size = [8.0, 8.0]
-[robots]
-count = 3
-[depot]
-center = [6.5, 1.0]
-size = [1.5, 1.0]
-[goal]
-center = [4.0, 5.0]
-radius = 1.0
-[particles]
-motion = "static"
-[[particles.points]]
-position = [5.6, 2.4]
-[[particles.points]]
-position = [5.3, 2.6]
-[[particles.points]]
-position = [4.0, 5.0]
-[supervisor]
-t_min = {t_min}
-t_max = {t_max}
-q_min = 2
-"""
+TINY_POINTS = [(5.6, 2.4), (5.3, 2.6), (4.0, 5.0)]
 
 # The same arena with the goal inside a closed ring of four bars: it cannot be reached.
 WALLED = """
@@ -91,7 +67,8 @@ polygon = [[5.0, 4.3], [5.2, 4.3], [5.2, 6.7], [5.0, 6.7]]
 
 
 def tiny(t_max: float = 10.0, t_min: float = 5.0):
-    return parse_scenario(TINY.format(t_max=t_max, t_min=t_min), source="tiny.toml")
+    text = tiny_toml("tiny", 1, TINY_POINTS, t_min=t_min, t_max=t_max, q_min=2)
+    return parse_scenario(text, source="tiny.toml")
 
 
 def run_to_end(env) -> tuple[list[dm_env.TimeStep], float]:
@@ -213,7 +190,8 @@ def test_time_cap_ends_an_episode_that_cannot_reach_the_goal():
 def test_every_depot_the_loader_accepts_can_start_an_episode():
     # 4 robots of radius 0.15 in a 0.7 x 0.7 m depot: the loader's grid (spacing 2.5 r)
     # has 2 x 2 slots, so the scenario is valid and the robots must start apart.
-    text = TINY.format(t_max=10.0, t_min=5.0).replace("count = 3", "count = 4")
+    text = tiny_toml("tiny", 1, TINY_POINTS, t_min=5.0, t_max=10.0, q_min=2)
+    text = text.replace("count = 3", "count = 4")
     text = text.replace("size = [1.5, 1.0]", "size = [0.7, 0.7]")
     scenario = parse_scenario(text, source="small_depot.toml")
     env = environment(scenario, seed=1)

@@ -1,0 +1,28 @@
+"""Small scenarios the tests share, as TOML text."""
+
+from __future__ import annotations
+
+
+def tiny(name: str, seed: int, points, t_min: float, t_max: float, q_min: int) -> str:
+    """8 x 8 m, 3 robots, static particles at `points`, the goal in the middle."""
+    particles = "".join(f"[[particles.points]]\nposition = [{x}, {y}]\n" for x, y in points)
+    return f"""
+name = "{name}"
+seed = {seed}
+[arena]
+size = [8.0, 8.0]
+[robots]
+count = 3
+[depot]
+center = [6.5, 1.0]
+size = [1.5, 1.0]
+[goal]
+center = [4.0, 5.0]
+radius = 1.0
+[particles]
+motion = "static"
+{particles}[supervisor]
+t_min = {t_min}
+t_max = {t_max}
+q_min = {q_min}
+"""
