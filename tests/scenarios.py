@@ -3,9 +3,20 @@
 from __future__ import annotations
 
 
-def tiny(name: str, seed: int, points, t_min: float, t_max: float, q_min: int) -> str:
-    """8 x 8 m, 3 robots, static particles at `points`, the goal in the middle."""
+def tiny(
+    name: str,
+    seed: int,
+    points,
+    t_min: float,
+    t_max: float,
+    q_min: int,
+    goal=(4.0, 5.0),
+    goal_radius: float = 1.0,
+    obstacles=(),
+) -> str:
+    """8 x 8 m, 3 robots, static particles at `points`, the goal near the middle."""
     particles = "".join(f"[[particles.points]]\nposition = [{x}, {y}]\n" for x, y in points)
+    walls = "".join(f"[[obstacles]]\npolygon = {[list(v) for v in poly]}\n" for poly in obstacles)
     return f"""
 name = "{name}"
 seed = {seed}
@@ -17,12 +28,12 @@ count = 3
 center = [6.5, 1.0]
 size = [1.5, 1.0]
 [goal]
-center = [4.0, 5.0]
-radius = 1.0
+center = [{goal[0]}, {goal[1]}]
+radius = {goal_radius}
 [particles]
 motion = "static"
 {particles}[supervisor]
 t_min = {t_min}
 t_max = {t_max}
 q_min = {q_min}
-"""
+{walls}"""

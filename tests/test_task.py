@@ -34,36 +34,22 @@ OBSERVATION_KEYS = [
 TINY_POINTS = [(5.6, 2.4), (5.3, 2.6), (4.0, 5.0)]
 
 # The same arena with the goal inside a closed ring of four bars: it cannot be reached.
-WALLED = """
-name = "walled"
-seed = 1
-[arena]
-size = [8.0, 8.0]
-[robots]
-count = 3
-[depot]
-center = [6.5, 1.0]
-size = [1.5, 1.0]
-[goal]
-center = [4.0, 5.5]
-radius = 0.8
-[particles]
-motion = "static"
-[[particles.points]]
-position = [5.6, 2.4]
-[supervisor]
-t_min = 2.0
-t_max = 10.0
-q_min = 1
-[[obstacles]]
-polygon = [[2.8, 4.3], [5.2, 4.3], [5.2, 4.5], [2.8, 4.5]]
-[[obstacles]]
-polygon = [[2.8, 6.5], [5.2, 6.5], [5.2, 6.7], [2.8, 6.7]]
-[[obstacles]]
-polygon = [[2.8, 4.3], [3.0, 4.3], [3.0, 6.7], [2.8, 6.7]]
-[[obstacles]]
-polygon = [[5.0, 4.3], [5.2, 4.3], [5.2, 6.7], [5.0, 6.7]]
-"""
+WALLED = tiny_toml(
+    "walled",
+    1,
+    [(5.6, 2.4)],
+    t_min=2.0,
+    t_max=10.0,
+    q_min=1,
+    goal=(4.0, 5.5),
+    goal_radius=0.8,
+    obstacles=[
+        [(2.8, 4.3), (5.2, 4.3), (5.2, 4.5), (2.8, 4.5)],
+        [(2.8, 6.5), (5.2, 6.5), (5.2, 6.7), (2.8, 6.7)],
+        [(2.8, 4.3), (3.0, 4.3), (3.0, 6.7), (2.8, 6.7)],
+        [(5.0, 4.3), (5.2, 4.3), (5.2, 6.7), (5.0, 6.7)],
+    ],
+)
 
 
 def tiny(t_max: float = 10.0, t_min: float = 5.0):
