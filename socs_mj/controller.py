@@ -85,8 +85,15 @@ class FlockController:
     """The paper's online model for one flock, ticking at the control rate."""
 
     def __init__(
-        self, scenario: Scenario, rng: np.random.Generator, gains: FieldGains | None = None
+        self,
+        scenario: Scenario,
+        rng: np.random.Generator,
+        gains: FieldGains | None = None,
+        explorer_factory=Explorer,
     ):
+        """`explorer_factory(scenario, rng, map, navigator, memory)` makes what picks the
+        temporary goals (socs_mj.exploration.Explorer's interface): an offline planner
+        plugs in here."""
         self.scenario = scenario
         self.rng = rng
         self.gains = gains or FieldGains()
@@ -106,7 +113,7 @@ class FlockController:
         self.memory = ParticleMemory(
             scenario.particles_total, scenario.robots.sensors.particle_range
         )
-        self.explorer = Explorer(scenario, rng, self.map, self.navigator, self.memory)
+        self.explorer = explorer_factory(scenario, rng, self.map, self.navigator, self.memory)
         self.ticks = 0
         self.waypoint: np.ndarray | None = None
         self.travelled = 0.0  # m the formation's centre has covered since it formed

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
+from socs_mj.exploration import Explorer
 from socs_mj.plots import RunPicture
 from socs_mj.scenario import Scenario
 from socs_mj.task import environment
@@ -20,16 +21,21 @@ class RunResult:
 
 
 def run_episode(
-    scenario: Scenario, seed: int | None = None, progress: bool = False, observer=None
+    scenario: Scenario,
+    seed: int | None = None,
+    progress: bool = False,
+    observer=None,
+    explorer_factory=Explorer,
 ) -> RunResult:
     """Run the scenario to its end (goal or time cap) and summarise it.
 
     `observer` (e.g. socs_mj.mcaplog.LogWriter) sees every control tick, the state
     after reset included, through `observer.on_tick(task, physics)`, and the summary
-    through `observer.close(summary)`, which runs even when the run fails. Ctrl-C
+    through `observer.close(summary)`, which runs even when the run fails.
+    `explorer_factory` picks the temporary goals (socs_mj.controller.FlockController). Ctrl-C
     ends the run early: the result, marked `interrupted`, covers the run so far.
     """
-    env = environment(scenario, seed)
+    env = environment(scenario, seed, explorer_factory)
     env.reset()
     task, physics = env.task, env.physics
     start = physics.particle_xy().copy()

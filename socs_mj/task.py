@@ -25,6 +25,7 @@ from dm_control.suite import base
 from dm_env import specs
 
 from socs_mj.controller import FlockController
+from socs_mj.exploration import Explorer
 from socs_mj.metrics import EpisodeMetrics, summary
 from socs_mj.particles import ParticleSwarm, wall_field
 from socs_mj.physics import SocsPhysics
@@ -34,8 +35,9 @@ from socs_mj.scenario import Scenario, depot_slots, load_scenario, sample_partic
 class SocsTask(base.Task):
     """Online SOCS: explore, collect, shepherd to the goal."""
 
-    def __init__(self, scenario: Scenario, seed: int | None = None):
+    def __init__(self, scenario: Scenario, seed: int | None = None, explorer_factory=Explorer):
         self.scenario = scenario
+        self.explorer_factory = explorer_factory
         self.seed = scenario.seed if seed is None else int(seed)
         self.episode = -1
         self.controller: FlockController | None = None
@@ -59,7 +61,9 @@ class SocsTask(base.Task):
         physics.data.ctrl[:] = 0.0
         physics.data.qfrc_applied[:] = 0.0
         mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
-        self.controller = FlockController(scenario, control_rng)
+        self.controller = FlockController(
+            scenario, control_rng, explorer_factory=self.explorer_factory
+        )
         self.swarm = ParticleSwarm(scenario, motion, walls=self.walls)
         self.metrics = EpisodeMetrics(scenario, self.seed)
         self._delivered_before = 0
@@ -155,10 +159,13 @@ def load(
     return environment(scenario, seed)
 
 
-def environment(scenario: Scenario, seed: int | None = None) -> control.Environment:
-    """The Environment of an already loaded scenario."""
+def environment(
+    scenario: Scenario, seed: int | None = None, explorer_factory=Explorer
+) -> control.Environment:
+    """The Environment of an already loaded scenario; `explorer_factory` as in
+    socs_mj.controller.FlockController."""
     physics = SocsPhysics.from_scenario(scenario)
-    task = SocsTask(scenario, seed)
+    task = SocsTask(scenario, seed, explorer_factory)
     return SocsEnvironment(
         physics,
         task,
