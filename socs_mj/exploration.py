@@ -67,23 +67,32 @@ class Explorer:
         centre keeps from obstacles; `capacity` the flock's C(n).
         """
         current = state.temporary_goal
-        if current is not None:
-            if not self._done(current, state, time_s, inflation):
-                self._follow(current, state)
-                return current
-            # What a finished goal left uncaged is out of reach for now: let it be a while.
-            left = current.members[~state.caged[current.members]]
-            self.ignored_until[left] = time_s + IGNORE_LEFTOVERS
+        if current is not None and self.keep(current, state, time_s, inflation):
+            return current
+        clusters = self.open_clusters(state, time_s)
+        goal = (
+            self._best_cluster(clusters, state, time_s, capacity, inflation) if clusters else None
+        )
+        return goal or self._random_goal(state, time_s, inflation)
+
+    def keep(self, goal: TemporaryGoal, state, time_s: float, inflation: float) -> bool:
+        """Whether `goal` still holds (it then follows its particles); when it does
+        not, the particles it left uncaged are let be for IGNORE_LEFTOVERS."""
+        if not self._done(goal, state, time_s, inflation):
+            self._follow(goal, state)
+            return True
+        left = goal.members[~state.caged[goal.members]]
+        self.ignored_until[left] = time_s + IGNORE_LEFTOVERS
+        return False
+
+    def open_clusters(self, state, time_s: float) -> list:
+        """Clusters of known particles not caged, not next to the goal, not let be."""
         near_goal = (
             np.linalg.norm(self.memory.position - self.goal, axis=1)
             < self.scenario.goal.radius + state.radius
         )
         ignored = self.ignored_until > time_s
-        clusters = self.memory.clusters(exclude=state.caged | near_goal | ignored)
-        goal = (
-            self._best_cluster(clusters, state, time_s, capacity, inflation) if clusters else None
-        )
-        return goal or self._random_goal(state, time_s, inflation)
+        return self.memory.clusters(exclude=state.caged | near_goal | ignored)
 
     def _follow(self, goal: TemporaryGoal, state) -> None:
         """A cluster goal moves with its particles that are still known and uncaged."""

@@ -65,7 +65,12 @@ def capacity(n: int, d_rmax: float, safety_radius: float, robot_radius: float, s
     """C(n): particles an arc of n robots can cage at its widest (module docstring)."""
     if n < MIN_FLOCK:
         return 0
-    r_in = inner_radius(arc_radius(n, d_rmax, span), robot_radius, safety_radius)
+    return cage_holds(arc_radius(n, d_rmax, span), safety_radius, robot_radius, span)
+
+
+def cage_holds(radius: float, safety_radius: float, robot_radius: float, span: float) -> int:
+    """Particles an arc of `radius` cages (C(n) is this at the widest arc)."""
+    r_in = inner_radius(radius, robot_radius, safety_radius)
     return int(PACKING * region_area(r_in, span) / (math.pi * safety_radius**2))
 
 
@@ -120,3 +125,117 @@ def arc_slots(center: np.ndarray, heading: float, radius: float, n: int, span: f
 def mouth_half_angle(span: float) -> float:
     """Half the angle of the open side."""
     return math.pi - span / 2.0
+
+
+# ------------------------------------------------------------- deformation
+#
+# A deformed flock keeps its arc's span but lays it on an ellipse: semi-axis
+# `along` on the heading, `across` sideways (Figure 5). A circle is the case
+# along == across. Robots sit at equal arc length, so neighbour spacing is
+# the arc's length over n - 1 (a chord a little shorter). The cage is the circle's
+# region stretched by the same affine map, so its area scales by along*across/R^2.
+
+ARC_SAMPLES = 65  # points an elliptic arc is measured on
+
+
+def _ellipse_arc(along: float, across: float, span: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sample points (local frame: x on the heading) and their cumulative arc length."""
+    theta = math.pi + span * (np.linspace(0.0, 1.0, ARC_SAMPLES) - 0.5)
+    points = np.stack([along * np.cos(theta), across * np.sin(theta)], axis=1)
+    length = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(points, axis=0).T))])
+    return points, length
+
+
+def ellipse_arc_length(along: float, across: float, span: float) -> float:
+    """Length of the elliptic arc of `span` centred on the back."""
+    return float(_ellipse_arc(along, across, span)[1][-1])
+
+
+def shape_slots(
+    center: np.ndarray, heading: float, along: float, across: float, n: int, span: float
+) -> np.ndarray:
+    """(n, 2) slots at equal arc length on the (possibly deformed) arc around `center`."""
+    if n < 2 or abs(along - across) < 1e-9:
+        return arc_slots(center, heading, across, n, span)
+    points, length = _ellipse_arc(along, across, span)
+    targets = np.linspace(0.0, length[-1], n)
+    local = np.stack(
+        [np.interp(targets, length, points[:, 0]), np.interp(targets, length, points[:, 1])], 1
+    )
+    c, s = math.cos(heading), math.sin(heading)
+    return np.asarray(center)[None, :2] + local @ np.array([[c, s], [-s, c]])
+
+
+def shape_area(along: float, across: float, robot_radius: float, safety_radius: float, span):
+    """Area particles can use inside a deformed arc (the stretched circle's region)."""
+    inset = robot_radius + safety_radius
+    a, b = max(along - inset, 0.0), max(across - inset, 0.0)
+    return 0.5 * a * b * (span + math.sin(2.0 * math.pi - span))
+
+
+def stretched_along(
+    load: int,
+    n: int,
+    across: float,
+    d_rmin: float,
+    d_rmax: float,
+    safety_radius: float,
+    robot_radius: float,
+    span: float,
+) -> tuple[float, bool]:
+    """The `along` semi-axis that holds `load` in an arc `across` wide, and whether it can.
+
+    It is the shortest ellipse whose cage holds the load, no shorter than keeps
+    neighbours D_Rmin apart; neighbours may not be farther than D_Rmax, which caps
+    it. The flag is False when that cap leaves the load too little room.
+    """
+    inset = robot_radius + safety_radius
+    needed = load * math.pi * safety_radius**2 / PACKING
+    inner_across = max(across - inset, 1e-6)
+    along = needed / (0.5 * inner_across * (span + math.sin(2.0 * math.pi - span))) + inset
+    key = round(across, 2)
+    shortest = _along_for_spacing(n, key, d_rmin, span)
+    longest = _along_for_spacing(n, key, d_rmax, span)
+    along = max(along, shortest, across)
+    return min(along, longest), along <= longest
+
+
+@functools.lru_cache(maxsize=4096)
+def _along_for_spacing(n: int, across: float, spacing: float, span: float) -> float:
+    """`along` at which n robots on the elliptic arc are `spacing` apart (bisection;
+    cached, as the controller asks for the same few shapes tick after tick)."""
+    target = spacing * (n - 1)
+    lo, hi = 0.0, max(target, across)
+    if ellipse_arc_length(hi, across, span) < target:
+        return hi
+    for _ in range(24):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ellipse_arc_length(mid, across, span) < target else (lo, mid)
+    return hi
+
+
+@functools.lru_cache(maxsize=1024)
+def narrowest_across(
+    load: int,
+    n: int,
+    d_rmin: float,
+    d_rmax: float,
+    safety_radius: float,
+    robot_radius: float,
+    span: float,
+) -> float:
+    """Smallest half-width (`across`) of a deformed arc that still holds `load`.
+
+    The planner lets a flock that can deform through gaps this wide (plus its
+    robots' radius and margin); the lower bound leaves one particle's width inside.
+    """
+    floor = robot_radius + 2.0 * safety_radius
+    widest = radius_for_load(load, n, d_rmin, d_rmax, safety_radius, robot_radius, span)
+    lo, hi = floor, max(widest, floor)
+    args = (n, d_rmin, d_rmax, safety_radius, robot_radius, span)
+    if stretched_along(load, args[0], lo, *args[1:])[1]:
+        return lo
+    for _ in range(14):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if stretched_along(load, args[0], mid, *args[1:])[1] else (mid, hi)
+    return hi

@@ -93,6 +93,14 @@ FLOCK_SCHEMA = {
         "radius": _NUMBER,
         "span": _NUMBER,
         "members": {"type": "array", "items": {"type": "integer"}},
+        "groups": {
+            "description": "each formation's robots in arc order (two while split)",
+            "type": "array",
+            "items": {"type": "array", "items": {"type": "integer"}},
+        },
+        "along": {"description": "semi-axis on the heading (> radius: deformed)", **_NUMBER},
+        "recruits": {"type": "array", "items": {"type": "integer"}},
+        "transition": {"type": "boolean"},
         "slots": {"type": "array", "items": _XY},
         "temporary_goal": {"oneOf": [_XY, {"type": "null"}]},
         "temporary_goals": {"type": "integer"},
@@ -373,6 +381,10 @@ class LogWriter:
             "radius": float(state.radius),
             "span": float(state.span),
             "members": np.asarray(state.members).tolist(),
+            "groups": [np.asarray(group).tolist() for group in state.groups],
+            "along": float(state.along),
+            "recruits": [int(robot) for robot in state.recruits],
+            "transition": bool(state.transition),
             "temporary_goal": None
             if goal is None
             else np.asarray(goal.position[:2], dtype=float).tolist(),

@@ -31,6 +31,8 @@ class EpisodeMetrics:
     last_centre: np.ndarray | None = None
     centre_path: list = field(default_factory=list)
     ticks: int = 0
+    spacing_ticks: int = 0  # control ticks outside transitions, once formed
+    spacing_ok_ticks: int = 0  # of those, ticks with every neighbour in [D_Rmin, D_Rmax]
 
     def __post_init__(self):
         if self.ever_collected is None:
@@ -40,12 +42,19 @@ class EpisodeMetrics:
         self,
         time_s: float,
         robot_xy: np.ndarray,
-        members: np.ndarray,
+        groups: list[np.ndarray],
         particle_xy: np.ndarray,
         penetration: float,
+        spacing_applies: bool = False,
     ) -> None:
-        """Fold in one control tick (true positions)."""
+        """Fold in one control tick (true positions).
+
+        `groups` are the formations' robots in arc order (one group, or two while
+        split); `spacing_applies` says whether the flock holds its formation now
+        (formed, in no expansion, split or merge), so that neighbour spacing counts.
+        """
         self.time_s = time_s
+        members = np.concatenate(groups)
         xy = robot_xy[members]
         centre = xy.mean(axis=0)
         if self.last_centre is not None:
@@ -53,13 +62,31 @@ class EpisodeMetrics:
         self.last_centre = centre
         self.centre_path.append(centre.copy())
         self.robots_used = max(self.robots_used, len(members))
+        if spacing_applies:
+            self.spacing_ticks += 1
+            self.spacing_ok_ticks += self._spacing_ok(robot_xy, groups)
         if self.ticks % self.collect_every == 0:
-            if len(members) >= 3 and len(particle_xy):
-                self.ever_collected |= point_in_polygon(particle_xy, xy)
+            for group in groups:
+                if len(group) >= 3 and len(particle_xy):
+                    self.ever_collected |= point_in_polygon(particle_xy, robot_xy[group])
             self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
         self.ticks += 1
         self.delivered = int(self.in_goal(particle_xy).sum())
         self.max_penetration_m = max(self.max_penetration_m, penetration)
+
+    def _spacing_ok(self, robot_xy: np.ndarray, groups: list[np.ndarray]) -> bool:
+        """Every pair of arc neighbours within [D_Rmin, D_Rmax] (the paper's connectivity)."""
+        flock = self.scenario.flock
+        for group in groups:
+            gaps = np.linalg.norm(np.diff(robot_xy[group], axis=0), axis=1)
+            if len(gaps) and (gaps.min() < flock.d_rmin or gaps.max() > flock.d_rmax):
+                return False
+        return True
+
+    @property
+    def spacing_share(self) -> float | None:
+        """Share of formation-holding ticks with all neighbours in range (None if none)."""
+        return self.spacing_ok_ticks / self.spacing_ticks if self.spacing_ticks else None
 
     @property
     def collect_every(self) -> int:
@@ -108,7 +135,31 @@ def summary(metrics: EpisodeMetrics, state, warnings: dict[str, int]) -> dict:
         if state.exploit_time is None
         else round(state.exploit_time, 6),
         "exploit_reason": state.exploit_reason or None,
+        "actions": action_events(state.events),
+        "spacing_ok_share": None
+        if metrics.spacing_share is None
+        else round(metrics.spacing_share, 6),
         "max_penetration_m": round(metrics.max_penetration_m, 6),
         "mujoco_warnings": warnings,
         "nonfinite": metrics.nonfinite,
     }
+
+
+ACTION_EVENTS = (
+    "expansion_start",
+    "recruit_joined",
+    "expansion_end",
+    "deformation_start",
+    "deformation_end",
+    "split",
+    "merge",
+)
+
+
+def action_events(events: list[tuple[float, str, dict]]) -> list[dict]:
+    """The flock's Expansion, Deformation, Split and Merge events, in time order."""
+    return [
+        {"time_s": round(t, 6), "event": kind, **detail}
+        for t, kind, detail in events
+        if kind in ACTION_EVENTS
+    ]

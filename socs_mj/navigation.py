@@ -116,6 +116,14 @@ class Navigator:
             best = centre
         return best
 
+    def can_reach(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> bool:
+        """Whether a path to `goal` exists (the wavefront `waypoint` plans on)."""
+        if self.visible(start, goal, inflation):
+            return True
+        hard, version = self._grid(self._hard(inflation))
+        start_cell = self._nearest_open(self._cell(start), hard, version)
+        return bool(np.isfinite(self._wavefront(goal, inflation)[start_cell]))
+
     def path_length(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> float:
         """Travel cost from start to goal around mapped obstacles (inf if cut off)."""
         if self.visible(start, goal, inflation):
@@ -160,6 +168,12 @@ class Navigator:
             self._clearance()
         return float(self._coarse_clearance[1][self._cell(point)])
 
+    def clearance_of(self, points: np.ndarray) -> np.ndarray:
+        """`clearance_at` for many points; 0 inside mapped obstacle cells."""
+        if self._coarse_clearance is None:
+            self._clearance()
+        return self._coarse_clearance[1][self._cells(points)]
+
     def _hard(self, inflation: float) -> float:
         return inflation if self.least is None else min(self.least, inflation)
 
@@ -184,7 +198,9 @@ class Navigator:
         """Coarse obstacle cells and every cell's distance to them.
 
         Recomputed only when a new hit changes the coarse grid, not for every fine
-        cell mapped inside an obstacle cell it already knew.
+        cell mapped inside an obstacle cell it already knew. (Measured from the fine
+        map instead, gaps look up to two coarse cells wider; flocks then plan closer
+        to obstacles, and paper_fig8 measured worse.)
         """
         if self._clearance_key != self.map.version:
             self._clearance_key = self.map.version

@@ -51,6 +51,21 @@ class SharedMap:
             idx[..., 1], self.shape[1] - 1
         )
 
+    def free_width(self, points: np.ndarray, normals: np.ndarray, reach: float) -> np.ndarray:
+        """Free width across each point along its unit normal: the distances to the
+        first mapped obstacle cell (or the arena's edge) on either side, each side
+        counted up to `reach`. A passage is narrow only where both sides are near."""
+        steps = np.arange(1, int(np.ceil(reach / self.cell)) + 1) * self.cell
+        width = np.zeros(len(points))
+        size = np.array(self.shape) * self.cell
+        for side in (1.0, -1.0):
+            probes = points[:, None, :] + side * steps[None, :, None] * normals[:, None, :]
+            outside = ((probes < 0.0) | (probes >= size)).any(axis=-1)
+            hit = self.obstacle[self.cells_of(probes)] | outside
+            first = np.where(hit.any(axis=1), hit.argmax(axis=1), len(steps) - 1)
+            width += steps[first]
+        return width
+
     def cell_centres(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
         return np.stack([(ix + 0.5) * self.cell, (iy + 0.5) * self.cell], axis=-1)
 

@@ -33,8 +33,9 @@ def recompute(log: RunLog, scenario: Scenario | None = None) -> tuple[dict, Epis
     for t, robots, tick, particles in zip(
         log.times, log.robot_xy, log.flock, log.particle_xy, strict=True
     ):
-        members = np.asarray(tick["members"], dtype=int)
-        metrics.update(float(t), robots, members, particles, tick["max_penetration_m"])
+        groups = [np.asarray(g, dtype=int) for g in tick.get("groups", [tick["members"]])]
+        holding = not tick.get("transition", True)
+        metrics.update(float(t), robots, groups, particles, tick["max_penetration_m"], holding)
     metrics.reached_goal = metrics.centre_in_goal()
     last = log.flock[-1]
     goals = [e["data"]["origin"] for e in log.events if e["kind"] == "temporary_goal"]
@@ -43,6 +44,7 @@ def recompute(log: RunLog, scenario: Scenario | None = None) -> tuple[dict, Epis
         collected=last["Q"],
         exploit_time=last["exploit_time"],
         exploit_reason=last["exploit_reason"],
+        events=[(e["t"], e["kind"], e["data"]) for e in log.events],
     )
     return summary(metrics, state, dict(last["warnings"])), metrics
 

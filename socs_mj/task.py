@@ -97,13 +97,14 @@ class SocsTask(base.Task):
         )
 
     def _observe(self, physics: SocsPhysics) -> None:
-        metrics = self.metrics
+        metrics, state = self.metrics, self.controller.state
         metrics.update(
             physics.time(),
             physics.robot_qpos,
-            self.controller.state.members,
+            state.groups,
             physics.particle_qpos,
             physics.robot_penetration(),
+            spacing_applies=not state.transition,
         )
         metrics.reached_goal = metrics.centre_in_goal()
 
