@@ -48,7 +48,7 @@ SPLIT_MIN_CLUSTER = 4  # particles: a cluster worth a sub-flock of its own
 SPLIT_SAVING = 0.8  # split when it takes at most this share of the whole flock's travel
 SPLIT_MAX_LOAD = 0.5  # of the smaller half's capacity: a heavier cage is not split
 SPLIT_CANDIDATES = 4  # largest clusters weighed in pairs
-MERGE_REACH = 1.0  # of the two radii's sum: centres this close merge
+MERGE_REACH = 1.6  # of the two radii's sum: centres this close merge
 MERGE_PATIENCE = 90.0  # s of heading for each other after which sub-flocks merge anyway
 
 
@@ -183,18 +183,34 @@ def split_members(flock, robot_xy: np.ndarray, goal_a, goal_b):
 
 
 def merge_point(controller, subs) -> np.ndarray:
-    """Where sub-flocks meet: the open point between them, with room for the whole arc."""
+    """Where sub-flocks meet: on their way to the final goal, with room for the whole arc.
+
+    The open cell that minimises the later sub-flock's arrival plus the way on to the
+    goal. Meeting halfway between them instead turns both arcs round, and a turning
+    arc spills its load through the mouth. Chosen once per merge, then kept.
+    """
+    if controller.merge_target is not None:
+        return controller.merge_target
+    nav = controller.navigator
     n = sum(len(sub.members) for sub in subs)
-    middle = np.mean([sub.centre for sub in subs], axis=0)
     inflation = controller._nominal_radius(n) + controller.scenario.robots.radius + 0.15
-    return controller.navigator.open_point(middle, inflation)
+    cells = (np.indices(nav.shape).reshape(2, -1).T + 0.5) * nav.cell
+    arrival = np.max([nav.travel(sub.centre, cells, inflation) for sub in subs], axis=0)
+    onward = nav.travel(controller.goal, cells, inflation)
+    cost = np.where(nav.blocked(inflation).ravel(), np.inf, arrival + onward)
+    if not np.isfinite(cost).any():
+        middle = np.mean([sub.centre for sub in subs], axis=0)
+        controller.merge_target = nav.open_point(middle, inflation)
+    else:
+        controller.merge_target = cells[int(np.argmin(cost))]
+    return controller.merge_target
 
 
 def ready_to_merge(controller, time_s: float) -> bool:
     """Both sub-flocks done with their clusters and met, or heading to meet too long."""
     subs = controller.state.formations
     if not all(sub.merging for sub in subs):
-        controller.merge_since = None
+        controller.merge_since = controller.merge_target = None
         return False
     if controller.merge_since is None:
         controller.merge_since = time_s

@@ -62,6 +62,7 @@ PARK_STEP = 0.3  # m: largest slot error a parked robot corrects at full gain
 LAG_RESET = 0.6  # m: slot error at which the formation re-centres on its robots
 LOOKAHEAD_STEP = 0.5  # m between clearance samples ahead of a formation
 LOOKAHEAD_EXTRA = 2.5  # m looked ahead beyond the formation's front for passages
+DEFORM_MARGIN = 0.15  # m a deformed arc keeps inside the passage, for its robots to pass
 DEAD_END = 2.0  # m short of an obstacle straight ahead where looking for passages stops
 RECRUIT_MARGIN = 0.15  # m: clearance a travelling recruit keeps from mapped obstacles
 
@@ -186,6 +187,7 @@ class FlockController:
         self.recruit_waypoints: dict[int, np.ndarray] = {}
         self.recruit_since = 0.0
         self.merge_since: float | None = None
+        self.merge_target: np.ndarray | None = None
         self.state = self._initial_state()
         self.navigator.least = self._least_clearance(self.state.formations[0])
         self.slots = self._all_slots()  # where the members should be now (kept between ticks)
@@ -555,6 +557,7 @@ class FlockController:
         whole.caged, whole.collected = state.caged, state.collected
         whole.settled = False
         state.formations = [whole]
+        self.merge_since = self.merge_target = None
         self._sync_state()
         state.events.append((time_s, "merge", {"robots": n, "caged": state.collected}))
 
@@ -721,7 +724,7 @@ class FlockController:
         lo, hi = self._radius_range(n)
         f, p, r = self.scenario.flock, self.scenario.particles, self.scenario.robots.radius
         holding = formation.radius_for_load(
-            flock.collected, n, f.d_rmin, f.d_rmax, p.safety_radius, r, self.span
+            self._expected_load(flock), n, f.d_rmin, f.d_rmax, p.safety_radius, r, self.span
         )
         room = self.navigator.clearance_at(flock.centre) - r - PLANNING_MARGIN
         wanted_radius = min(max(holding, self._nominal_radius(n)), room)
@@ -742,12 +745,20 @@ class FlockController:
             flock.radius = flock.along = _clamp(flock.radius, lo, hi)
         self._deformation_events(flock, was_deformed, time_s)
 
+    def _expected_load(self, flock: Formation) -> int:
+        """The load to open the arc for: what it cages, or for a sub-flock the cluster
+        it is after, since its small arc would otherwise push the cluster ahead."""
+        goal = flock.temporary_goal
+        if len(self.state.formations) > 1 and goal is not None and goal.kind == "cluster":
+            return max(flock.collected, goal.count)
+        return flock.collected
+
     def _deformed_axes(self, flock: Formation, circle_floor: float) -> tuple[float, float] | None:
         """(across, along) of the ellipse for the passage, or None where the circle fits."""
         f, p, r = self.scenario.flock, self.scenario.particles, self.scenario.robots.radius
         if not f.deformation or flock.passage >= circle_floor or self._delivering(flock):
             return None
-        across = max(flock.passage, r + 2 * p.safety_radius)
+        across = max(flock.passage - DEFORM_MARGIN, r + 2 * p.safety_radius)
         along, _ = formation.stretched_along(
             flock.collected, flock.size, across, f.d_rmin, f.d_rmax, p.safety_radius, r, self.span
         )
@@ -756,7 +767,11 @@ class FlockController:
     def _deformation_events(self, flock: Formation, was_deformed: bool, time_s: float) -> None:
         if flock.deformed != was_deformed:
             kind = "deformation_start" if flock.deformed else "deformation_end"
-            detail = {"across": round(flock.radius, 3), "along": round(flock.along, 3)}
+            detail = {
+                "across": round(flock.radius, 3),
+                "along": round(flock.along, 3),
+                "caged": self.state.collected,
+            }
             self.state.events.append((time_s, kind, detail))
 
     def _passage_room(self, flock: Formation) -> float:
