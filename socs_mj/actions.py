@@ -45,7 +45,7 @@ JOIN_DISTANCE = 0.3  # m from its slot at which a recruit joins the arc
 RECRUIT_PATIENCE = 120.0  # s after which recruits still out go back to the depot
 
 SPLIT_MIN_CLUSTER = 4  # particles: a cluster worth a sub-flock of its own
-SPLIT_SAVING = 0.8  # split when it takes at most this share of the whole flock's travel
+SPLIT_SAVING = 0.85  # split when it takes at most this share of the whole flock's travel
 SPLIT_MAX_LOAD = 0.5  # of the smaller half's capacity: a heavier cage is not split
 SPLIT_CANDIDATES = 4  # largest clusters weighed in pairs
 MERGE_REACH = 1.6  # of the two radii's sum: centres this close merge
@@ -144,22 +144,16 @@ def _best_pair(controller, flock, clusters, n: int):
     """The pair of clusters a split saves most on, if it saves enough."""
     nav = controller.navigator
     half = controller._nominal_radius(n // 2)
-    inflation = half + controller.scenario.robots.radius + 0.15
-    centres = np.array([c.centre for c in clusters])
+    inflation = controller.clearance_for(half)
+    centres = np.array([nav.open_point(c.centre, inflation) for c in clusters])
     start = nav.travel(flock.centre, centres, inflation)
     apart = controller._nominal_radius(n) * 2
-    onward = np.linalg.norm(centres - controller.goal, axis=1)
     best, best_share = None, SPLIT_SAVING
     for i in range(len(clusters)):
         between = nav.travel(centres[i], centres, inflation)
         for j in range(i + 1, len(clusters)):
             t_a, t_b, t_ab = start[i], start[j], between[j]
             if not np.isfinite([t_a, t_b, t_ab]).all() or t_ab < apart:
-                continue
-            if (
-                max(t_a, t_b) + t_ab + min(onward[i], onward[j])
-                > controller.state.critical_distance
-            ):
                 continue
             share = (max(t_a, t_b) + 0.5 * t_ab) / (min(t_a, t_b) + t_ab)
             if share <= best_share:
@@ -193,7 +187,7 @@ def merge_point(controller, subs) -> np.ndarray:
         return controller.merge_target
     nav = controller.navigator
     n = sum(len(sub.members) for sub in subs)
-    inflation = controller._nominal_radius(n) + controller.scenario.robots.radius + 0.15
+    inflation = controller.clearance_for(controller._nominal_radius(n))
     cells = (np.indices(nav.shape).reshape(2, -1).T + 0.5) * nav.cell
     arrival = np.max([nav.travel(sub.centre, cells, inflation) for sub in subs], axis=0)
     onward = nav.travel(controller.goal, cells, inflation)

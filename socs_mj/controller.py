@@ -634,7 +634,7 @@ class FlockController:
     def _least_clearance(self, flock: Formation) -> float:
         """Clearance of the formation squeezed to its tightest circle (neighbours D_Rmin
         apart): the planner's hard limit."""
-        return self._radius_range(flock.size)[0] + self.scenario.robots.radius + PLANNING_MARGIN
+        return self.clearance_for(self._radius_range(flock.size)[0])
 
     def _deformed_clearance(self, flock: Formation) -> float:
         """Clearance of the narrowest deformed arc that still holds the formation's load:
@@ -643,11 +643,15 @@ class FlockController:
         across = formation.narrowest_across(
             flock.collected, flock.size, f.d_rmin, f.d_rmax, p.safety_radius, r, self.span
         )
-        return across + r + PLANNING_MARGIN
+        return self.clearance_for(across)
 
     def _inflation(self, flock: Formation) -> float:
         """Clearance a formation's centre needs from obstacles: the arc and its robots."""
-        return flock.radius + self.scenario.robots.radius + PLANNING_MARGIN
+        return self.clearance_for(flock.radius)
+
+    def clearance_for(self, radius: float) -> float:
+        """Clearance from obstacles the centre of an arc of `radius` plans with."""
+        return radius + self.scenario.robots.radius + PLANNING_MARGIN
 
     def _plan(self, robot_xy: np.ndarray) -> None:
         """Refresh the waypoints at the supervisor's rate: planning is the slow part."""

@@ -601,15 +601,35 @@ class FlockScene:
             self.spheres.append(sphere)
         self.member = None
         self.formation = _entity(self.update, 0, "formation")
-        self.strip = self.formation.lines.add(type=0, thickness=0.04)  # LINE_STRIP
-        self.strip.pose.orientation.w = 1.0
-        self.strip.color.CopyFrom(_color(0.1, 0.2, 0.6))
+        self.strips = []  # one LINE_STRIP per formation (two while the flock is split)
         self.arrow = self.formation.arrows.add(
             shaft_length=0.5, shaft_diameter=0.05, head_length=0.2, head_diameter=0.15
         )
         self.arrow.color.CopyFrom(_color(0.1, 0.2, 0.6))
         self.goal = _entity(self.update, 0, "temporary_goal")
         self.marker = None
+
+    def _arcs(self, slots: np.ndarray, groups: list) -> None:
+        """Each formation's arc through its own slots (slots come group after group)."""
+        if len(self.strips) != len(groups):
+            del self.formation.lines[:]
+            self.strips = []
+            for _ in groups:
+                strip = self.formation.lines.add(type=0, thickness=0.04)  # LINE_STRIP
+                strip.pose.orientation.w = 1.0
+                strip.color.CopyFrom(_color(0.1, 0.2, 0.6))
+                self.strips.append(strip)
+        start = 0
+        for strip, group in zip(self.strips, groups, strict=True):
+            xy = slots[start : start + len(group)].tolist()
+            start += len(group)
+            points = strip.points
+            if len(points) != len(xy):
+                del points[:]
+                for _ in xy:
+                    points.add(z=0.05)
+            for point, (x, y) in zip(points, xy, strict=True):
+                point.x, point.y = x, y
 
     def message(self, flock: dict, slots, robot_xy: np.ndarray, ns: int) -> bytes:
         """The serialized SceneUpdate for one tick, from its /flock fields and slots."""
@@ -625,14 +645,7 @@ class FlockScene:
             for index, sphere in enumerate(self.spheres):
                 c = sphere.color
                 c.r, c.g, c.b, c.a = self.MEMBER if index in inside else self.IDLE
-        points = self.strip.points
-        xy = np.asarray(slots, dtype=float).tolist()
-        if len(points) != len(xy):
-            del points[:]
-            for _ in xy:
-                points.add(z=0.05)
-        for point, (x, y) in zip(points, xy, strict=True):
-            point.x, point.y = x, y
+        self._arcs(np.asarray(slots, dtype=float), flock.get("groups") or [flock["members"]])
         pose = self.arrow.pose
         pose.position.x, pose.position.y, pose.position.z = (*flock["centre"], 0.05)
         h = flock["heading"]
