@@ -50,10 +50,7 @@ class SocsTask(base.Task):
     # ------------------------------------------------------------ episode
     def initialize_episode(self, physics: SocsPhysics) -> None:
         self.episode += 1
-        layout, motion, control_rng = (
-            np.random.default_rng(s)
-            for s in np.random.SeedSequence([self.seed, self.episode]).spawn(3)
-        )
+        layout, motion, control_rng = episode_streams(self.seed, self.episode)
         scenario = self.scenario
         physics.robot_qpos[:] = depot_slots(scenario)
         physics.particle_qpos[:] = sample_particles(scenario, layout)
@@ -140,6 +137,16 @@ class SocsTask(base.Task):
 
     def summary(self, physics: SocsPhysics) -> dict:
         return summary(self.metrics, self.controller.state, physics.warnings())
+
+
+def episode_streams(seed: int, episode: int = 0) -> tuple[np.random.Generator, ...]:
+    """The episode's independent generators: particle layout, particle motion, controller."""
+    return tuple(np.random.default_rng(s) for s in np.random.SeedSequence([seed, episode]).spawn(3))
+
+
+def initial_particles(scenario: Scenario, seed: int, episode: int = 0) -> np.ndarray:
+    """Where the particles start in an episode: what an offline planner knows beforehand."""
+    return sample_particles(scenario, episode_streams(seed, episode)[0])
 
 
 def load(
