@@ -56,16 +56,23 @@ def offline_sites(scenario: Scenario, seed: int, k: int) -> Sites:
     k-means runs single-threaded so that its result cannot depend on how many
     threads the machine or a sweep's worker offers.
     """
-    if not 1 <= k <= MAX_SITES:
-        raise ValueError(f"sites: {k} is not between 1 and {MAX_SITES}")
+    check_site_count(scenario, k)
     points = initial_particles(scenario, seed)[:, :2]
-    if k > len(points):
-        raise ValueError(f"sites: {k} sites for only {len(points)} particles")
     state = int(np.random.SeedSequence([seed, SITES_STREAM]).generate_state(1)[0])
     with threadpool_limits(1):
         model = KMeans(n_clusters=k, n_init=10, random_state=state).fit(points)
     centres = np.array([points[model.labels_ == j].mean(axis=0) for j in range(k)])
     return Sites(centres, model.labels_.astype(int))
+
+
+def check_site_count(scenario: Scenario, k: int) -> None:
+    """Refuse (ValueError) a site count Held-Karp or the particles cannot serve."""
+    if not 1 <= k <= MAX_SITES:
+        raise ValueError(f"sites: {k} is not between 1 and {MAX_SITES}")
+    if k > scenario.particles_total:
+        raise ValueError(f"sites: {k} sites for only {scenario.particles_total} particles")
+    if scenario.dims != 2:
+        raise ValueError(f"sites: the TSP baseline is planar; {scenario.name} has dims = 3")
 
 
 def visit_radius(scenario: Scenario) -> float:

@@ -132,6 +132,48 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", type=Path, default=Path("fuzzy.png"), help="PNG to write (default fuzzy.png)"
     )
     fuzzy.set_defaults(handler=cmd_plot_fuzzy)
+    compare = sub.add_parser(
+        "compare",
+        help="the online model against the offline TSP baseline (the paper's Table 2)",
+        description="Run the online model and the offline TSP baseline on the same "
+        "workspaces and seeds; print a Table-2 style table of medians and interquartile "
+        "ranges; with --out write compare.csv, compare.md and compare.png.",
+    )
+    compare.add_argument(
+        "scenarios", nargs="+", metavar="SCENARIO", help="bundled scenario names or TOML paths"
+    )
+    compare.add_argument(
+        "--sites",
+        type=int,
+        nargs="+",
+        default=[],
+        metavar="K",
+        help="TSP sites: one count for all scenarios or one per scenario, in order "
+        "(default: each scenario's number of particle clusters)",
+    )
+    _add_batch_options(compare)
+    compare.set_defaults(handler=cmd_compare)
+    sweep = sub.add_parser(
+        "sweep",
+        help="run a scenario over many seeds and a grid of parameter values",
+        description="Run every combination of the --set values over the seeds; print "
+        "median, interquartile range and a bootstrap 95%% confidence interval of the mean "
+        "per grid point; with --out write runs.csv (one row per run) and stats.csv/.md.",
+    )
+    sweep.add_argument(
+        "scenario", metavar="SCENARIO", help="bundled scenario name or path to a TOML file"
+    )
+    sweep.add_argument(
+        "--set",
+        dest="grid",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2",
+        help="values to sweep for a scenario key, e.g. --set supervisor.alpha=0.3,0.5 "
+        "(repeatable: the grid is every combination)",
+    )
+    _add_batch_options(sweep)
+    sweep.set_defaults(handler=cmd_sweep)
     listing = sub.add_parser(
         "list",
         help="list the bundled scenarios",
@@ -139,6 +181,113 @@ def build_parser() -> argparse.ArgumentParser:
     )
     listing.set_defaults(handler=cmd_list)
     return parser
+
+
+def _add_batch_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--seeds", default="0-9", help="seeds: a range 0-9, a list 0,3,5 or both (default 0-9)"
+    )
+    parser.add_argument("--out", type=Path, metavar="DIR", help="directory to write results in")
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="parallel runs on this machine (default 1)"
+    )
+    parser.add_argument(
+        "--backend",
+        choices=("loky", "dask"),
+        default="loky",
+        help="loky: processes on this machine; dask: a Dask distributed cluster (--scheduler)",
+    )
+    parser.add_argument(
+        "--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786"
+    )
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+
+def _batch_settings(args) -> dict:
+    """Seeds and execution options of `compare` and `sweep`, checked before any run."""
+    from socs_mj.sweep import parse_seeds
+
+    name = f"socs {args.command}"
+    try:
+        seeds = parse_seeds(args.seeds)
+    except ValueError as error:
+        raise InputError(f"{name}: --seeds: {error}") from None
+    if args.jobs < 1:
+        raise InputError(f"{name}: --jobs: must be at least 1")
+    if args.backend == "dask" and not args.scheduler:
+        raise InputError(f"{name}: --backend dask needs --scheduler ADDRESS")
+    if args.scheduler and args.backend != "dask":
+        raise InputError(f"{name}: --scheduler needs --backend dask")
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise InputError(f"{name}: --out: {args.out} exists and is not a directory")
+    return {
+        "seeds": seeds,
+        "jobs": args.jobs,
+        "backend": args.backend,
+        "scheduler": args.scheduler,
+        "progress": not args.no_progress and sys.stderr.isatty(),
+    }
+
+
+def _execute(name: str, runs, settings: dict) -> list[dict]:
+    from socs_mj.sweep import execute
+
+    options = {k: v for k, v in settings.items() if k != "seeds"}
+    try:
+        return execute(runs, **options)
+    except OSError as error:  # the Dask scheduler cannot be reached
+        raise InputError(f"{name}: --scheduler {settings['scheduler']}: {error}") from None
+
+
+def cmd_compare(args) -> int:
+    from socs_mj.compare import TABLE_COLUMNS, comparison_runs, table_rows, write_outputs
+    from socs_mj.sweep import markdown_table
+
+    settings = _batch_settings(args)
+    scenarios = [load_scenario(name) for name in args.scenarios]
+    try:
+        runs = comparison_runs(scenarios, args.sites, settings["seeds"])
+    except ValueError as error:
+        raise InputError(f"socs compare: {error}") from None
+    rows = _execute("socs compare", runs, settings)
+    table = table_rows(rows)
+    print(markdown_table(table, TABLE_COLUMNS), end="")
+    if args.out is not None:
+        written = write_outputs(args.out, rows, table)
+        print(f"written  {', '.join(str(path) for path in written)}")
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from socs_mj.sweep import (
+        STAT_KEYS,
+        group_stats,
+        markdown_table,
+        parse_grid,
+        sweep_runs,
+        sweep_tables,
+        write_csv,
+    )
+
+    settings = _batch_settings(args)
+    try:
+        grid = parse_grid(args.grid)
+    except ValueError as error:
+        raise InputError(f"socs sweep: {error}") from None
+    runs = sweep_runs(args.scenario, settings["seeds"], grid)
+    rows, columns = sweep_tables(runs, _execute("socs sweep", runs, settings))
+    swept = [key for key, _ in grid]
+    stats = group_stats(rows, swept, STAT_KEYS)
+    stat_columns = [*swept, "metric", "n", "median", "q1", "q3", "mean", "ci_low", "ci_high"]
+    print(markdown_table(stats, stat_columns), end="")
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        written = [args.out / name for name in ("runs.csv", "stats.csv", "stats.md")]
+        write_csv(written[0], rows, columns)
+        write_csv(written[1], stats, stat_columns)
+        written[2].write_text(markdown_table(stats, stat_columns))
+        print(f"written  {', '.join(str(path) for path in written)}")
+    return 0
 
 
 def cmd_run(args) -> int:
