@@ -29,6 +29,7 @@ from tqdm import tqdm
 from socs_mj.scenario import Scenario, load_scenario, parse_override
 
 BACKENDS = ("loky", "dask")
+CONNECT_TIMEOUT = "10s"  # to reach a Dask scheduler before giving up
 BOOTSTRAP_RESAMPLES = 2000
 BOOTSTRAP_SEED = 20120601
 CONFIDENCE = 0.95
@@ -162,7 +163,7 @@ def execute(
 
         if not scheduler:
             raise ValueError("the dask backend needs --scheduler ADDRESS")
-        with Client(scheduler), parallel_config(backend="dask"):
+        with Client(scheduler, timeout=CONNECT_TIMEOUT), parallel_config(backend="dask"):
             return _collect(runs, -1, progress, work)
     if jobs < 1:
         raise ValueError(f"jobs {jobs}: must be at least 1")
