@@ -148,3 +148,28 @@ def test_the_flock_runs_the_tour_in_order():
     assert visited >= 2
     again = run_episode(scenario, 0, explorer_factory=tsp.tsp_explorer_factory(scenario, 0, 3))
     assert again.summary == result.summary
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "sites", "paper"), [
+    ("table2_11", 11, 28), ("table2_10", 10, 31), ("table2_7", 7, 26),
+])  # fmt: skip
+def test_table2_online_medians_reach_the_papers(name, sites, paper):
+    """The paper's online model collected 28 of 63, 31 of 60 and 26 of 61 (Table 2)."""
+    from statistics import median
+
+    from socs_mj.compare import comparison_runs
+    from socs_mj.scenario import load_scenario
+    from socs_mj.sweep import execute
+
+    scenario = load_scenario(name)
+    assert (scenario.particles_total, len(scenario.particles.clusters)) == (
+        {11: 63, 10: 60, 7: 61}[sites],
+        sites,
+    )
+    rows = execute(comparison_runs([scenario], [sites], range(10)), jobs=2)
+    online = [row for row in rows if row["model"] == "online"]
+    tsp_rows = [row for row in rows if row["model"] == "tsp"]
+    assert median(row["particles_collected"] for row in online) >= paper
+    assert all(row["mujoco_warnings"] == {} and not row["nonfinite"] for row in rows)
+    assert all(1 <= row["sites_visited"] <= sites for row in tsp_rows)
