@@ -26,6 +26,9 @@ import numpy as np
 from joblib import Parallel, delayed, parallel_config
 from tqdm import tqdm
 
+from socs_mj import baseline_tsp
+from socs_mj.exploration import Explorer
+from socs_mj.runner import run_episode
 from socs_mj.scenario import Scenario, load_scenario, parse_override
 
 BACKENDS = ("loky", "dask")
@@ -129,10 +132,6 @@ def sweep_runs(name_or_path: str, seeds: Sequence[int], grid) -> list[Run]:
 # -------------------------------------------------------------------- running
 def episode_row(run: Run) -> dict:
     """Run one episode: its summary.json fields, plus sites visited when sites are set."""
-    from socs_mj import baseline_tsp
-    from socs_mj.exploration import Explorer
-    from socs_mj.runner import run_episode
-
     explorer = Explorer
     if run.model == "tsp":
         explorer = baseline_tsp.tsp_explorer_factory(run.scenario, run.seed, run.sites)
