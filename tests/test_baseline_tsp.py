@@ -134,6 +134,19 @@ def test_sites_visited_counts_the_sites_the_centre_came_near():
     assert tsp.sites_visited(np.zeros((0, 2)), sites, radius=1.5) == 0
 
 
+def test_the_offline_flock_knows_every_obstacle_and_particle_from_the_start():
+    from socs_mj.controller import FlockController
+
+    scenario = walled()
+    factory = tsp.tsp_explorer_factory(scenario, 0, 3)
+    controller = FlockController(scenario, np.random.default_rng(0), explorer_factory=factory)
+    np.testing.assert_array_equal(controller.map.obstacle, tsp.known_map(scenario).obstacle)
+    assert controller.memory.known.all()
+    np.testing.assert_array_equal(controller.memory.position, initial_particles(scenario, 0))
+    online = FlockController(scenario, np.random.default_rng(0))
+    assert not online.map.obstacle.any() and not online.memory.known.any()
+
+
 def test_the_flock_runs_the_tour_in_order():
     scenario = walled()
     sites = tsp.offline_sites(scenario, 0, 3)
