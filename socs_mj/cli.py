@@ -157,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep",
         help="run a scenario over many seeds and a grid of parameter values",
         description="Run every combination of the --set values over the seeds; print "
-        "median, interquartile range and a bootstrap 95%% confidence interval of the mean "
+        "median, interquartile range and a bootstrap 95% confidence interval of the mean "
         "per grid point; with --out write runs.csv (one row per run) and stats.csv/.md.",
     )
     sweep.add_argument(

@@ -98,3 +98,11 @@ def test_an_out_path_that_is_a_file_is_refused_and_kept(capsys, tmp_path, scenar
     target.write_text("keep me")
     assert "not a directory" in refused(capsys, ["sweep", scenario, "--out", str(target)])
     assert target.read_text() == "keep me"
+
+
+@pytest.mark.parametrize("command", ["compare", "sweep"])
+def test_batch_help_exits_zero(capsys, command):
+    with pytest.raises(SystemExit) as exit_info:
+        main([command, "--help"])
+    assert exit_info.value.code in (0, None)
+    assert f"usage: socs {command}" in capsys.readouterr().out
