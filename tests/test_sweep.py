@@ -111,7 +111,9 @@ def test_rows_do_not_depend_on_jobs_or_backend(tmp_path):
     assert len(runs) == 20
     one = sweep.execute(runs, jobs=1)
     two = sweep.execute(runs, jobs=2)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True) as cluster:
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
         dask = sweep.execute(runs, backend="dask", scheduler=cluster.scheduler_address)
     assert one == two == dask
     assert [row["seed"] for row in one] == list(range(10)) * 2
