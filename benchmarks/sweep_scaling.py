@@ -12,8 +12,8 @@ readable line per measurement and, last, one JSON object: speedup (jobs-1 wall /
 jobs-N wall), efficiency (speedup / N), raw_mj_step_ratio_jobs1 and
 raw_mj_step_ratio_jobsN (sweep wall / raw mj_step wall of the same simulated time),
 the wall times (fastest of --repeat, interleaved), runs, sim_time_s, scenario, and
-the machine's 1-minute load average before it started (other work on the cores
-skews the speedup: measure on an idle machine).
+the machine's 1-minute load average before and after (other work on the cores skews
+the speedup: measure on an idle machine).
 
     MUJOCO_GL=disable python benchmarks/sweep_scaling.py [--scenario paper_fig8] [--runs 8]
 """
@@ -80,6 +80,7 @@ def main(argv: list[str] | None = None) -> dict:
         "sim_time_s": sim_time,
         "scenario": scenario.name,
         "load_average_before": load_before,
+        "load_average_after": os.getloadavg()[0],
     }
     print(json.dumps(result))
     return result
