@@ -3,10 +3,11 @@
 Offline, the flock knows every obstacle and particle before it starts. The
 particles' start positions are clustered into k sites (k-means; a site is the
 centre of mass of its cluster, as in the paper). Geodesic distances between the
-start, the sites and the goal are travel costs on the navigation grid the flock
-itself plans with (socs_mj.navigation: 8-connected Dijkstra around the obstacles
-inflated by the flock's half-width), here on a map that holds every obstacle and
-the arena's walls. Held-Karp then gives the exact shortest open path from the start
+start, the sites and the goal are those the flock itself plans with
+(socs_mj.navigation, `Navigator.path_length`): straight where the segment clears
+the obstacles inflated by the flock's half-width, else the 8-connected Dijkstra
+travel cost around them, here on a map that holds every obstacle and the arena's
+walls. Held-Karp then gives the exact shortest open path from the start
 through every site to the goal.
 
 The flock runs that tour in the simulator: `TspExplorer` plugs into the online
@@ -164,8 +165,12 @@ def known_map(scenario: Scenario, shared_map: SharedMap | None = None) -> Shared
 
 
 def city_distances(navigator: Navigator, cities: np.ndarray, inflation: float) -> np.ndarray:
-    """Geodesic travel cost between every pair of cities, one wavefront per city."""
-    return np.array([navigator.travel(city, cities, inflation) for city in cities])
+    """Geodesic travel cost between every pair of cities.
+
+    Straight-line where the flock's centre can go straight, else around the
+    obstacles on the grid (one wavefront per city, row by row).
+    """
+    return np.array([[navigator.path_length(a, b, inflation) for b in cities] for a in cities])
 
 
 @dataclass(frozen=True)

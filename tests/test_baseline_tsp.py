@@ -99,6 +99,15 @@ def test_distances_go_around_obstacles():
     straight = float(np.linalg.norm(above - below))
     assert dist[0, 1] > straight + 1.0  # round the end of the wall, not through it
     assert dist[0, 1] == pytest.approx(dist[1, 0], rel=0.05)
+    assert np.diag(dist).tolist() == [0.0, 0.0]
+
+
+def test_distances_in_the_open_are_straight_lines():
+    scenario = walled()
+    navigator = Navigator(tsp.known_map(scenario))
+    cities = np.array([[4.0, 1.5], [6.5, 3.0], [5.5, 6.5]])
+    dist = tsp.city_distances(navigator, cities, inflation=0.6)
+    np.testing.assert_allclose(dist, np.linalg.norm(cities[:, None] - cities[None], axis=2))
 
 
 def test_sites_are_the_centres_of_mass_of_their_particles():
