@@ -43,6 +43,7 @@ from socs_mj.potential import (
 )
 from socs_mj.scenario import Scenario, depot_slots
 from socs_mj.supervisor import Behaviour, SupervisorInput, make_supervisor
+from socs_mj.world import ray_directions
 
 FORMED_ERROR = 0.25  # m: slot error under which the flock leaves the depot
 LAG_SCALE = 0.3  # m: slot error that halves the flock's speed
@@ -102,16 +103,13 @@ class FlockController:
             int(round(scenario.sim.control_hz / scenario.sim.supervisor_hz)), 1
         )
         self.span = math.radians(scenario.flock.arc_span_deg)
-        rays = scenario.robots.sensors.rays
-        angles = 2 * math.pi * np.arange(rays) / rays
-        self.ray_directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        self.ray_directions = ray_directions(scenario)
         self.parking = depot_slots(scenario)
-        self.goal = np.asarray(scenario.goal.center[:2], dtype=float)
+        self.goal = np.asarray(scenario.goal.center, dtype=float)
         self.supervisor = make_supervisor(scenario.supervisor)
-        self.map = SharedMap(scenario.arena.size, scenario.robots.sensors.obstacle_range)
-        self.navigator = Navigator(self.map)
+        self.map, self.navigator = self._mapping()
         self.memory = ParticleMemory(
-            scenario.particles_total, scenario.robots.sensors.particle_range
+            scenario.particles_total, scenario.robots.sensors.particle_range, scenario.dims
         )
         self.explorer = explorer_factory(scenario, rng, self.map, self.navigator, self.memory)
         self.ticks = 0
@@ -123,6 +121,11 @@ class FlockController:
         self.slots = self._slots()  # where the robots should be now (kept between ticks)
 
     # ----------------------------------------------------------------- set-up
+    def _mapping(self) -> tuple[SharedMap, Navigator]:
+        """The shared map and the planner on it (socs_mj.netcontrol makes 3D ones)."""
+        shared_map = SharedMap(self.scenario.arena.size, self.scenario.robots.sensors.obstacle_range)
+        return shared_map, Navigator(shared_map)
+
     def initial_flock_size(self) -> int:
         s = self.scenario
         if s.robots.initial is not None:
@@ -303,7 +306,7 @@ class FlockController:
         if not state.formed and lag < FORMED_ERROR:
             state.formed = True
             state.events.append((time_s, "formed", {"robots": int(len(members))}))
-        velocity = self._flock_velocity(lag) if state.formed else np.zeros(2)
+        velocity = self._flock_velocity(lag) if state.formed else np.zeros_like(state.centre)
         self._advance(velocity)
         self.slots = self._slots()
         caged_xy = self.memory.position[state.caged]
@@ -347,7 +350,7 @@ class FlockController:
         """Cruise toward the waypoint, slowing while robots lag their slots."""
         state = self.state
         if self.waypoint is None:
-            return np.zeros(2)
+            return np.zeros_like(state.centre)
         offset = self.waypoint - state.centre
         dist = math.hypot(*offset)
         speed = self.scenario.flock.cruise_speed / (1.0 + lag / LAG_SCALE)

@@ -57,7 +57,7 @@ class Explorer:
         self.map = shared_map
         self.navigator = navigator
         self.memory = memory
-        self.goal = np.asarray(scenario.goal.center[:2], dtype=float)
+        self.goal = np.asarray(scenario.goal.center, dtype=float)
         self.ignored_until = np.zeros(len(memory.known))
 
     def update(self, state, time_s: float, inflation: float, capacity: int) -> TemporaryGoal | None:

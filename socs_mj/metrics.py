@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from socs_mj.geometry import point_in_polygon
+from socs_mj.net import inside_net
 from socs_mj.scenario import Scenario
 
 
@@ -55,7 +56,7 @@ class EpisodeMetrics:
         self.robots_used = max(self.robots_used, len(members))
         if self.ticks % self.collect_every == 0:
             if len(members) >= 3 and len(particle_xy):
-                self.ever_collected |= point_in_polygon(particle_xy, xy)
+                self.ever_collected |= self.caged_by(particle_xy, xy)
             self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
         self.ticks += 1
         self.delivered = int(self.in_goal(particle_xy).sum())
@@ -66,9 +67,16 @@ class EpisodeMetrics:
         """Ticks between the slower checks (caged particles, NaNs): once a simulated second."""
         return max(int(round(self.scenario.sim.control_hz)), 1)
 
+    def caged_by(self, points: np.ndarray, robots: np.ndarray) -> np.ndarray:
+        """Points inside the flock: its arc's polygon, or in 3D its net's hull."""
+        if self.scenario.dims == 3:
+            return inside_net(points, robots)
+        return point_in_polygon(points, robots)
+
     def in_goal(self, points: np.ndarray) -> np.ndarray:
+        """Points in the goal region: its disc, or in 3D the ship's ball."""
         goal = self.scenario.goal
-        offset = points - np.asarray(goal.center[:2])
+        offset = points - np.asarray(goal.center)
         return (offset * offset).sum(axis=1) < goal.radius**2
 
     def centre_in_goal(self) -> bool:

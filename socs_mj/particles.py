@@ -33,9 +33,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from socs_mj.geometry import distances
+from socs_mj.geometry import distances, point_in_polygon
 from socs_mj.potential import clip_speed
-from socs_mj.scenario import Scenario
+from socs_mj.scenario import Obstacle, Scenario
 
 
 @dataclass(frozen=True)
@@ -128,9 +128,67 @@ def _nearest_edge_push(centres, starts, ends, margin: float, speed: float) -> np
     return push
 
 
-def wall_field(scenario: Scenario, gains: SwarmGains | None = None) -> WallField:
-    """The wall and obstacle push particles feel in `scenario`."""
+class RockField:
+    """The push fish feel from one rock prism: off its sides within its z extent, off
+    its top and bottom above and below its polygon.
+
+    The sides' push is tabulated on a grid over the polygon's bounding box only.
+    """
+
+    def __init__(self, obstacle: Obstacle, margin: float, speed: float, cell: float = 0.05):
+        polygon = np.asarray(obstacle.polygon, dtype=float)
+        self.low = polygon.min(axis=0) - margin
+        self.cell, self.margin, self.speed = cell, margin, speed
+        self.bottom, self.top = obstacle.z
+        self.shape = np.ceil((polygon.max(axis=0) + margin - self.low) / cell).astype(int) + 1
+        ix, iy = np.meshgrid(*(np.arange(n) for n in self.shape), indexing="ij")
+        centres = self.low + (np.stack([ix.ravel(), iy.ravel()], axis=1) + 0.5) * cell
+        starts, ends = polygon, np.roll(polygon, -1, axis=0)
+        self.sides = _nearest_edge_push(centres, starts, ends, margin, speed).reshape(
+            *self.shape, 2
+        )
+        self.over = point_in_polygon(centres, polygon).reshape(*self.shape)
+
+    def at(self, pos: np.ndarray) -> np.ndarray:
+        idx = ((pos[:, :2] - self.low) / self.cell).astype(int)
+        near = np.all((idx >= 0) & (idx < self.shape), axis=1)
+        push = np.zeros_like(pos)
+        if not near.any():
+            return push
+        ix, iy = idx[near, 0], idx[near, 1]
+        z = pos[near, 2]
+        beside = (z > self.bottom) & (z < self.top)
+        push[near, :2] = self.sides[ix, iy] * beside[:, None]
+        over = self.over[ix, iy]
+        above = np.clip(1.0 - (z - self.top) / self.margin, 0.0, 1.0) * (z >= self.top)
+        below = np.clip(1.0 - (self.bottom - z) / self.margin, 0.0, 1.0) * (z <= self.bottom)
+        push[near, 2] = self.speed * over * (above - below)
+        return push
+
+
+class WaterField:
+    """The push fish feel in 3D: off the side walls, the seabed, the surface and rocks."""
+
+    def __init__(self, scenario: Scenario, margin: float, speed: float):
+        self.size = np.asarray(scenario.arena.size, dtype=float)
+        self.margin, self.speed = margin, speed
+        self.rocks = [RockField(obstacle, margin, speed) for obstacle in scenario.obstacles]
+
+    def at(self, pos: np.ndarray) -> np.ndarray:
+        push = self.speed * (
+            np.clip(1.0 - pos / self.margin, 0.0, 1.0)
+            - np.clip(1.0 - (self.size - pos) / self.margin, 0.0, 1.0)
+        )
+        for rock in self.rocks:
+            push += rock.at(pos)
+        return push
+
+
+def wall_field(scenario: Scenario, gains: SwarmGains | None = None) -> WallField | WaterField:
+    """The wall and obstacle push particles feel in `scenario` (in 3D, fish in water)."""
     gains = gains or SwarmGains()
+    if scenario.dims == 3:
+        return WaterField(scenario, gains.wall_margin, scenario.particles.max_speed)
     return WallField(scenario, gains.wall_margin, scenario.particles.max_speed)
 
 
@@ -163,7 +221,7 @@ class ParticleSwarm:
         return radius, speed
 
     def velocities(self, pos, vel, robot_pos, robot_vel) -> np.ndarray:
-        """(M, 2) desired velocities for this control tick."""
+        """(M, dims) desired velocities for this control tick."""
         if self.static or len(pos) == 0:
             return np.zeros_like(pos)
         g, p = self.gains, self.params
@@ -180,12 +238,13 @@ class ParticleSwarm:
         neighbour_mean = (neighbours @ np.concatenate([vel, pos], axis=1)) / neighbours.sum(
             axis=1, keepdims=True
         )
+        d = pos.shape[1]
         targets = (
             weights[:, :1] * _best_velocity(vel, neighbours, robot_mean, follow > 0)
-            + weights[:, 1:2] * neighbour_mean[:, :2]
+            + weights[:, 1:2] * neighbour_mean[:, :d]
             + weights[:, 2:3] * robot_mean
         ) / np.maximum(weights.sum(axis=1, keepdims=True), 1e-9)
-        steer = (1.0 - g.inertia) * targets + g.cohesion * (neighbour_mean[:, 2:] - pos)
+        steer = (1.0 - g.inertia) * targets + g.cohesion * (neighbour_mean[:, d:] - pos)
         push_radius, push_speed = self._push_profile(m, len(robot_pos))
         push = repulsion(
             pos, np.concatenate([pos, robot_pos]), dist_all, push_radius, push_speed
@@ -202,14 +261,15 @@ def _nearby_robots(pos, robot_pos, robot_vel, robot_dist, radius: float):
     their mean distance: 1 at the centre of a ring, about 0.6 inside a 240-degree
     arc, near 0 in front of the arc's mouth. One matrix product gives both.
     """
+    d = pos.shape[1]
     near = (robot_dist < radius).astype(float)
     sums = near @ np.concatenate([robot_pos, robot_vel, np.ones((len(robot_pos), 1))], axis=1)
-    count = sums[:, 4:]
+    count = sums[:, 2 * d :]
     safe = np.maximum(count, 1.0)
-    mean_offset = sums[:, :2] / safe - pos
+    mean_offset = sums[:, :d] / safe - pos
     mean_dist = (near * robot_dist).sum(axis=1) / safe[:, 0]
     ratio = np.sqrt((mean_offset * mean_offset).sum(axis=1)) / np.maximum(mean_dist, 1e-9)
-    return sums[:, 2:4] / safe, np.where(count[:, 0] > 0, 1.0 - ratio, 0.0)
+    return sums[:, d : 2 * d] / safe, np.where(count[:, 0] > 0, 1.0 - ratio, 0.0)
 
 
 def _best_velocity(vel, neighbours, robot_mean, following) -> np.ndarray:

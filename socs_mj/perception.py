@@ -34,8 +34,9 @@ class SharedMap:
     """Occupancy grid shared by the flock: obstacle, free and explored cells."""
 
     def __init__(self, size: tuple[float, ...], max_range: float, cell: float = CELL):
+        """`size` has 2 or 3 extents: a planar grid or, for dims = 3, voxels."""
         self.cell = cell
-        self.shape = (int(np.ceil(size[0] / cell)), int(np.ceil(size[1] / cell)))
+        self.shape = tuple(int(np.ceil(s / cell)) for s in size)
         self.obstacle = np.zeros(self.shape, dtype=bool)
         self.free = np.zeros(self.shape, dtype=bool)
         self.explored = np.zeros(self.shape, dtype=bool)
@@ -44,20 +45,18 @@ class SharedMap:
         self._fractions = np.arange(0.0, max_range, cell * FREE_STEP)
         self._disc_cache: dict[float, np.ndarray] = {}
 
-    def cells_of(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Grid indices of points, clipped to the grid."""
+    def cells_of(self, points: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Grid indices of points, one array per axis, clipped to the grid."""
         idx = (np.maximum(points, 0.0) / self.cell).astype(int)
-        return np.minimum(idx[..., 0], self.shape[0] - 1), np.minimum(
-            idx[..., 1], self.shape[1] - 1
-        )
+        return tuple(np.minimum(idx[..., a], n - 1) for a, n in enumerate(self.shape))
 
-    def cell_centres(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
-        return np.stack([(ix + 0.5) * self.cell, (iy + 0.5) * self.cell], axis=-1)
+    def cell_centres(self, *index: np.ndarray) -> np.ndarray:
+        return np.stack([(i + 0.5) * self.cell for i in index], axis=-1)
 
     def integrate_rays(
         self, origins: np.ndarray, directions: np.ndarray, dists: np.ndarray, mark_free: bool = True
     ) -> int:
-        """Add one scan: (R, 2) origins, (K, 2) unit directions, (R, K) distances (-1: no hit).
+        """Add one scan: (R, dims) origins, (K, dims) unit directions, (R, K) distances.
 
         Free cells change nothing the controller decides from tick to tick, so callers
         may mark them at a lower rate (`mark_free`). Returns the number of new
@@ -69,10 +68,10 @@ class SharedMap:
         if not hit.any():
             return 0
         hits = origins[:, None, :] + directions[None, :, :] * dists[..., None]
-        hx, hy = self.cells_of(hits[hit])
-        new = int((~self.obstacle[hx, hy]).sum())
+        cells = self.cells_of(hits[hit])
+        new = int((~self.obstacle[cells]).sum())
         if new:
-            self.obstacle[hx, hy] = True
+            self.obstacle[cells] = True
             self.version += 1
         return new
 
@@ -81,26 +80,30 @@ class SharedMap:
         along = samples[None, None, :] < (reach[..., None] - 0.5 * self.cell)
         offsets = directions[:, None, :] * samples[None, :, None]
         points = origins[:, None, None, :] + offsets[None]
-        fx, fy = self.cells_of(points[along])
-        self.free[fx, fy] = True
+        self.free[self.cells_of(points[along])] = True
 
     def mark_explored(self, centres: np.ndarray, radius: float) -> None:
         """Mark the cells within `radius` of each centre as explored."""
         disc = self._disc(radius)
-        ix, iy = self.cells_of(centres)
-        xs = np.clip(ix[:, None] + disc[None, :, 0], 0, self.shape[0] - 1)
-        ys = np.clip(iy[:, None] + disc[None, :, 1], 0, self.shape[1] - 1)
-        self.explored[xs, ys] = True
+        cells = self.cells_of(centres)
+        self.explored[
+            tuple(
+                np.clip(i[:, None] + disc[None, :, a], 0, n - 1)
+                for a, (i, n) in enumerate(zip(cells, self.shape, strict=True))
+            )
+        ] = True
 
     def _disc(self, radius: float) -> np.ndarray:
+        """Cell offsets within `radius`: a disc, or a ball for voxels."""
         if radius not in self._disc_cache:
             r = int(np.ceil(radius / self.cell))
-            grid = np.mgrid[-r : r + 1, -r : r + 1].reshape(2, -1).T
-            self._disc_cache[radius] = grid[np.hypot(*grid.T) * self.cell <= radius]
+            dims = len(self.shape)
+            grid = np.mgrid[(slice(-r, r + 1),) * dims].reshape(dims, -1).T
+            self._disc_cache[radius] = grid[np.hypot.reduce(grid, axis=1) * self.cell <= radius]
         return self._disc_cache[radius]
 
     def obstacle_points(self) -> np.ndarray:
-        """(K, 2) centres of the obstacle cells."""
+        """(K, dims) centres of the obstacle cells."""
         return self.cell_centres(*np.nonzero(self.obstacle))
 
 
@@ -116,8 +119,8 @@ class ParticleCluster:
 class ParticleMemory:
     """Last sensed position of every particle the flock has seen."""
 
-    def __init__(self, count: int, sensing_range: float):
-        self.position = np.zeros((count, 2))
+    def __init__(self, count: int, sensing_range: float, dims: int = 2):
+        self.position = np.zeros((count, dims))
         self.known = np.zeros(count, dtype=bool)
         self.range = sensing_range
 

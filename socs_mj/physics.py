@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 
-from socs_mj.scenario import Scenario, ScenarioError
+from socs_mj.scenario import Scenario
 from socs_mj.world import build_model
 
 
@@ -23,8 +23,6 @@ class SocsPhysics(dm_mujoco.Physics):
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> SocsPhysics:
-        if scenario.dims != 2:
-            raise ScenarioError(scenario.source, "dims", "3D scenes are not implemented yet")
         root = build_model(scenario)
         physics = cls.from_xml_string(root.to_xml_string(), assets=root.get_assets())
         physics.bind_layout(scenario)
@@ -33,12 +31,13 @@ class SocsPhysics(dm_mujoco.Physics):
     def bind_layout(self, scenario: Scenario) -> None:
         """Cache the block views; checks the builder's ordering once."""
         self.legacy_step = False
-        dims = 2
+        dims = scenario.dims
         n, m, k = scenario.robots.count, scenario.particles_total, scenario.robots.sensors.rays
         self.n_robots, self.n_particles, self.n_rays, self.dims = n, m, k, dims
         model = self.model.ptr
-        robot_joints = [model.joint(f"robot{i}/{axis}").id for i in range(n) for axis in "xy"]
-        particle_joints = [model.joint(f"particle{j}/{axis}").id for j in range(m) for axis in "xy"]
+        axes = "xyz"[:dims]
+        robot_joints = [model.joint(f"robot{i}/{axis}").id for i in range(n) for axis in axes]
+        particle_joints = [model.joint(f"particle{j}/{axis}").id for j in range(m) for axis in axes]
         joint_ids = robot_joints + particle_joints
         if joint_ids != list(range(len(joint_ids))) or model.nq != len(joint_ids):
             raise RuntimeError("scene layout: robot and particle joints are not contiguous")
@@ -49,15 +48,15 @@ class SocsPhysics(dm_mujoco.Physics):
         self.bind_contact_groups()
 
     def _views(self) -> None:
-        n, m, k = self.n_robots, self.n_particles, self.n_rays
+        n, m, k, d = self.n_robots, self.n_particles, self.n_rays, self.dims
         data = self.data.ptr
-        split = 2 * n
-        self.robot_qpos = data.qpos[:split].reshape(n, 2)
-        self.robot_qvel = data.qvel[:split].reshape(n, 2)
-        self.particle_qpos = data.qpos[split:].reshape(m, 2)
-        self.particle_qvel = data.qvel[split:].reshape(m, 2)
-        self.particle_force = data.qfrc_applied[split:].reshape(m, 2)
-        self.robot_ctrl = data.ctrl.reshape(n, 2)
+        split = d * n
+        self.robot_qpos = data.qpos[:split].reshape(n, d)
+        self.robot_qvel = data.qvel[:split].reshape(n, d)
+        self.particle_qpos = data.qpos[split:].reshape(m, d)
+        self.particle_qvel = data.qvel[split:].reshape(m, d)
+        self.particle_force = data.qfrc_applied[split:].reshape(m, d)
+        self.robot_ctrl = data.ctrl.reshape(n, d)
         self.range_data = data.sensordata.reshape(n, k)
         self.particle_damping = float(self.model.ptr.dof_damping[split]) if m else 0.0
 
@@ -116,7 +115,9 @@ class SocsPhysics(dm_mujoco.Physics):
         model = self.model.ptr
         names = [model.geom(i).name for i in range(model.ngeom)]
         self.robot_geom = np.array([n.endswith("/shell") and n.startswith("robot") for n in names])
-        self.static_geom = np.array([n.startswith(("obstacle", "wall")) for n in names])
+        self.static_geom = np.array(
+            [n.startswith(("obstacle", "wall", "surface")) or n == "floor" for n in names]
+        )
 
     def robot_penetration(self) -> float:
         """Deepest current penetration of a robot into an obstacle or wall (m, >= 0)."""

@@ -7,7 +7,6 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from socs_mj.exploration import Explorer
 from socs_mj.plots import RunPicture
 from socs_mj.scenario import Scenario
 from socs_mj.task import environment
@@ -25,7 +24,7 @@ def run_episode(
     seed: int | None = None,
     progress: bool = False,
     observer=None,
-    explorer_factory=Explorer,
+    explorer_factory=None,
 ) -> RunResult:
     """Run the scenario to its end (goal or time cap) and summarise it.
 
@@ -91,7 +90,7 @@ def _picture(scenario: Scenario, task, physics, start: np.ndarray, summary: dict
     return RunPicture(
         scenario=scenario,
         centre_path=np.asarray(metrics.centre_path),
-        temporary_goals=np.asarray(summary["temporary_goal_positions"]).reshape(-1, 2),
+        temporary_goals=np.asarray(summary["temporary_goal_positions"]).reshape(-1, scenario.dims),
         sensed_cells=controller.map.obstacle_points(),
         cell=controller.map.cell,
         particles_start=start,

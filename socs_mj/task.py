@@ -25,17 +25,28 @@ from dm_control.suite import base
 from dm_env import specs
 
 from socs_mj.controller import FlockController
-from socs_mj.exploration import Explorer
 from socs_mj.metrics import EpisodeMetrics, summary
 from socs_mj.particles import ParticleSwarm, wall_field
 from socs_mj.physics import SocsPhysics
+from socs_mj.netcontrol import NetController
 from socs_mj.scenario import Scenario, depot_slots, load_scenario, sample_particles
+
+
+def make_controller(scenario: Scenario, rng, explorer_factory=None) -> FlockController:
+    """The flock controller `dims` selects: an arc in 2D, a fishing net in 3D.
+
+    `explorer_factory` None keeps the controller's own explorer.
+    """
+    kind = NetController if scenario.dims == 3 else FlockController
+    if explorer_factory is None:
+        return kind(scenario, rng)
+    return kind(scenario, rng, explorer_factory=explorer_factory)
 
 
 class SocsTask(base.Task):
     """Online SOCS: explore, collect, shepherd to the goal."""
 
-    def __init__(self, scenario: Scenario, seed: int | None = None, explorer_factory=Explorer):
+    def __init__(self, scenario: Scenario, seed: int | None = None, explorer_factory=None):
         self.scenario = scenario
         self.explorer_factory = explorer_factory
         self.seed = scenario.seed if seed is None else int(seed)
@@ -61,9 +72,7 @@ class SocsTask(base.Task):
         physics.data.ctrl[:] = 0.0
         physics.data.qfrc_applied[:] = 0.0
         mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
-        self.controller = FlockController(
-            scenario, control_rng, explorer_factory=self.explorer_factory
-        )
+        self.controller = make_controller(scenario, control_rng, self.explorer_factory)
         self.swarm = ParticleSwarm(scenario, motion, walls=self.walls)
         self.metrics = EpisodeMetrics(scenario, self.seed)
         self._delivered_before = 0
@@ -160,7 +169,7 @@ def load(
 
 
 def environment(
-    scenario: Scenario, seed: int | None = None, explorer_factory=Explorer
+    scenario: Scenario, seed: int | None = None, explorer_factory=None
 ) -> control.Environment:
     """The Environment of an already loaded scenario; `explorer_factory` as in
     socs_mj.controller.FlockController."""
