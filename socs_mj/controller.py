@@ -123,7 +123,9 @@ class FlockController:
     # ----------------------------------------------------------------- set-up
     def _mapping(self) -> tuple[SharedMap, Navigator]:
         """The shared map and the planner on it (socs_mj.netcontrol makes 3D ones)."""
-        shared_map = SharedMap(self.scenario.arena.size, self.scenario.robots.sensors.obstacle_range)
+        shared_map = SharedMap(
+            self.scenario.arena.size, self.scenario.robots.sensors.obstacle_range
+        )
         return shared_map, Navigator(shared_map)
 
     def initial_flock_size(self) -> int:

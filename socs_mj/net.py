@@ -27,7 +27,7 @@ import functools
 import math
 
 import numpy as np
-from scipy.spatial import Delaunay, QhullError
+from scipy.spatial import ConvexHull, QhullError
 
 from socs_mj.formation import MIN_FLOCK, PACKING
 
@@ -181,10 +181,10 @@ def inside_net(points: np.ndarray, robots: np.ndarray) -> np.ndarray:
     if len(robots) < 4 or len(points) == 0:
         return np.zeros(len(points), dtype=bool)
     try:
-        hull = Delaunay(robots)
+        faces = ConvexHull(robots).equations
     except QhullError:
         return np.zeros(len(points), dtype=bool)
-    return hull.find_simplex(points) >= 0
+    return np.all(points @ faces[:, :3].T + faces[:, 3] <= 0.0, axis=1)
 
 
 def turn_toward(current: np.ndarray, wanted: np.ndarray, max_angle: float) -> np.ndarray:

@@ -79,7 +79,9 @@ class NetController(FlockController):
         super().__init__(scenario, rng, gains, explorer_factory)
 
     def _mapping(self) -> tuple[SharedMap, VoxelNavigator]:
-        voxels = SharedMap(self.scenario.arena.size, self.scenario.robots.sensors.obstacle_range, VOXEL)
+        voxels = SharedMap(
+            self.scenario.arena.size, self.scenario.robots.sensors.obstacle_range, VOXEL
+        )
         return voxels, VoxelNavigator(voxels)
 
     # ----------------------------------------------------------- geometry
@@ -99,7 +101,9 @@ class NetController(FlockController):
     @functools.cache  # noqa: B019 - one controller per episode, a few net sizes
     def capacity(self, n: int) -> int:
         s = self.scenario
-        return net.capacity(n, s.flock.d_rmax, s.particles.safety_radius, s.robots.radius, self.span)
+        return net.capacity(
+            n, s.flock.d_rmax, s.particles.safety_radius, s.robots.radius, self.span
+        )
 
     @functools.cache  # noqa: B019 - one controller per episode, a few net sizes
     def _radius_range(self, n: int) -> tuple[float, float]:

@@ -61,7 +61,7 @@ class VoxelNavigator:
         self._keep_out: tuple = ()
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._map_version = -1
-        self._clearance = np.zeros(self.shape)
+        self._clearance = np.full(self.shape, np.inf)
         self._grids: dict = {}  # inflation -> (map version, keep-out, blocked, grid key)
         self._fields: dict = {}  # (grid key, source voxel) -> travel costs
         self._graphs: dict = {}  # grid key -> graph over the open voxels
@@ -94,8 +94,11 @@ class VoxelNavigator:
         field = self._field(goal, blocked, key)
         if not np.isfinite(field[start_cell]):
             return goal
-        best, cell = self._centre(start_cell), start_cell
-        for step in range(1, LOOKAHEAD + 1):
+        cell = self._descend(start_cell, field)
+        if cell is None:
+            return goal
+        best = self._centre(cell)  # one step down the wavefront, in sight or not
+        for step in range(2, LOOKAHEAD + 1):
             cell = self._descend(cell, field)
             if cell is None:
                 break
@@ -133,8 +136,11 @@ class VoxelNavigator:
         return self._centre(self._nearest_open(cell, blocked, key))
 
     def clearance_at(self, point: np.ndarray) -> float:
-        """Distance from `point` to the nearest mapped obstacle or arena face (voxel resolution)."""
-        self._refresh_clearance()
+        """Distance from `point` to the nearest mapped obstacle or arena face (voxel resolution).
+
+        It reads the clearance of the last plan, without recomputing it for voxels
+        mapped since: cheap enough for every control tick.
+        """
         return float(self._clearance[self._cell(point)])
 
     # ------------------------------------------------------------ internals
@@ -149,7 +155,8 @@ class VoxelNavigator:
         if self._map_version == self.map.version:
             return
         self._map_version = self.map.version
-        coarse = coarsen3(self.map.obstacle, self.factor, self.shape)
+        coarse = np.zeros(self.shape, dtype=bool)
+        coarse[tuple(i // self.factor for i in np.nonzero(self.map.obstacle))] = True
         padded = np.pad(~coarse, 1, constant_values=False)
         edt = ndimage.distance_transform_edt(padded)[1:-1, 1:-1, 1:-1]
         self._clearance = np.maximum(edt - 0.5, 0.0) * self.cell

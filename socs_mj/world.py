@@ -216,6 +216,18 @@ def _add_depth_axis(model: mjcf.RootElement, base, mass: float) -> None:
         model.find("joint", name).damping = WATER_DRAG * mass
 
 
+def _make_fish(model: mjcf.RootElement, scenario: Scenario) -> None:
+    """A particle in 3D: a z joint, and no contacts at all, which makes 100 fish cheap
+    (socs_mj.particles keeps them off robots and rocks by behaviour); joint limits
+    hold them inside the seabed, the surface and the walls."""
+    model.find("body", "base").add("joint", name="z", axis=[0, 0, 1])
+    shell = model.find("geom", "shell")
+    shell.contype, shell.conaffinity = 0, 0
+    r = scenario.particles.radius
+    for name, extent in zip(AXES, scenario.arena.size, strict=True):
+        model.find("joint", name).range = [r, extent - r]
+
+
 def _attach_particle(root: mjcf.RootElement, scenario: Scenario, index: int) -> None:
     particles = scenario.particles
     model = mjcf.from_path(str(models_dir() / "particle.xml"))
@@ -224,7 +236,7 @@ def _attach_particle(root: mjcf.RootElement, scenario: Scenario, index: int) -> 
     shell.size = [particles.radius]
     shell.mass = particles.mass
     if scenario.dims == 3:
-        model.find("body", "base").add("joint", name="z", axis=[0, 0, 1])
+        _make_fish(model, scenario)
     for name in AXES[: scenario.dims]:
         model.find("joint", name).damping = particles.mass / PARTICLE_TIME_CONSTANT
     frame = root.attach(model)
