@@ -71,7 +71,7 @@ MAP_EVERY_S = 2.0  # the whole obstacle map as a point cloud, at most this often
 F32, F64 = PackedElementField.FLOAT32, PackedElementField.FLOAT64
 
 _NUMBER = {"type": "number"}
-_XY = {"type": "array", "items": _NUMBER, "minItems": 2, "maxItems": 2}
+_XY = {"type": "array", "items": _NUMBER, "minItems": 2, "maxItems": 3}  # (x, y[, z])
 _TIME = {
     "type": "object",
     "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}},
@@ -90,6 +90,7 @@ FLOCK_SCHEMA = {
         "formed": {"type": "boolean"},
         "centre": _XY,
         "heading": _NUMBER,
+        "forward": _XY,
         "radius": _NUMBER,
         "span": _NUMBER,
         "members": {"type": "array", "items": {"type": "integer"}},
@@ -136,7 +137,7 @@ MAP_SCHEMA = {
                 "type": "array",
                 "items": {"type": "integer"},
                 "minItems": 2,
-                "maxItems": 2,
+                "maxItems": 3,
             },
         },
     },
@@ -242,6 +243,7 @@ class LogWriter:
                 "robots": str(scenario.robots.count),
                 "particles": str(scenario.particles_total),
                 "control_hz": repr(float(scenario.sim.control_hz)),
+                "dims": str(scenario.dims),
             },
         )
         self._ticks = 0
@@ -259,14 +261,16 @@ class LogWriter:
         self._closed = False
         self._warning_total = 0
         self._warning_counts: dict[str, int] = {}
-        self._robot_fields = _fields(("x", "y", "vx", "vy"), F64)
-        self._particle_fields = _fields(("x", "y"), F64)
-        self._hit_fields = _fields(("x", "y"), F32)
+        self.dims = d = scenario.dims
+        axes = ("x", "y", "z")[:d]
+        self._robot_fields = _fields(axes + tuple(f"v{a}" for a in axes), F64)
+        self._particle_fields = _fields(axes, F64)
+        self._hit_fields = _fields(axes, F32)
         self._directions: np.ndarray | None = None
         self._written = 0
         self._clouds: dict[int, PointCloud] = {}
         self._map_points: list[np.ndarray] = []
-        self._scene = FlockScene(scenario.robots.count, scenario.robots.radius)
+        self._scene = FlockScene(scenario.robots.count, scenario.robots.radius, d)
         self._writer.flush()
 
     def _register(self) -> dict[str, int]:
@@ -340,10 +344,12 @@ class LogWriter:
         if not self._written:
             self._put("/scene/static", ns, static_scene(self.scenario, ns).SerializeToString())
         self._written += 1
-        xy = robots[:, :2]
-        self._put("/robots", ns, self._cloud(ns, self._robot_fields, 32, robots.tobytes()))
-        self._put("/particles", ns, self._cloud(ns, self._particle_fields, 16, particles.tobytes()))
-        self._put("/ranges", ns, self._cloud(ns, self._hit_fields, 8, self._hits(xy, ranges)))
+        d = self.dims
+        xy = robots[:, :d]
+        self._put("/robots", ns, self._cloud(ns, self._robot_fields, 16 * d, robots.tobytes()))
+        cloud = self._cloud(ns, self._particle_fields, 8 * d, particles.tobytes())
+        self._put("/particles", ns, cloud)
+        self._put("/ranges", ns, self._cloud(ns, self._hit_fields, 4 * d, self._hits(xy, ranges)))
         self._put("/scene/flock", ns, self._scene.message(flock, slots, xy, ns))
         flock["slots"] = np.round(slots, 4).tolist()
         self._put_json("/flock", ns, flock)
@@ -368,14 +374,15 @@ class LogWriter:
             "behaviour": state.behaviour.name.lower(),
             "behaviour_code": int(state.behaviour),
             "formed": bool(state.formed),
-            "centre": np.asarray(state.centre[:2], dtype=float).tolist(),
+            "centre": np.asarray(state.centre, dtype=float).tolist(),
             "heading": float(state.heading),
+            **self._forward(state),
             "radius": float(state.radius),
             "span": float(state.span),
             "members": np.asarray(state.members).tolist(),
             "temporary_goal": None
             if goal is None
-            else np.asarray(goal.position[:2], dtype=float).tolist(),
+            else np.asarray(goal.position, dtype=float).tolist(),
             "temporary_goals": len(state.temporary_goals),
             "Q": int(state.collected),
             "D": float(state.distance_to_goal),
@@ -390,6 +397,11 @@ class LogWriter:
             "warnings": self._warnings(physics),
         }
 
+    def _forward(self, state) -> dict:
+        """The net's 3D heading, in 3D only (the yaw `heading` says it all in 2D)."""
+        forward = getattr(state, "forward", None)
+        return {} if forward is None else {"forward": np.asarray(forward, dtype=float).tolist()}
+
     def _warnings(self, physics) -> dict[str, int]:
         """physics.warnings(), recomputed only when MuJoCo's counters moved (it is slow)."""
         total = int(physics.data.ptr.warning.number.sum())
@@ -399,7 +411,7 @@ class LogWriter:
         return dict(self._warning_counts)
 
     def _new_cells(self, shared_map) -> np.ndarray | None:
-        """(K, 2) grid cells marked as obstacles since the last tick, or None."""
+        """(K, dims) grid cells marked as obstacles since the last tick, or None."""
         if self._map_seen is None:
             self._map_seen = np.zeros_like(shared_map.obstacle)
         if shared_map.version == self._map_version:
@@ -410,7 +422,7 @@ class LogWriter:
         if not len(flat):
             return None
         self._map_seen |= new
-        return np.stack(np.divmod(flat, new.shape[1]), axis=1)
+        return np.stack(np.unravel_index(flat, new.shape), axis=1)
 
     def _map(self, t: float, ns: int, cells: np.ndarray | None, cell: float) -> None:
         if cells is not None:
@@ -420,7 +432,7 @@ class LogWriter:
         if self._map_dirty and t - self._last_map_publish >= MAP_EVERY_S - 1e-9:
             self._map_points = [np.concatenate(self._map_points)]
             data = self._map_points[0].tobytes()
-            self._put("/map", ns, self._cloud(ns, self._hit_fields, 8, data))
+            self._put("/map", ns, self._cloud(ns, self._hit_fields, 4 * self.dims, data))
             self._map_dirty = False
             self._last_map_publish = t
 
@@ -434,11 +446,11 @@ class LogWriter:
             goal = state.temporary_goals[index]
             for event in events:  # attach the exact origin to the controller's own event
                 if event[1] == "temporary_goal" and "origin" not in event[2]:
-                    event[2]["origin"] = [float(v) for v in goal.origin[:2]]
+                    event[2]["origin"] = [float(v) for v in goal.origin]
                     event[2]["index"] = index
                     break
             else:
-                origin = [float(v) for v in goal.origin[:2]]
+                origin = [float(v) for v in goal.origin]
                 events.append((t, "temporary_goal", {"origin": origin, "index": index}))
         self._goals_seen = len(state.temporary_goals)
         behaviour = state.behaviour.name.lower()
@@ -499,6 +511,8 @@ def _short(value) -> str:
 # ----------------------------------------------------------------- scene markup
 def static_scene(scenario: Scenario, ns: int) -> SceneUpdate:
     """Obstacles (prisms), arena walls, goal and depot, kept for the whole run."""
+    if scenario.dims == 3:
+        return water_scene(scenario, ns)
     update = SceneUpdate()
     sx, sy = scenario.arena.size[:2]
     walls = _entity(update, ns, "arena")
@@ -548,15 +562,56 @@ def _entity(update: SceneUpdate, ns: int, name: str) -> SceneEntity:
     return entity
 
 
-def _prism(tris, polygon, height: float) -> None:
+def water_scene(scenario: Scenario, ns: int) -> SceneUpdate:
+    """The 3D scene: the arena's box (seabed, translucent surface, edges), the rock
+    prisms with their z extents, the ship's ball and the depot's box."""
+    update = SceneUpdate()
+    sx, sy, sz = scenario.arena.size
+    arena = _entity(update, ns, "arena")
+    for z, color in ((-0.01, _color(0.76, 0.7, 0.55)), (sz, _color(0.35, 0.6, 0.85, 0.15))):
+        face = arena.cubes.add()
+        _place(face, sx / 2, sy / 2, z)
+        face.pose.orientation.w = 1.0
+        face.size.x, face.size.y, face.size.z = sx, sy, 0.01
+        face.color.CopyFrom(color)
+    edges = arena.lines.add(type=1, thickness=0.05, scale_invariant=False)  # LINE_LIST
+    edges.pose.orientation.w = 1.0
+    edges.color.CopyFrom(_color(0.45, 0.45, 0.5))
+    corners = [(0, 0), (sx, 0), (sx, sy), (0, sy)]
+    for (x0, y0), (x1, y1) in zip(corners, corners[1:] + corners[:1], strict=True):
+        for z in (0.0, sz):
+            edges.points.add(x=x0, y=y0, z=z)
+            edges.points.add(x=x1, y=y1, z=z)
+        edges.points.add(x=x0, y=y0, z=0.0)
+        edges.points.add(x=x0, y=y0, z=sz)
+    rocks = _entity(update, ns, "obstacles")
+    tris = rocks.triangles.add()
+    tris.pose.orientation.w = 1.0
+    tris.color.CopyFrom(_color(0.3, 0.32, 0.38))
+    for obstacle in scenario.obstacles:
+        _prism(tris, obstacle.polygon, obstacle.z[1], obstacle.z[0])
+    ship = _entity(update, ns, "goal").spheres.add()
+    _place(ship, *scenario.goal.center)
+    ship.pose.orientation.w = 1.0
+    ship.size.x = ship.size.y = ship.size.z = 2 * scenario.goal.radius
+    ship.color.CopyFrom(_color(0.2, 0.75, 0.3, 0.3))
+    box = _entity(update, ns, "depot").cubes.add()
+    _place(box, *scenario.depot.center)
+    box.pose.orientation.w = 1.0
+    box.size.x, box.size.y, box.size.z = scenario.depot.size
+    box.color.CopyFrom(_color(0.3, 0.45, 0.85, 0.35))
+    return update
+
+
+def _prism(tris, polygon, height: float, bottom: float = 0.0) -> None:
     """Side walls and top face of an extruded polygon, as a triangle list."""
     poly = np.asarray(polygon, dtype=float)
     for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
         for x, y, z in (
-            (a[0], a[1], 0),
-            (b[0], b[1], 0),
+            (a[0], a[1], bottom),
+            (b[0], b[1], bottom),
             (b[0], b[1], height),
-            (a[0], a[1], 0),
+            (a[0], a[1], bottom),
             (b[0], b[1], height),
             (a[0], a[1], height),
         ):
@@ -577,7 +632,8 @@ class FlockScene:
     MEMBER = (0.12, 0.42, 0.9, 1.0)
     IDLE = (0.55, 0.55, 0.6, 1.0)
 
-    def __init__(self, robots: int, robot_radius: float):
+    def __init__(self, robots: int, robot_radius: float, dims: int = 2):
+        self.dims = dims
         self.update = SceneUpdate()
         self.robots = _entity(self.update, 0, "robots")
         d = 2 * robot_radius
@@ -603,9 +659,9 @@ class FlockScene:
         """The serialized SceneUpdate for one tick, from its /flock fields and slots."""
         for entity in (self.robots, self.formation, self.goal):
             _set_stamp(entity.timestamp, ns)
-        for sphere, (x, y) in zip(self.spheres, robot_xy.tolist(), strict=True):
+        for sphere, (x, y, *z) in zip(self.spheres, robot_xy.tolist(), strict=True):
             position = sphere.pose.position
-            position.x, position.y, position.z = x, y, ROBOT_Z
+            position.x, position.y, position.z = x, y, z[0] if z else ROBOT_Z
         members = tuple(flock["members"])
         if members != self.member:
             self.member = members
@@ -619,12 +675,13 @@ class FlockScene:
             del points[:]
             for _ in xy:
                 points.add(z=0.05)
-        for point, (x, y) in zip(points, xy, strict=True):
+        for point, (x, y, *z) in zip(points, xy, strict=True):
             point.x, point.y = x, y
+            if z:
+                point.z = z[0]
         pose = self.arrow.pose
-        pose.position.x, pose.position.y, pose.position.z = (*flock["centre"], 0.05)
-        h = flock["heading"]
-        pose.orientation.z, pose.orientation.w = math.sin(h / 2), math.cos(h / 2)
+        pose.position.x, pose.position.y, pose.position.z = (*flock["centre"], 0.05)[:3]
+        _orient_arrow(pose.orientation, flock)
         goal = flock["temporary_goal"]
         if goal is None and self.marker is not None:
             del self.goal.cylinders[:]
@@ -637,8 +694,20 @@ class FlockScene:
                 self.marker.size.z = 0.6
                 self.marker.color.CopyFrom(_color(0.58, 0.0, 0.83, 0.9))
             position = self.marker.pose.position
-            position.x, position.y, position.z = (*goal, 0.3)
+            position.x, position.y, position.z = (*goal, 0.3)[:3]
         return self.update.SerializeToString()
+
+
+def _orient_arrow(orientation, flock: dict) -> None:
+    """The quaternion turning the arrow's x axis onto the heading (3D `forward` if given)."""
+    fx, fy, fz = flock.get("forward") or (math.cos(flock["heading"]), math.sin(flock["heading"]), 0)
+    # Half-way vector between x and the heading: q = (1 + fx, 0, -fz, fy), normalised.
+    w, y, z = 1.0 + fx, -fz, fy
+    norm = math.sqrt(w * w + y * y + z * z)
+    if norm < 1e-9:  # straight back: half a turn about z
+        orientation.x, orientation.y, orientation.z, orientation.w = 0.0, 0.0, 1.0, 0.0
+        return
+    orientation.x, orientation.y, orientation.z, orientation.w = 0.0, y / norm, z / norm, w / norm
 
 
 # ------------------------------------------------------------------------ reader
@@ -651,9 +720,9 @@ class RunLog:
     scenario_text: str
     complete: bool
     times: np.ndarray  # (T,) simulated seconds of the recorded ticks
-    robot_xy: np.ndarray  # (T, N, 2)
-    robot_vel: np.ndarray  # (T, N, 2)
-    particle_xy: np.ndarray  # (T, M, 2)
+    robot_xy: np.ndarray  # (T, N, dims)
+    robot_vel: np.ndarray  # (T, N, dims)
+    particle_xy: np.ndarray  # (T, M, dims)
     flock: list[dict]  # (T,) /flock messages
     events: list[dict] = field(default_factory=list)
     map_updates: list[dict] = field(default_factory=list)
@@ -679,11 +748,11 @@ class RunLog:
         return len(self.times)
 
     def obstacle_cells(self) -> tuple[np.ndarray, float]:
-        """(K, 2) integer cells the map marked as obstacles, and the cell size."""
+        """(K, dims) integer cells the map marked as obstacles, and the cell size."""
         cells = [u["cells"] for u in self.map_updates if u["cells"]]
         cell = self.map_updates[0]["cell"] if self.map_updates else 0.1
         if not cells:
-            return np.zeros((0, 2), dtype=int), cell
+            return np.zeros((0, int(self.metadata.get("dims", 2))), dtype=int), cell
         return np.unique(np.concatenate([np.asarray(c, dtype=int) for c in cells]), axis=0), cell
 
 
@@ -743,14 +812,14 @@ def read_log(path: str | Path) -> RunLog:
     for record in records:
         if isinstance(record, Message):
             by_topic.setdefault(channels.get(record.channel_id, "?"), []).append(record.data)
-    n, m = int(metadata["robots"]), int(metadata["particles"])
+    n, m, d = int(metadata["robots"]), int(metadata["particles"]), int(metadata.get("dims", 2))
     robots = [np.frombuffer(_cloud_data(d), dtype=np.float64) for d in by_topic.get("/robots", [])]
     particles = [
         np.frombuffer(_cloud_data(d), dtype=np.float64) for d in by_topic.get("/particles", [])
     ]
     flock = [json.loads(d) for d in by_topic.get("/flock", [])]
     ticks = min(len(robots), len(particles), len(flock))  # a cut may split the last tick
-    robot_state = np.array(robots[:ticks]).reshape(ticks, n, 4)
+    robot_state = np.array(robots[:ticks]).reshape(ticks, n, 2 * d)
     summaries = by_topic.get("/summary", [])
     return RunLog(
         path=path,
@@ -758,9 +827,9 @@ def read_log(path: str | Path) -> RunLog:
         scenario_text=text.decode("utf-8"),
         complete=complete and any(isinstance(r, DataEnd) for r in records),
         times=np.array([f["t"] for f in flock[:ticks]]),
-        robot_xy=robot_state[..., :2].copy(),
-        robot_vel=robot_state[..., 2:].copy(),
-        particle_xy=np.array(particles[:ticks]).reshape(ticks, m, 2),
+        robot_xy=robot_state[..., :d].copy(),
+        robot_vel=robot_state[..., d:].copy(),
+        particle_xy=np.array(particles[:ticks]).reshape(ticks, m, d),
         flock=flock[:ticks],
         events=[json.loads(d) for d in by_topic.get("/events/json", [])],
         map_updates=[json.loads(d) for d in by_topic.get("/map/updates", [])],

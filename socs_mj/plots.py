@@ -60,9 +60,10 @@ def _draw_view(ax, picture: RunPicture, axes: tuple[int, int]) -> None:
         _draw_workspace(ax, s)
     else:
         _draw_side(ax, s)
-    if len(picture.sensed_cells):
+    cells = _inner_cells(picture)
+    if len(cells):
         ax.scatter(
-            *picture.sensed_cells[:, a].T,
+            *cells[:, a].T,
             s=4,
             marker="s",
             color="crimson",
@@ -109,6 +110,17 @@ def _draw_view(ax, picture: RunPicture, axes: tuple[int, int]) -> None:
             color="0.3",
             zorder=8,
         )
+
+
+def _inner_cells(picture: RunPicture) -> np.ndarray:
+    """The sensed cells to draw: in 3D the rocks only, not the seabed, surface and walls
+    that would cover both views."""
+    cells = picture.sensed_cells
+    if picture.scenario.dims == 2 or not len(cells):
+        return cells
+    size = np.asarray(picture.scenario.arena.size)
+    inside = np.all((cells > 1.5 * picture.cell) & (cells < size - 1.5 * picture.cell), axis=1)
+    return cells[inside]
 
 
 def _draw_workspace(ax, s: Scenario) -> None:

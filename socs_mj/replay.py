@@ -64,7 +64,7 @@ def picture(log: RunLog) -> RunPicture:
     return RunPicture(
         scenario=scenario,
         centre_path=np.asarray(metrics.centre_path),
-        temporary_goals=np.asarray(result["temporary_goal_positions"]).reshape(-1, 2),
+        temporary_goals=np.asarray(result["temporary_goal_positions"]).reshape(-1, scenario.dims),
         sensed_cells=(cells + 0.5) * cell,
         cell=cell,
         particles_start=log.particle_xy[0],

@@ -26,9 +26,9 @@ from dm_env import specs
 
 from socs_mj.controller import FlockController
 from socs_mj.metrics import EpisodeMetrics, summary
+from socs_mj.netcontrol import NetController
 from socs_mj.particles import ParticleSwarm, wall_field
 from socs_mj.physics import SocsPhysics
-from socs_mj.netcontrol import NetController
 from socs_mj.scenario import Scenario, depot_slots, load_scenario, sample_particles
 
 
