@@ -8,11 +8,15 @@ open_point, clearance_at, set_keep_out, blocked) on a coarse copy of the voxel m
    surface, side walls) is known from the start, as a depth gauge and the scenario's
    extent give it; rocks are known only once the rangefinders have hit them.
 2. A voxel is blocked when its clearance is below the flock's inflation or it lies
-   in a keep-out ball (the ship's region while exploring).
+   in a keep-out ball (the ship's region while exploring). Blocked is costly, not
+   forbidden: moving through it costs 1 + SQUEEZE_COST times its length, so a net
+   that drifted into the margin flows out of it along the wavefront instead of
+   jumping to the nearest open voxel and back. Only voxels closer than HARD_CLEARANCE
+   to an obstacle (where a robot itself would touch it) are cut out of the graph.
 3. If the straight segment to the goal crosses no blocked voxel, the waypoint is
-   the goal. Otherwise a Dijkstra wavefront from the goal over the 26-connected open
+   the goal. Otherwise a Dijkstra wavefront from the goal over the 26-connected
    voxels gives a navigation function; the waypoint is the farthest voxel along its
-   descent still in sight.
+   descent still in sight, and at least its first step.
 
 Blocked grids and wavefronts are cached, and recomputed only when the blocked voxels
 change; inflations are rounded to INFLATION_STEP so the slowly breathing net does
@@ -32,6 +36,8 @@ from socs_mj.navigation import _remember
 from socs_mj.perception import SharedMap
 
 COARSE = 0.6
+HARD_CLEARANCE = 0.5  # m: a robot and a margin; closer voxels are impassable
+SQUEEZE_COST = 4.0  # extra cost per metre through blocked (too narrow) voxels
 INFLATION_STEP = 0.1  # m
 LOOKAHEAD = 30  # voxels followed down the wavefront when picking a waypoint
 SIGHT_EVERY = 3  # voxels between line-of-sight checks along the descent
@@ -52,6 +58,7 @@ class VoxelNavigator:
     """Waypoints toward a goal around the rocks the net has mapped, in 3D."""
 
     def __init__(self, voxel_map: SharedMap, cell: float = COARSE, least: float | None = None):
+        """`least` is kept for the controller's interface; the squeeze cost replaces it."""
         self.map = voxel_map
         self.least = least
         self.factor = max(int(round(cell / voxel_map.cell)), 1)
@@ -64,7 +71,7 @@ class VoxelNavigator:
         self._clearance = np.full(self.shape, np.inf)
         self._grids: dict = {}  # inflation -> (map version, keep-out, blocked, grid key)
         self._fields: dict = {}  # (grid key, source voxel) -> travel costs
-        self._graphs: dict = {}  # grid key -> graph over the open voxels
+        self._graphs: dict = {}  # grid key -> weighted graph over the passable voxels
         self._nearest: dict = {}  # grid key -> nearest open voxel of each voxel
 
     # ------------------------------------------------------------ interface
@@ -84,17 +91,13 @@ class VoxelNavigator:
 
     def waypoint(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> np.ndarray:
         """Where the net's attraction should point to reach `goal` from `start`."""
-        blocked, key = self._grid(self._hard(inflation))
-        start_cell = self._cell(start)
-        if blocked[start_cell]:
-            return self._centre(self._nearest_open(start_cell, blocked, key))
+        blocked, key = self._grid(inflation)
         goal = self.open_point(goal, inflation)
-        if self._visible(start, goal, blocked):
+        start_cell = self._cell(start)
+        if not blocked[start_cell] and self._visible(start, goal, blocked):
             return goal
         field = self._field(goal, blocked, key)
-        if not np.isfinite(field[start_cell]):
-            return goal
-        cell = self._descend(start_cell, field)
+        cell = self._descend(start_cell, field) if np.isfinite(field[start_cell]) else None
         if cell is None:
             return goal
         best = self._centre(cell)  # one step down the wavefront, in sight or not
@@ -112,20 +115,18 @@ class VoxelNavigator:
 
     def travel(self, start: np.ndarray, points: np.ndarray, inflation: float) -> np.ndarray:
         """Travel cost from `start` to each of `points` around mapped obstacles (inf: cut off)."""
-        blocked, key = self._grid(self._hard(inflation))
-        open_start = self._nearest_open(self._cell(start), blocked, key)
-        field = self._field(self._centre(open_start), blocked, key)
-        cells = self._cells(np.asarray(points, dtype=float))
-        return field[cells] + np.linalg.norm(self._centre(open_start) - start)
+        blocked, key = self._grid(inflation)
+        field = self._field(start, blocked, key)
+        return field[self._cells(np.asarray(points, dtype=float))]
 
     def reachable(self, start: np.ndarray, inflation: float) -> np.ndarray:
         """Voxels open at `inflation` that the net's centre can reach from `start`."""
-        blocked, key = self._grid(self._hard(inflation))
-        labels, _ = ndimage.label(~blocked, structure=np.ones((3, 3, 3)))
-        label = labels[self._nearest_open(self._cell(start), blocked, key)]
+        blocked, _ = self._grid(inflation)
+        labels, _ = ndimage.label(~self._impassable(), structure=np.ones((3, 3, 3)))
+        label = labels[self._cell(start)]
         if not label:
             return np.zeros(self.shape, dtype=bool)
-        return labels == label
+        return (labels == label) & ~blocked
 
     def open_point(self, point: np.ndarray, inflation: float) -> np.ndarray:
         """`point` itself if the net's centre may stand there, else the nearest open voxel."""
@@ -144,8 +145,8 @@ class VoxelNavigator:
         return float(self._clearance[self._cell(point)])
 
     # ------------------------------------------------------------ internals
-    def _hard(self, inflation: float) -> float:
-        return inflation if self.least is None else min(self.least, inflation)
+    def _impassable(self) -> np.ndarray:
+        return self._clearance < HARD_CLEARANCE
 
     def _refresh_clearance(self) -> None:
         """Clearance of every coarse voxel centre, when the map has new obstacle voxels.
@@ -170,21 +171,22 @@ class VoxelNavigator:
         if entry is not None and entry[0] == state:
             return entry[1], entry[2]
         blocked = (self._clearance < step * INFLATION_STEP) | self._keep_out_cells
-        key = np.packbits(blocked).tobytes()
+        key = np.packbits(blocked).tobytes() + np.packbits(self._impassable()).tobytes()
         _remember(self._grids, step, (state, blocked, key), size=8)
         return blocked, key
 
     def _graph(self, blocked: np.ndarray, key: bytes):
-        """The 26-connected graph of the open voxels (cached per blocked grid)."""
+        """The 26-connected graph of the passable voxels, blocked ones costly (cached)."""
         graph = self._graphs.get(key)
         if graph is None:
             rows, cols, weights = self._edges
-            open_ = ~blocked.ravel()
-            keep = open_[rows] & open_[cols]
+            passable = ~self._impassable().ravel()
+            keep = passable[rows] & passable[cols]
+            rows, cols = rows[keep], cols[keep]
+            squeezed = blocked.ravel()
+            cost = weights[keep] * (1.0 + SQUEEZE_COST * (squeezed[rows] | squeezed[cols]))
             size = blocked.size
-            graph = coo_matrix(
-                (weights[keep], (rows[keep], cols[keep])), shape=(size, size)
-            ).tocsr()
+            graph = coo_matrix((cost, (rows, cols)), shape=(size, size)).tocsr()
             _remember(self._graphs, key, graph, size=2)
         return graph
 
