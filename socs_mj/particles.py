@@ -128,6 +128,9 @@ def _nearest_edge_push(centres, starts, ends, margin: float, speed: float) -> np
     return push
 
 
+DEPTH_MARGIN = 1.2  # m: how far fish keep off the seabed and the surface
+
+
 class RockField:
     """The push fish feel from one rock prism: off its sides within its z extent, off
     its top and bottom above and below its polygon.
@@ -167,11 +170,17 @@ class RockField:
 
 
 class WaterField:
-    """The push fish feel in 3D: off the side walls, the seabed, the surface and rocks."""
+    """The push fish feel in 3D: off the side walls, the seabed, the surface and rocks.
+
+    Fish keep DEPTH_MARGIN off the seabed and the surface, farther than off walls and
+    rocks: a net can sweep no closer to them than its own radius, and fish pinned
+    against the bottom would be out of any net's reach.
+    """
 
     def __init__(self, scenario: Scenario, margin: float, speed: float):
         self.size = np.asarray(scenario.arena.size, dtype=float)
-        self.margin, self.speed = margin, speed
+        self.margin = np.array([margin, margin, DEPTH_MARGIN])
+        self.speed = speed
         self.rocks = [RockField(obstacle, margin, speed) for obstacle in scenario.obstacles]
 
     def at(self, pos: np.ndarray) -> np.ndarray:
