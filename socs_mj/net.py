@@ -153,15 +153,16 @@ def radius_for_load(
 def frame(forward: np.ndarray) -> np.ndarray:
     """(3, 3) rows: two axes across the heading, then the heading itself.
 
-    The first axis is kept horizontal so the net does not roll as it turns; a
-    vertical heading falls back to the x axis.
+    The first axis is kept horizontal (up x heading) so the net does not roll as it
+    turns; a vertical heading falls back to the y axis. Written out, not np.cross:
+    the net is laid every control tick.
     """
-    f = np.asarray(forward, dtype=float)
-    f = f / max(np.linalg.norm(f), 1e-12)
-    side = np.cross(UP, f)
-    norm = np.linalg.norm(side)
-    side = np.array([0.0, 1.0, 0.0]) if norm < 1e-6 else side / norm
-    return np.stack([side, np.cross(f, side), f])
+    fx, fy, fz = np.asarray(forward, dtype=float) / max(float(np.linalg.norm(forward)), 1e-12)
+    across = math.hypot(fx, fy)
+    if across < 1e-6:
+        return np.array([[0.0, 1.0, 0.0], [-fz, 0.0, 0.0], [fx, fy, fz]])
+    sx, sy = -fy / across, fx / across
+    return np.array([[sx, sy, 0.0], [-fz * sy, fz * sx, fx * sy - fy * sx], [fx, fy, fz]])
 
 
 def cap_slots(

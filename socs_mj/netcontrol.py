@@ -34,8 +34,7 @@ from socs_mj.controller import (
     _clamp,
 )
 from socs_mj.exploration import RANDOM_CANDIDATES, RANDOM_GOAL_SCALE, Explorer, TemporaryGoal
-from socs_mj.perception import SharedMap
-from socs_mj.voxelnav import VoxelNavigator, coarsen3
+from socs_mj.voxelnav import COARSE, VoxelMap, VoxelNavigator
 
 VOXEL = 0.2  # m: fine voxel of the shared 3D map
 
@@ -55,8 +54,7 @@ class NetExplorer(Explorer):
         unexplored volume per metre travelled wins (as in 2D, with a box footprint)."""
         nav = self.navigator
         reachable = nav.reachable(state.centre, inflation)
-        explored = coarsen3(self.map.explored, nav.factor, nav.shape, fraction=0.5)
-        unexplored = reachable & ~explored
+        unexplored = reachable & ~self.map.explored
         candidates = np.argwhere(unexplored)
         if len(candidates) == 0:
             return None
@@ -78,11 +76,11 @@ class NetController(FlockController):
     def __init__(self, scenario, rng, gains=None, explorer_factory=NetExplorer):
         super().__init__(scenario, rng, gains, explorer_factory)
 
-    def _mapping(self) -> tuple[SharedMap, VoxelNavigator]:
-        voxels = SharedMap(
-            self.scenario.arena.size, self.scenario.robots.sensors.obstacle_range, VOXEL
+    def _mapping(self) -> tuple[VoxelMap, VoxelNavigator]:
+        voxels = VoxelMap(
+            self.scenario.arena.size, self.scenario.robots.sensors.obstacle_range, VOXEL, COARSE
         )
-        return voxels, VoxelNavigator(voxels)
+        return voxels, VoxelNavigator(voxels, COARSE)
 
     # ----------------------------------------------------------- geometry
     def initial_flock_size(self) -> int:

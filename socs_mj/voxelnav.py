@@ -38,20 +38,29 @@ from socs_mj.perception import SharedMap
 COARSE = 0.6
 HARD_CLEARANCE = 0.5  # m: a robot and a margin; closer voxels are impassable
 SQUEEZE_COST = 4.0  # extra cost per metre through blocked (too narrow) voxels
+IMPASSABLE_COST = 1e6  # cost factor of impassable voxels: the graph keeps its shape
+UNREACHABLE = 1e5  # m: travel costs beyond this mean "cut off"
 INFLATION_STEP = 0.1  # m
 LOOKAHEAD = 30  # voxels followed down the wavefront when picking a waypoint
 SIGHT_EVERY = 3  # voxels between line-of-sight checks along the descent
 NEIGHBOURS = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if any(d)])
 
 
-def coarsen3(fine: np.ndarray, factor: int, shape: tuple, fraction: float = 0.0) -> np.ndarray:
-    """Coarse voxels in which more than `fraction` of the fine voxels are set."""
-    padded = np.zeros(tuple(s * factor for s in shape), dtype=bool)
-    padded[tuple(slice(0, s) for s in fine.shape)] = fine
-    blocks = padded.reshape(shape[0], factor, shape[1], factor, shape[2], factor)
-    if fraction == 0.0:
-        return blocks.any(axis=(1, 3, 5))
-    return np.count_nonzero(blocks, axis=(1, 3, 5)) > fraction * factor**3
+class VoxelMap(SharedMap):
+    """The shared 3D map: obstacles and free space on fine voxels, the explored volume
+    on the planner's coarse ones.
+
+    Marking a ball of R_part around every robot on fine voxels costs more than the
+    physics; the explorer only ever reads the explored volume coarsened anyway.
+    """
+
+    def __init__(self, size: tuple[float, ...], max_range: float, cell: float, coarse: float):
+        super().__init__(size, max_range, cell)
+        self.explored_volume = SharedMap(size, max_range, cell * max(round(coarse / cell), 1))
+        self.explored = self.explored_volume.explored
+
+    def mark_explored(self, centres: np.ndarray, radius: float) -> None:
+        self.explored_volume.mark_explored(centres, radius)
 
 
 class VoxelNavigator:
@@ -64,7 +73,14 @@ class VoxelNavigator:
         self.factor = max(int(round(cell / voxel_map.cell)), 1)
         self.cell = voxel_map.cell * self.factor
         self.shape = tuple(int(np.ceil(s / self.factor)) for s in voxel_map.shape)
-        self._edges = _grid_edges(self.shape, self.cell)
+        rows, cols, weights = _grid_edges(self.shape, self.cell)
+        size = int(np.prod(self.shape))
+        self._base = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
+        self._base.sort_indices()
+        self._edge_ends = (
+            np.repeat(np.arange(size), np.diff(self._base.indptr)),
+            self._base.indices,
+        )
         self._keep_out: tuple = ()
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._map_version = -1
@@ -176,17 +192,19 @@ class VoxelNavigator:
         return blocked, key
 
     def _graph(self, blocked: np.ndarray, key: bytes):
-        """The 26-connected graph of the passable voxels, blocked ones costly (cached)."""
+        """The 26-connected voxel graph, blocked voxels costly and impassable ones
+        prohibitive (cached; only the edge weights change)."""
         graph = self._graphs.get(key)
         if graph is None:
-            rows, cols, weights = self._edges
-            passable = ~self._impassable().ravel()
-            keep = passable[rows] & passable[cols]
-            rows, cols = rows[keep], cols[keep]
-            squeezed = blocked.ravel()
-            cost = weights[keep] * (1.0 + SQUEEZE_COST * (squeezed[rows] | squeezed[cols]))
-            size = blocked.size
-            graph = coo_matrix((cost, (rows, cols)), shape=(size, size)).tocsr()
+            rows, cols = self._edge_ends
+            squeezed, stuck = blocked.ravel(), self._impassable().ravel()
+            factor = np.where(
+                stuck[rows] | stuck[cols],
+                IMPASSABLE_COST,
+                1.0 + SQUEEZE_COST * (squeezed[rows] | squeezed[cols]),
+            )
+            graph = self._base.copy()
+            graph.data = self._base.data * factor
             _remember(self._graphs, key, graph, size=2)
         return graph
 
@@ -197,6 +215,7 @@ class VoxelNavigator:
         if field is None:
             index = np.ravel_multi_index(cell, self.shape)
             field = dijkstra(self._graph(blocked, key), indices=index).reshape(self.shape)
+            field[field > UNREACHABLE] = np.inf
             _remember(self._fields, (key, cell), field, size=8)
         return field
 
