@@ -38,7 +38,7 @@ UP = np.array([0.0, 0.0, 1.0])
 def sphere_directions(count: int) -> np.ndarray:
     """(count, 3) unit vectors spread evenly over the sphere (a Fibonacci lattice).
 
-    Rangefinder rays in 3D: every direction is within about 2 / sqrt(count) rad of
+    Rangefinder rays in 3D: every direction is within about 2.7 / sqrt(count) rad of
     one of them, and the first and last rays point nearly straight up and down.
     """
     k = np.arange(count) + 0.5

@@ -56,6 +56,7 @@ class VoxelMap(SharedMap):
 
     def __init__(self, size: tuple[float, ...], max_range: float, cell: float, coarse: float):
         super().__init__(size, max_range, cell)
+        self.size = np.asarray(size, dtype=float)
         self.explored_volume = SharedMap(size, max_range, cell * max(round(coarse / cell), 1))
         self.explored = self.explored_volume.explored
 
@@ -84,7 +85,9 @@ class VoxelNavigator:
         self._keep_out: tuple = ()
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._map_version = -1
-        self._clearance = np.full(self.shape, np.inf)
+        centres = self._centres(np.indices(self.shape).transpose(1, 2, 3, 0))
+        self._face_clearance = np.minimum(centres, voxel_map.size - centres).min(axis=-1)
+        self._clearance = self._face_clearance
         self._grids: dict = {}  # inflation -> (map version, keep-out, blocked, grid key)
         self._fields: dict = {}  # (grid key, source voxel) -> travel costs
         self._graphs: dict = {}  # grid key -> weighted graph over the passable voxels
@@ -167,16 +170,19 @@ class VoxelNavigator:
     def _refresh_clearance(self) -> None:
         """Clearance of every coarse voxel centre, when the map has new obstacle voxels.
 
-        The arena's faces are a one-voxel shell of obstacles around the grid.
+        The arena's faces count exactly (`_face_clearance`); mapped obstacles at voxel
+        resolution.
         """
         if self._map_version == self.map.version:
             return
         self._map_version = self.map.version
         coarse = np.zeros(self.shape, dtype=bool)
         coarse[tuple(i // self.factor for i in np.nonzero(self.map.obstacle))] = True
-        padded = np.pad(~coarse, 1, constant_values=False)
-        edt = ndimage.distance_transform_edt(padded)[1:-1, 1:-1, 1:-1]
-        self._clearance = np.maximum(edt - 0.5, 0.0) * self.cell
+        clearance = self._face_clearance
+        if coarse.any():
+            edt = ndimage.distance_transform_edt(~coarse)
+            clearance = np.minimum(clearance, np.maximum(edt - 0.5, 0.0) * self.cell)
+        self._clearance = clearance
 
     def _grid(self, inflation: float) -> tuple[np.ndarray, bytes]:
         """Blocked voxels at `inflation` and a key that changes only with them."""

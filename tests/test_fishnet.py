@@ -1,0 +1,111 @@
+"""The 3D fishing-net variant end to end: voxel planning, fish in water, runs, logs, CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scenarios import tiny
+
+from socs_mj.cli import main
+from socs_mj.mcaplog import read_log
+from socs_mj.netcontrol import NetController
+from socs_mj.particles import wall_field
+from socs_mj.runner import run_episode
+from socs_mj.scenario import load_scenario, parse_override, parse_scenario
+from socs_mj.task import environment
+from socs_mj.voxelnav import VoxelMap, VoxelNavigator
+
+SHORT_SETS = [
+    "supervisor.t_max=12.0",
+    "supervisor.t_min=6.0",
+    "particles.clusters=[{center=[6.0, 8.0, 5.0], count=20, spread=0.7}]",
+]
+SHORT = dict(parse_override(text) for text in SHORT_SETS)
+
+
+def _walled_map() -> tuple[VoxelMap, VoxelNavigator]:
+    """A 12 x 8 x 8 m bay cut by a wall at x = 6 from the seabed up to z = 3."""
+    voxels = VoxelMap((12.0, 8.0, 8.0), 3.0, 0.2, 0.6)
+    voxels.obstacle[30, :, :15] = True
+    voxels.version += 1
+    return voxels, VoxelNavigator(voxels, 0.6)
+
+
+def test_the_planner_climbs_over_a_wall_it_knows():
+    _, nav = _walled_map()
+    start, goal = np.array([3.0, 4.0, 1.8]), np.array([9.0, 4.0, 1.8])
+    waypoint = nav.waypoint(start, goal, 1.2)
+    assert not np.allclose(waypoint, goal)
+    assert waypoint[2] > start[2]  # the only way round is over the top
+    travel = nav.travel(start, goal[None], 1.2)[0]
+    assert np.isfinite(travel) and travel > np.linalg.norm(goal - start) + 2.0
+
+
+def test_the_arena_box_and_obstacles_bound_the_clearance():
+    _, nav = _walled_map()
+    nav.blocked(1.0)  # plans refresh the clearance
+    assert nav.clearance_at(np.array([3.0, 4.0, 4.0])) == pytest.approx(3.0, abs=0.6)
+    assert nav.clearance_at(np.array([3.0, 4.0, 7.7])) < 0.6  # the surface
+    assert nav.clearance_at(np.array([5.5, 4.0, 1.0])) < 0.6  # the wall
+    reachable = nav.reachable(np.array([3.0, 4.0, 4.0]), 1.0)
+    assert reachable[15, 6, 6] and not reachable[10, 6, 1]
+
+
+def test_a_keep_out_ball_blocks_its_voxels():
+    _, nav = _walled_map()
+    nav.set_keep_out((((9.0, 4.0, 5.0), 1.5),))
+    assert nav.blocked(0.5)[15, 6, 8] and not nav.blocked(0.5)[15, 6, 4]
+
+
+def test_fish_are_pushed_off_the_seabed_the_surface_and_rocks():
+    scenario = load_scenario("fishnet_3d")
+    field = wall_field(scenario)
+    rock = scenario.obstacles[2]  # x 17..19.5, y 4..6, z 0..5.5
+    points = np.array(
+        [
+            [5.0, 8.0, 0.3],  # just above the seabed
+            [5.0, 8.0, 7.8],  # just below the surface
+            [16.9, 5.0, 3.0],  # beside the rock
+            [18.0, 5.0, rock.z[1] + 0.1],  # on top of it
+            [5.0, 8.0, 4.0],  # open water
+        ]
+    )
+    push = field.at(points)
+    assert push[0, 2] > 0 and push[1, 2] < 0
+    assert push[2, 0] < 0 and push[3, 2] > 0
+    np.testing.assert_array_equal(push[4], 0.0)
+
+
+def test_a_short_3d_episode_has_the_2d_summary_and_3d_state():
+    scenario = load_scenario("fishnet_3d", SHORT)
+    env = environment(scenario, 0)
+    env.reset()
+    assert isinstance(env.task.controller, NetController)
+    assert env.physics.robot_qpos.shape == (16, 3)
+    assert env.physics.particle_qpos.shape == (20, 3)
+    result = run_episode(scenario, 0)
+    flat = parse_scenario(tiny("flat", 0, [(2.0, 2.0)], 5.0, 10.0, 1))
+    assert set(result.summary) == set(run_episode(flat, 0).summary)
+    assert result.summary["mujoco_warnings"] == {} and not result.summary["nonfinite"]
+    assert result.summary["path_length_m"] > 1.0
+    assert result.picture.centre_path.shape[1] == 3
+    assert all(len(p) == 3 for p in result.summary["temporary_goal_positions"])
+    depth = result.picture.robots_end[:, 2]
+    assert (depth > 0).all() and (depth < scenario.arena.size[2]).all()
+
+
+def test_socs_run_and_replay_a_3d_log(tmp_path, capsys):
+    out = tmp_path / "run"
+    sets = [f"--set={text}" for text in SHORT_SETS]
+    assert main(["run", "fishnet_3d", "--seed", "1", "--out", str(out), "--json", *sets]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert (out / "run.png").stat().st_size > 10_000
+    log = read_log(out / "run.mcap")
+    assert log.complete and log.metadata["dims"] == "3"
+    assert log.robot_xy.shape[1:] == (16, 3) and log.particle_xy.shape[1:] == (20, 3)
+    assert len(log.flock[-1]["centre"]) == 3 and len(log.flock[-1]["forward"]) == 3
+    assert log.summary == summary
+    assert main(["replay", str(out / "run.mcap"), "--verify", "--json"]) == 0
+    assert "verify passed" in capsys.readouterr().err
