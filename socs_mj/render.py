@@ -68,7 +68,7 @@ class FrameRenderer:
         scenario = log.scenario()
         self.physics = SocsPhysics.from_scenario(scenario)
         self.model, self.data = self.physics.model.ptr, self.physics.data.ptr
-        self.n = scenario.robots.count
+        self.n, self.dims = scenario.robots.count, scenario.dims
         self.width, self.height = width, height
         model = self.model
         model.vis.quality.offsamples = 0
@@ -85,6 +85,11 @@ class FrameRenderer:
         particle_geoms = [i for i, name in enumerate(names) if name.startswith("particle")]
         model.geom_rgba[particle_geoms] = PARTICLE_RGBA
         model.geom_rgba[self.robot_geoms] = IDLE_RGBA
+        if self.dims == 3:  # the ship's ball and the depot are alpha 0 for the rangefinders
+            model.geom_rgba[model.geom("goal").id] = (0.2, 0.75, 0.3, 0.3)
+            model.geom_rgba[model.geom("depot").id] = (0.3, 0.45, 0.85, 0.35)
+            walls = [i for i, name in enumerate(names) if name.startswith("wall")]
+            model.geom_rgba[walls, 3] = 0.15  # full-depth walls would hide the bay
         self.context = gl_context(width, height)
         self.mjr = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.mjr)
@@ -117,8 +122,9 @@ class FrameRenderer:
     def set_tick(self, i: int) -> None:
         """Put the world in the logged state of tick i."""
         log, data = self.log, self.data
-        data.qpos[: 2 * self.n] = log.robot_xy[i].ravel()
-        data.qpos[2 * self.n :] = log.particle_xy[i].ravel()
+        split = self.dims * self.n
+        data.qpos[:split] = log.robot_xy[i].ravel()
+        data.qpos[split:] = log.particle_xy[i].ravel()
         mujoco.mj_kinematics(self.model, data)
         mujoco.mj_camlight(self.model, data)
         members = tuple(log.flock[i]["members"])
@@ -137,7 +143,7 @@ class FrameRenderer:
         turn = (heading - self._azimuth + 180.0) % 360.0 - 180.0
         self._azimuth += 0.15 * turn  # smooth the chase camera's turns
         self.chase.azimuth = self._azimuth
-        self.chase.lookat[:] = (*flock["centre"], 0.0)
+        self.chase.lookat[:] = (*flock["centre"], 0.0)[:3]
         views = [self._view("top", self.top, flock), self._view("chase", self.chase, flock)]
         return np.concatenate(views, axis=1)
 
@@ -161,10 +167,11 @@ class FrameRenderer:
         """The temporary goal as a purple post and the slots as small dark spheres."""
         extras = []
         if flock.get("temporary_goal") is not None:
-            gx, gy = flock["temporary_goal"]
-            extras.append((mujoco.mjtGeom.mjGEOM_CYLINDER, (0.12, 0.12, 0.3), (gx, gy, 0.3)))
-        for x, y in flock.get("slots", []):
-            extras.append((mujoco.mjtGeom.mjGEOM_SPHERE, (0.04, 0.04, 0.04), (x, y, 0.02)))
+            goal = (*flock["temporary_goal"], 0.3)[:3]
+            extras.append((mujoco.mjtGeom.mjGEOM_CYLINDER, (0.12, 0.12, 0.3), goal))
+        for slot in flock.get("slots", []):
+            position = (*slot, 0.02)[:3]
+            extras.append((mujoco.mjtGeom.mjGEOM_SPHERE, (0.04, 0.04, 0.04), position))
         scene = self.scene
         eye = np.eye(3).ravel()
         for kind, size, pos in extras:

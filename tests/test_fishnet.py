@@ -12,6 +12,7 @@ from socs_mj.cli import main
 from socs_mj.mcaplog import read_log
 from socs_mj.netcontrol import NetController
 from socs_mj.particles import wall_field
+from socs_mj.render import FrameRenderer, RenderUnavailable
 from socs_mj.runner import run_episode
 from socs_mj.scenario import load_scenario, parse_override, parse_scenario
 from socs_mj.task import environment
@@ -96,11 +97,17 @@ def test_a_short_3d_episode_has_the_2d_summary_and_3d_state():
     assert (depth > 0).all() and (depth < scenario.arena.size[2]).all()
 
 
-def test_socs_run_and_replay_a_3d_log(tmp_path, capsys):
-    out = tmp_path / "run"
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    """One short 3D run through the CLI: its summary.json and its output folder."""
+    out = tmp_path_factory.mktemp("fishnet") / "run"
     sets = [f"--set={text}" for text in SHORT_SETS]
-    assert main(["run", "fishnet_3d", "--seed", "1", "--out", str(out), "--json", *sets]) == 0
-    summary = json.loads(capsys.readouterr().out)
+    assert main(["run", "fishnet_3d", "--seed", "1", "--out", str(out), *sets]) == 0
+    return json.loads((out / "summary.json").read_text()), out
+
+
+def test_socs_run_and_replay_a_3d_log(run_dir, capsys):
+    summary, out = run_dir
     assert (out / "run.png").stat().st_size > 10_000
     log = read_log(out / "run.mcap")
     assert log.complete and log.metadata["dims"] == "3"
@@ -109,3 +116,16 @@ def test_socs_run_and_replay_a_3d_log(tmp_path, capsys):
     assert log.summary == summary
     assert main(["replay", str(out / "run.mcap"), "--verify", "--json"]) == 0
     assert "verify passed" in capsys.readouterr().err
+
+
+def test_a_3d_log_renders(run_dir):
+    try:
+        renderer = FrameRenderer(read_log(run_dir[1] / "run.mcap"))
+    except RenderUnavailable as err:
+        pytest.skip(f"EGL offscreen rendering is unavailable here: {err}")
+    try:
+        frame = renderer.render(renderer.log.ticks - 1)
+    finally:
+        renderer.close()
+    assert frame.shape == (renderer.frame_size[1], renderer.frame_size[0], 3)
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 50  # a scene, not a blank
