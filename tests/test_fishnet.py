@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import statistics
 
 import numpy as np
 import pytest
@@ -129,3 +130,18 @@ def test_a_3d_log_renders(run_dir):
         renderer.close()
     assert frame.shape == (renderer.frame_size[1], renderer.frame_size[0], 3)
     assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 50  # a scene, not a blank
+
+
+def _fishnet_summary(seed: int) -> dict:
+    return run_episode(load_scenario("fishnet_3d"), seed).summary
+
+
+@pytest.mark.slow
+def test_fishnet_delivers_most_fish_over_ten_seeds():
+    """Issue 5's bar: a median of 60% of the fish delivered, the ship reached within T_max."""
+    runs = [_fishnet_summary(seed) for seed in range(10)]
+    t_max = load_scenario("fishnet_3d").supervisor.t_max
+    assert all(run["reached_goal"] and run["finish_time_s"] <= t_max for run in runs)
+    share = [run["particles_delivered"] / run["particles_total"] for run in runs]
+    assert statistics.median(share) >= 0.6
+    assert all(run["mujoco_warnings"] == {} and not run["nonfinite"] for run in runs)
