@@ -16,6 +16,8 @@ raw_mj_step_ratio (full episode wall / raw mj_step wall), the wall times, sim_ti
 scenario, seed.
 
     MUJOCO_GL=disable python benchmarks/episode.py [--scenario paper_fig8] [--seed 0]
+
+`--scenario fishnet_3d` times the 3D fishing-net variant the same way.
 """
 
 from __future__ import annotations
