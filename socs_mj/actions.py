@@ -88,7 +88,7 @@ def expected_particles(controller) -> float:
     outside the goal, and the unexplored area at the density found so far."""
     memory, state = controller.memory, controller.state
     goal = controller.scenario.goal
-    outside = np.linalg.norm(memory.position - np.asarray(goal.center[:2]), axis=1) > goal.radius
+    outside = np.linalg.norm(memory.position - controller.goal, axis=1) > goal.radius
     known = memory.known & outside
     explored = float(controller.map.explored.mean())
     found = int(known.sum())

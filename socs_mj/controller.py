@@ -45,8 +45,9 @@ from socs_mj.potential import (
     neighbour_repulsion,
     obstacle_repulsion,
 )
-from socs_mj.scenario import Scenario, depot_slots
+from socs_mj.scenario import Flock, Scenario, depot_slots
 from socs_mj.supervisor import Behaviour, SupervisorInput, make_supervisor
+from socs_mj.world import ray_directions
 
 FORMED_ERROR = 0.25  # m: slot error under which a formation counts as formed (settled)
 LAG_SCALE = 0.3  # m: slot error that halves the flock's speed
@@ -169,16 +170,14 @@ class FlockController:
             int(round(scenario.sim.control_hz / scenario.sim.supervisor_hz)), 1
         )
         self.span = math.radians(scenario.flock.arc_span_deg)
-        rays = scenario.robots.sensors.rays
-        angles = 2 * math.pi * np.arange(rays) / rays
-        self.ray_directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        self.flags = self._action_flags()
+        self.ray_directions = ray_directions(scenario)
         self.parking = depot_slots(scenario)
-        self.goal = np.asarray(scenario.goal.center[:2], dtype=float)
+        self.goal = np.asarray(scenario.goal.center, dtype=float)
         self.supervisor = make_supervisor(scenario.supervisor)
-        self.map = SharedMap(scenario.arena.size, scenario.robots.sensors.obstacle_range)
-        self.navigator = Navigator(self.map)
+        self.map, self.navigator = self._mapping()
         self.memory = ParticleMemory(
-            scenario.particles_total, scenario.robots.sensors.particle_range
+            scenario.particles_total, scenario.robots.sensors.particle_range, scenario.dims
         )
         self.explorer = explorer_factory(scenario, rng, self.map, self.navigator, self.memory)
         self.ticks = 0
@@ -193,6 +192,17 @@ class FlockController:
         self.slots = self._all_slots()  # where the members should be now (kept between ticks)
 
     # ----------------------------------------------------------------- set-up
+    def _action_flags(self) -> Flock:
+        """The [flock] switches of the actions this controller may take."""
+        return self.scenario.flock
+
+    def _mapping(self) -> tuple[SharedMap, Navigator]:
+        """The shared map and the planner on it (socs_mj.netcontrol makes 3D ones)."""
+        shared_map = SharedMap(
+            self.scenario.arena.size, self.scenario.robots.sensors.obstacle_range
+        )
+        return shared_map, Navigator(shared_map)
+
     def initial_flock_size(self) -> int:
         s = self.scenario
         if s.robots.initial is not None:
@@ -304,11 +314,15 @@ class FlockController:
         for flock in state.formations:
             flock.caged = np.zeros_like(state.caged)
             if len(ids) and len(flock.members) >= 3:
-                polygon = robot_xy[flock.members]
-                flock.caged[ids] = point_in_polygon(self.memory.position[ids], polygon)
+                flock.caged[ids] = self._inside(self.memory.position[ids], robot_xy[flock.members])
             flock.collected = int(flock.caged.sum())
         state.caged = np.logical_or.reduce([f.caged for f in state.formations])
         state.collected = int(state.caged.sum())
+
+    @staticmethod
+    def _inside(points: np.ndarray, robots: np.ndarray) -> np.ndarray:
+        """Points the formation's robots cage: inside the polygon of their arc."""
+        return point_in_polygon(points, robots)
 
     # ------------------------------------------------------------ supervisor
     def _supervise(self, time_s: float, robot_xy: np.ndarray) -> None:
@@ -357,7 +371,7 @@ class FlockController:
         self._update_temporary_goal(time_s)
         if state.behaviour != Behaviour.EXPLORATION:
             return
-        flags = self.scenario.flock
+        flags = self.flags
         if flags.split:
             plan = actions.plan_split(self, time_s)
             if plan is not None:
@@ -451,7 +465,7 @@ class FlockController:
             push = neighbour_repulsion(
                 robot_xy[robot][None],
                 robot_xy,
-                np.zeros((0, 2)),
+                robot_xy[:0],
                 s.robots.radius,
                 s.particles.radius,
                 self.gains,
@@ -603,7 +617,7 @@ class FlockController:
             state.events.append((time_s, "formed", {"robots": int(len(members))}))
         if not flock.settled and lag < FORMED_ERROR:
             flock.settled = True
-        velocity = self._flock_velocity(flock, lag) if state.formed else np.zeros(2)
+        velocity = self._flock_velocity(flock, lag) if state.formed else np.zeros_like(flock.centre)
         self._advance(flock, velocity, time_s)
         flock.slots = self._slots(flock)
         caged_xy = self.memory.position[flock.caged]
@@ -664,7 +678,7 @@ class FlockController:
             self.navigator.set_keep_out(((tuple(self.goal), keep_out),) if exploring else ())
             target = self._target(flock)
             flock.waypoint = None if target is None else self._waypoint(flock, target)
-            if self.scenario.flock.deformation:
+            if self.flags.deformation:
                 flock.passage = self._passage_room(flock)
 
     def _waypoint(self, flock: Formation, target: np.ndarray) -> np.ndarray:
@@ -672,7 +686,7 @@ class FlockController:
         deform, plan for its narrowest deformed arc instead."""
         nav, inflation = self.navigator, self._inflation(flock)
         nav.least = self._least_clearance(flock)
-        if self.scenario.flock.deformation and not nav.can_reach(flock.centre, target, inflation):
+        if self.flags.deformation and not nav.can_reach(flock.centre, target, inflation):
             nav.least = min(nav.least, round(self._deformed_clearance(flock), 1))
         return nav.waypoint(flock.centre, target, inflation)
 
@@ -690,7 +704,7 @@ class FlockController:
     def _flock_velocity(self, flock: Formation, lag: float) -> np.ndarray:
         """Cruise toward the waypoint, slowing while robots lag their slots."""
         if flock.waypoint is None:
-            return np.zeros(2)
+            return np.zeros_like(flock.centre)
         offset = flock.waypoint - flock.centre
         dist = math.hypot(*offset)
         speed = self.scenario.flock.cruise_speed / (1.0 + lag / LAG_SCALE)
@@ -760,7 +774,7 @@ class FlockController:
     def _deformed_axes(self, flock: Formation, circle_floor: float) -> tuple[float, float] | None:
         """(across, along) of the ellipse for the passage, or None where the circle fits."""
         f, p, r = self.scenario.flock, self.scenario.particles, self.scenario.robots.radius
-        if not f.deformation or flock.passage >= circle_floor or self._delivering(flock):
+        if not self.flags.deformation or flock.passage >= circle_floor or self._delivering(flock):
             return None
         across = max(flock.passage - DEFORM_MARGIN, r + 2 * p.safety_radius)
         along, _ = formation.stretched_along(

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from socs_mj.geometry import point_in_polygon
+from socs_mj.net import inside_net
 from socs_mj.scenario import Scenario
 
 
@@ -68,7 +69,7 @@ class EpisodeMetrics:
         if self.ticks % self.collect_every == 0:
             for group in groups:
                 if len(group) >= 3 and len(particle_xy):
-                    self.ever_collected |= point_in_polygon(particle_xy, robot_xy[group])
+                    self.ever_collected |= self.caged_by(particle_xy, robot_xy[group])
             self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
         self.ticks += 1
         self.delivered = int(self.in_goal(particle_xy).sum())
@@ -78,10 +79,21 @@ class EpisodeMetrics:
         """Every pair of arc neighbours within [D_Rmin, D_Rmax] (the paper's connectivity)."""
         flock = self.scenario.flock
         for group in groups:
-            gaps = np.linalg.norm(np.diff(robot_xy[group], axis=0), axis=1)
+            gaps = self._neighbour_gaps(robot_xy[group])
             if len(gaps) and (gaps.min() < flock.d_rmin or gaps.max() > flock.d_rmax):
                 return False
         return True
+
+    def _neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
+        """Distances between neighbours: along the arc in 2D; on a net's cap, which
+        has no single order, from each robot to its nearest fellow."""
+        if self.scenario.dims == 2:
+            return np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        if len(xy) < 2:
+            return np.zeros(0)
+        apart = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=2)
+        np.fill_diagonal(apart, np.inf)
+        return apart.min(axis=1)
 
     @property
     def spacing_share(self) -> float | None:
@@ -93,9 +105,16 @@ class EpisodeMetrics:
         """Ticks between the slower checks (caged particles, NaNs): once a simulated second."""
         return max(int(round(self.scenario.sim.control_hz)), 1)
 
+    def caged_by(self, points: np.ndarray, robots: np.ndarray) -> np.ndarray:
+        """Points inside the flock: its arc's polygon, or in 3D its net's hull."""
+        if self.scenario.dims == 3:
+            return inside_net(points, robots)
+        return point_in_polygon(points, robots)
+
     def in_goal(self, points: np.ndarray) -> np.ndarray:
+        """Points in the goal region: its disc, or in 3D the ship's ball."""
         goal = self.scenario.goal
-        offset = points - np.asarray(goal.center[:2])
+        offset = points - np.asarray(goal.center)
         return (offset * offset).sum(axis=1) < goal.radius**2
 
     def centre_in_goal(self) -> bool:
