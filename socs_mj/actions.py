@@ -22,10 +22,12 @@ are visited faster by two half-flocks than by the whole flock in turn: the split
 takes max(t_a, t_b) plus half the way between them to meet again, the whole flock
 min(t_a, t_b) plus all of it (t: geodesic travel around known obstacles, so a
 cluster behind an obstacle costs the detour). The flock splits when that saves at
-least 1 - SPLIT_SAVING of the travel, each half keeps at least three robots, and it
-cages few enough particles (SPLIT_MAX_LOAD of a half's capacity) to share them
-without spilling. Merge: each sub-flock keeps its cluster until it is done, then
-both head for the open point between them and become one arc when they meet.
+least 1 - SPLIT_SAVING of the travel, the trip to both clusters and on to the goal
+fits within the critical distance D_C (eq. 3), a half-flock's capacity C(n/2) holds
+either cluster, and it cages few enough particles (SPLIT_MAX_LOAD of a half's
+capacity) to share them without spilling. Merge: each sub-flock keeps its cluster
+until it is done, then both head for the open point between them and become one
+arc when they meet.
 """
 
 from __future__ import annotations
@@ -148,6 +150,8 @@ def _best_pair(controller, flock, clusters, n: int):
     centres = np.array([nav.open_point(c.centre, inflation) for c in clusters])
     start = nav.travel(flock.centre, centres, inflation)
     apart = controller._nominal_radius(n) * 2
+    onward = np.linalg.norm(centres - controller.goal, axis=1)
+    half_capacity = controller.capacity(n // 2)
     best, best_share = None, SPLIT_SAVING
     for i in range(len(clusters)):
         between = nav.travel(centres[i], centres, inflation)
@@ -155,6 +159,10 @@ def _best_pair(controller, flock, clusters, n: int):
             t_a, t_b, t_ab = start[i], start[j], between[j]
             if not np.isfinite([t_a, t_b, t_ab]).all() or t_ab < apart:
                 continue
+            if max(t_a, t_b) + t_ab + min(onward[i], onward[j]) > flock.critical_distance:
+                continue  # no time left to take both clusters home
+            if max(clusters[i].count, clusters[j].count) > half_capacity:
+                continue  # a half-flock too small to cage its cluster
             share = (max(t_a, t_b) + 0.5 * t_ab) / (min(t_a, t_b) + t_ab)
             if share <= best_share:
                 best, best_share = (clusters[i], clusters[j]), share

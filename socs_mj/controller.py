@@ -64,7 +64,10 @@ LAG_RESET = 0.6  # m: slot error at which the formation re-centres on its robots
 LOOKAHEAD_STEP = 0.5  # m between clearance samples ahead of a formation
 LOOKAHEAD_EXTRA = 2.5  # m looked ahead beyond the formation's front for passages
 DEFORM_MARGIN = 0.15  # m a deformed arc keeps inside the passage, for its robots to pass
+CENTRING_RATE = 0.5  # 1/s: how fast a deformed arc closes its offset from the midline
+CENTRING_SPEED = 0.1  # m/s: at most
 DEAD_END = 2.0  # m short of an obstacle straight ahead where looking for passages stops
+SPACING_SLACK = 0.05  # m the widest arc's slots stay under D_Rmax: robots lag their slots
 RECRUIT_MARGIN = 0.15  # m: clearance a travelling recruit keeps from mapped obstacles
 
 
@@ -92,6 +95,8 @@ class Formation:
     settled: bool = True  # False from a split or merge until its robots reach their slots
     critical_distance: float = 0.0  # the flock's D_C, for the explorer
     passage: float = math.inf  # m of half-width the passage ahead leaves the arc
+    passage_middle: np.ndarray | None = None  # a point on its midline, where narrowest
+    passage_normal: np.ndarray | None = None  # unit vector across it
 
     @property
     def size(self) -> int:
@@ -225,9 +230,10 @@ class FlockController:
 
     @functools.cache  # noqa: B019 - one controller per episode, a few flock sizes
     def _radius_range(self, n: int) -> tuple[float, float]:
+        """Arc radii with neighbours D_Rmin apart and SPACING_SLACK short of D_Rmax."""
         f = self.scenario.flock
         return formation.arc_radius(n, f.d_rmin, self.span), formation.arc_radius(
-            n, f.d_rmax, self.span
+            n, f.d_rmax - SPACING_SLACK, self.span
         )
 
     @functools.cache  # noqa: B019 - one controller per episode, a few flock sizes
@@ -679,7 +685,7 @@ class FlockController:
             target = self._target(flock)
             flock.waypoint = None if target is None else self._waypoint(flock, target)
             if self.flags.deformation:
-                flock.passage = self._passage_room(flock)
+                self._measure_passage(flock)
 
     def _waypoint(self, flock: Formation, target: np.ndarray) -> np.ndarray:
         """Plan for the formation's circle; if no path fits it and the flock may
@@ -710,7 +716,16 @@ class FlockController:
         speed = self.scenario.flock.cruise_speed / (1.0 + lag / LAG_SCALE)
         if flock.merging:
             speed *= min(1.0, dist / max(flock.radius, 1e-9))
-        return speed * offset / max(dist, 1e-9)
+        return speed * offset / max(dist, 1e-9) + self._centring(flock)
+
+    def _centring(self, flock: Formation) -> np.ndarray:
+        """A deformed arc slides across onto the passage's midline: planned on coarse
+        cells, its centre may pass off-centre, and its tips then catch the walls."""
+        if not flock.deformed or flock.passage_middle is None:
+            return np.zeros_like(flock.centre)
+        across = float((flock.passage_middle - flock.centre) @ flock.passage_normal)
+        speed = _clamp(CENTRING_RATE * across, -CENTRING_SPEED, CENTRING_SPEED)
+        return speed * flock.passage_normal
 
     def _advance(self, flock: Formation, velocity: np.ndarray, time_s: float) -> None:
         """Move the virtual centre, turn the heading toward the motion, size the arc."""
@@ -792,8 +807,9 @@ class FlockController:
             }
             self.state.events.append((time_s, kind, detail))
 
-    def _passage_room(self, flock: Formation) -> float:
-        """Room for the arc's half-width in the passage around it (inf where there is none).
+    def _measure_passage(self, flock: Formation) -> None:
+        """The room the passage ahead leaves the arc's half-width (inf where there is
+        none), and its midline, which a deformed arc keeps its centre on.
 
         The map is probed across the line to the waypoint, from the arc's back to
         LOOKAHEAD_EXTRA beyond its front, so the flock stays deformed until all of it
@@ -801,12 +817,13 @@ class FlockController:
         narrower than the widest arc. An obstacle on one side only is passed by
         shrinking the circle, as in the open.
         """
+        flock.passage, flock.passage_middle = math.inf, None
         if flock.waypoint is None:
-            return math.inf
+            return
         offset = flock.waypoint - flock.centre
         dist = math.hypot(*offset)
         if dist < 1e-6:
-            return math.inf
+            return
         unit = offset / dist
         points = np.concatenate(
             [
@@ -816,10 +833,17 @@ class FlockController:
         )
         clear = self.scenario.robots.radius + PLANNING_MARGIN
         widest = self._radius_range(flock.size)[1] + clear
-        normals = np.broadcast_to(np.array([-unit[1], unit[0]]), points.shape)
-        width = self.map.free_width(points, normals, 2.0 * widest)
+        normal = np.array([-unit[1], unit[0]])
+        sides = self.map.free_sides(points, np.broadcast_to(normal, points.shape), 2.0 * widest)
+        width = sides.sum(axis=1)
         narrow = width < 2.0 * widest
-        return float(width[narrow].min()) / 2.0 - clear if narrow.any() else math.inf
+        if not narrow.any():
+            return
+        tightest = int(np.flatnonzero(narrow)[np.argmin(width[narrow])])
+        flock.passage = float(width[tightest]) / 2.0 - clear
+        shift = 0.5 * (sides[tightest, 0] - sides[tightest, 1])
+        flock.passage_middle = points[tightest] + shift * normal
+        flock.passage_normal = normal
 
     def _free_line(self, start: np.ndarray, unit: np.ndarray, length: float) -> np.ndarray:
         """Points every LOOKAHEAD_STEP from `start` along `unit` that the line passes

@@ -50,20 +50,20 @@ class SharedMap:
         idx = (np.maximum(points, 0.0) / self.cell).astype(int)
         return tuple(np.minimum(idx[..., a], n - 1) for a, n in enumerate(self.shape))
 
-    def free_width(self, points: np.ndarray, normals: np.ndarray, reach: float) -> np.ndarray:
-        """Free width across each point along its unit normal: the distances to the
-        first mapped obstacle cell (or the arena's edge) on either side, each side
-        counted up to `reach`. A passage is narrow only where both sides are near."""
+    def free_sides(self, points: np.ndarray, normals: np.ndarray, reach: float) -> np.ndarray:
+        """(N, 2) free distance from each point along its unit normal and against it:
+        to the first mapped obstacle cell (or the arena's edge), each counted up to
+        `reach`. A passage is narrow only where both sides are near."""
         steps = np.arange(1, int(np.ceil(reach / self.cell)) + 1) * self.cell
-        width = np.zeros(len(points))
+        sides = np.zeros((len(points), 2))
         size = np.array(self.shape) * self.cell
-        for side in (1.0, -1.0):
+        for column, side in enumerate((1.0, -1.0)):
             probes = points[:, None, :] + side * steps[None, :, None] * normals[:, None, :]
             outside = ((probes < 0.0) | (probes >= size)).any(axis=-1)
             hit = self.obstacle[self.cells_of(probes)] | outside
             first = np.where(hit.any(axis=1), hit.argmax(axis=1), len(steps) - 1)
-            width += steps[first]
-        return width
+            sides[:, column] = steps[first]
+        return sides
 
     def cell_centres(self, *index: np.ndarray) -> np.ndarray:
         return np.stack([(i + 0.5) * self.cell for i in index], axis=-1)

@@ -80,15 +80,16 @@ def test_narrowest_across_is_the_feasibility_edge():
         assert not formation.stretched_along(load, 10, edge - 0.02, span=SPAN, **LIMITS)[1]
 
 
-def test_free_width_measures_passages_not_single_walls():
+def test_free_sides_measure_passages_not_single_walls():
     shared = SharedMap((10.0, 10.0), 3.0)
     shared.obstacle[:, 60] = True  # a wall along y = 6.0
     shared.obstacle[:, 38] = True  # and one along y = 3.8
     points = np.array([[5.0, 4.9], [5.0, 8.0]])
     normals = np.array([[0.0, 1.0], [0.0, 1.0]])
-    width = shared.free_width(points, normals, reach=4.0)
-    assert width[0] == pytest.approx(2.2, abs=0.2)
-    assert width[1] >= 2.0 + 1.9  # the far side is the arena's edge, 2 m away
+    sides = shared.free_sides(points, normals, reach=4.0)
+    assert sides[0] == pytest.approx([1.1, 1.1], abs=0.1)  # the middle of the passage
+    assert sides[1, 0] == pytest.approx(2.0, abs=0.1)  # the arena's edge, 2 m away
+    assert sides[1, 1] == pytest.approx(4.0)  # nothing within reach below
 
 
 # ------------------------------------------------------------------ triggers
