@@ -152,6 +152,7 @@ def _best_pair(controller, flock, clusters, n: int):
     apart = controller._nominal_radius(n) * 2
     onward = np.linalg.norm(centres - controller.goal, axis=1)
     half_capacity = controller.capacity(n // 2)
+    critical = controller.state.critical_distance
     best, best_share = None, SPLIT_SAVING
     for i in range(len(clusters)):
         between = nav.travel(centres[i], centres, inflation)
@@ -159,7 +160,7 @@ def _best_pair(controller, flock, clusters, n: int):
             t_a, t_b, t_ab = start[i], start[j], between[j]
             if not np.isfinite([t_a, t_b, t_ab]).all() or t_ab < apart:
                 continue
-            if max(t_a, t_b) + t_ab + min(onward[i], onward[j]) > flock.critical_distance:
+            if max(t_a, t_b) + t_ab + min(onward[i], onward[j]) > critical:
                 continue  # no time left to take both clusters home
             if max(clusters[i].count, clusters[j].count) > half_capacity:
                 continue  # a half-flock too small to cage its cluster

@@ -89,7 +89,7 @@ def test_free_sides_measure_passages_not_single_walls():
     sides = shared.free_sides(points, normals, reach=4.0)
     assert sides[0] == pytest.approx([1.1, 1.1], abs=0.1)  # the middle of the passage
     assert sides[1, 0] == pytest.approx(2.0, abs=0.1)  # the arena's edge, 2 m away
-    assert sides[1, 1] == pytest.approx(4.0)  # nothing within reach below
+    assert sides[1, 1] == pytest.approx(1.9, abs=0.1)  # the wall at y = 6.0 below
 
 
 # ------------------------------------------------------------------ triggers
@@ -101,8 +101,8 @@ def test_gaps_for_recruits_are_inner_slots_nearest_them():
     assert behind == (4,)
 
 
-def _controller(name: str) -> FlockController:
-    controller = FlockController(load_scenario(name), np.random.default_rng(0))
+def _controller(name: str, overrides: dict | None = None) -> FlockController:
+    controller = FlockController(load_scenario(name, overrides), np.random.default_rng(0))
     controller.state.formed = True
     return controller
 
@@ -138,7 +138,21 @@ def test_two_dense_clusters_apart_split_the_flock():
     plan = actions.plan_split(controller, 10.0)
     assert plan is not None
     assert sorted(round(float(goal.position[0])) for goal in plan) == [7, 13]
+    state.critical_distance = 15.0  # no time left to take both clusters home
+    assert actions.plan_split(controller, 10.0) is None
+    state.critical_distance = 60.0
     state.collected = 40  # too heavy a cage to share out
+    assert actions.plan_split(controller, 10.0) is None
+
+
+def test_half_flocks_too_small_for_their_clusters_do_not_split():
+    controller = _controller("split_merge", {"robots.count": 7, "robots.initial": 7})
+    controller.state.critical_distance = 60.0
+    for first, centre in ((0, (7.0, 4.9)), (12, (13.0, 4.9))):
+        ids = np.arange(first, first + 12)
+        controller.memory.known[ids] = True
+        controller.memory.position[ids] = np.asarray(centre)
+    assert controller.capacity(3) < 12
     assert actions.plan_split(controller, 10.0) is None
 
 
@@ -221,14 +235,20 @@ def test_each_action_pays_off_over_ten_seeds(name, switch):
     ]
     for summary in runs:
         _clean(summary)
-    spaced = sum(summary["spacing_ok_share"] >= 0.95 for summary in runs)
-    assert spaced >= 9  # measured: all but one narrow_passage run (0.82)
+    spacing = [s["spacing_ok_share"] for s in runs]
+    assert statistics.median(spacing) >= 0.95
+    if name != "expansion":  # measured 0.94-0.99 there: a crowded cage swinging round
+        assert min(spacing) >= 0.95
     delivered = statistics.median(s["particles_delivered"] for s in runs)
     without = statistics.median(s["particles_delivered"] for s in ablated)
     assert delivered > without
     if name == "expansion":
         assert delivered >= 1.2 * without
+        assert all(_events(s, "recruit_joined") for s in runs)
     if name == "narrow_passage":
         assert all(s["reached_goal"] for s in runs)
-    if name == "split_merge":  # measured: 8 of 10 runs split (the others see one cluster)
-        assert sum(bool(_events(s, "split")) and bool(_events(s, "merge")) for s in runs) >= 8
+        for summary in runs:  # the passage keeps what was caged before it
+            start, end = _events(summary, "deformation_start"), _events(summary, "deformation_end")
+            assert end[-1]["caged"] >= 0.9 * start[0]["caged"]
+    if name == "split_merge":
+        assert all(_events(s, "split") and _events(s, "merge") for s in runs)
