@@ -46,7 +46,7 @@ DETOUR = 1.3  # travel over straight distance assumed for a recruit's trip
 JOIN_DISTANCE = 0.3  # m from its slot at which a recruit joins the arc
 RECRUIT_PATIENCE = 120.0  # s after which recruits still out go back to the depot
 
-SPLIT_MIN_CLUSTER = 4  # particles: a cluster worth a sub-flock of its own
+SPLIT_MIN_CLUSTER = 8  # particles: a cluster worth a sub-flock of its own
 SPLIT_SAVING = 0.85  # split when it takes at most this share of the whole flock's travel
 SPLIT_MAX_LOAD = 0.5  # of the smaller half's capacity: a heavier cage is not split
 SPLIT_CANDIDATES = 4  # largest clusters weighed in pairs
