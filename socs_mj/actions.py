@@ -133,11 +133,11 @@ def plan_split(controller, time_s: float) -> tuple[TemporaryGoal, TemporaryGoal]
 
 
 def _split_candidates(controller, flock, time_s: float) -> list:
-    open_clusters = getattr(controller.explorer, "open_clusters", None)
-    if open_clusters is None:  # a planner of its own (e.g. offline): no splitting
+    explorer = controller.explorer
+    if not getattr(explorer, "splits", False):  # e.g. the offline tour: no splitting
         return []
     view = controller.explorer_view(flock)
-    clusters = [c for c in open_clusters(view, time_s) if c.count >= SPLIT_MIN_CLUSTER]
+    clusters = [c for c in explorer.open_clusters(view, time_s) if c.count >= SPLIT_MIN_CLUSTER]
     clusters.sort(key=lambda c: -c.count)
     return clusters[:SPLIT_CANDIDATES]
 

@@ -200,8 +200,11 @@ class TspExplorer(Explorer):
     The tour is planned at the first update, from where the formed flock stands and
     with the clearance it needs then. A site is done as an online cluster goal is:
     reached, emptied, given up on after the same patience, or next to the final goal;
-    when the last is done, None sends the flock to Exploitation.
+    when the last is done, None sends the flock to Exploitation. The flock does not
+    split: sub-flocks sent after clusters would leave the tour.
     """
+
+    splits = False
 
     def __init__(
         self,

@@ -44,6 +44,8 @@ class TemporaryGoal:
 class Explorer:
     """Temporary goals from what the flock knows: its map and its particle memory."""
 
+    splits = True  # the flock may split toward two of its open clusters (socs_mj.actions)
+
     def __init__(
         self,
         scenario: Scenario,

@@ -11,7 +11,7 @@ from scenarios import tiny
 from socs_mj import baseline_tsp as tsp
 from socs_mj.navigation import Navigator
 from socs_mj.runner import run_episode
-from socs_mj.scenario import parse_scenario
+from socs_mj.scenario import load_scenario, parse_scenario
 from socs_mj.task import initial_particles
 
 WALL = ((0.0, 3.8), (2.4, 3.8), (2.4, 4.2), (0.0, 4.2))
@@ -170,6 +170,14 @@ def test_the_flock_runs_the_tour_in_order():
     assert visited >= 2
     again = run_episode(scenario, 0, explorer_factory=tsp.tsp_explorer_factory(scenario, 0, 3))
     assert again.summary == result.summary
+
+
+def test_the_offline_flock_keeps_to_its_tour_instead_of_splitting():
+    scenario = load_scenario("split_merge")  # made for the online flock to split
+    factory = tsp.tsp_explorer_factory(scenario, 0, 2)
+    summary = run_episode(scenario, 0, explorer_factory=factory).summary
+    assert not [event for event in summary["actions"] if event["event"] == "split"]
+    assert summary["temporary_goals"] == 2
 
 
 @pytest.mark.slow
