@@ -27,7 +27,6 @@ from joblib import Parallel, delayed, parallel_config
 from tqdm import tqdm
 
 from socs_mj import baseline_tsp
-from socs_mj.exploration import Explorer
 from socs_mj.runner import run_episode
 from socs_mj.scenario import Scenario, load_scenario, parse_override
 
@@ -132,7 +131,7 @@ def sweep_runs(name_or_path: str, seeds: Sequence[int], grid) -> list[Run]:
 # -------------------------------------------------------------------- running
 def episode_row(run: Run) -> dict:
     """Run one episode: its summary.json fields, plus sites visited when sites are set."""
-    explorer = Explorer
+    explorer = None  # the controller's own: the online Explorer, or NetExplorer in 3D
     if run.model == "tsp":
         explorer = baseline_tsp.tsp_explorer_factory(run.scenario, run.seed, run.sites)
     result = run_episode(run.scenario, run.seed, explorer_factory=explorer)

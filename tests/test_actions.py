@@ -15,6 +15,7 @@ from socs_mj.exploration import TemporaryGoal
 from socs_mj.perception import SharedMap
 from socs_mj.runner import run_episode
 from socs_mj.scenario import load_scenario
+from socs_mj.sweep import Run, execute
 
 SPAN = math.radians(240.0)
 LIMITS = {"d_rmin": 0.4, "d_rmax": 0.9, "safety_radius": 0.15, "robot_radius": 0.15}
@@ -228,11 +229,9 @@ def test_expansion_recruits_every_waiting_robot_and_delivers_more():
 )
 def test_each_action_pays_off_over_ten_seeds(name, switch):
     """The issue's acceptance figures: seeds 0-9 with the action and without it."""
-    runs = [run_episode(load_scenario(name), seed).summary for seed in range(10)]
-    ablated = [
-        run_episode(load_scenario(name, {f"flock.{switch}": False}), seed).summary
-        for seed in range(10)
-    ]
+    scenario, without_it = load_scenario(name), load_scenario(name, {f"flock.{switch}": False})
+    rows = execute([Run(s, seed) for s in (scenario, without_it) for seed in range(10)], jobs=2)
+    runs, ablated = rows[:10], rows[10:]
     for summary in runs:
         _clean(summary)
     spacing = [s["spacing_ok_share"] for s in runs]

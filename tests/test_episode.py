@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import statistics
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
@@ -11,6 +10,7 @@ import pytest
 from socs_mj import geometry
 from socs_mj.runner import run_episode
 from socs_mj.scenario import load_scenario
+from socs_mj.sweep import Run, execute
 from socs_mj.task import environment
 
 
@@ -77,15 +77,11 @@ def test_other_supervisors_finish_the_task(kind):
     assert summary["mujoco_warnings"] == {}
 
 
-def _fig8_summary(seed: int) -> dict:
-    return run_episode(load_scenario("paper_fig8"), seed).summary
-
-
 @pytest.mark.slow
 def test_fig8_beats_the_paper_over_ten_seeds():
     """The paper's Figure 9 run delivered 37 of 64 particles for a net 105 points."""
-    with ProcessPoolExecutor(2) as pool:
-        runs = list(pool.map(_fig8_summary, range(10)))
+    scenario = load_scenario("paper_fig8")
+    runs = execute([Run(scenario, seed) for seed in range(10)], jobs=2)
     assert all(run["reached_goal"] for run in runs)
     assert statistics.median(run["particles_delivered"] for run in runs) >= 37
     assert statistics.median(run["net_score"] for run in runs) >= 105

@@ -17,6 +17,7 @@ from socs_mj.particles import wall_field
 from socs_mj.render import FrameRenderer, RenderUnavailable
 from socs_mj.runner import run_episode
 from socs_mj.scenario import load_scenario, parse_override, parse_scenario
+from socs_mj.sweep import Run, execute
 from socs_mj.task import environment
 from socs_mj.voxelnav import VoxelMap, VoxelNavigator
 
@@ -130,6 +131,11 @@ def test_recruits_join_the_net_and_it_grows():
     assert np.isfinite(physics.robot_qpos).all()
 
 
+def test_a_sweep_runs_the_3d_task_with_the_net_s_own_explorer():
+    (row,) = execute([Run(load_scenario("fishnet_3d"), 0)])  # 2D's explorer fails here
+    assert row["reached_goal"] and row["particles_delivered"] > 0 and not row["nonfinite"]
+
+
 def test_deformation_and_split_are_off_in_3d():
     controller = NetController(load_scenario("fishnet_3d"), np.random.default_rng(0))
     assert controller.flags.expansion
@@ -161,15 +167,12 @@ def test_a_3d_log_renders(run_dir):
     assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 50  # a scene, not a blank
 
 
-def _fishnet_summary(seed: int) -> dict:
-    return run_episode(load_scenario("fishnet_3d"), seed).summary
-
-
 @pytest.mark.slow
 def test_fishnet_delivers_most_fish_over_ten_seeds():
     """Issue 5's bar: a median of 60% of the fish delivered, the ship reached within T_max."""
-    runs = [_fishnet_summary(seed) for seed in range(10)]
-    t_max = load_scenario("fishnet_3d").supervisor.t_max
+    scenario = load_scenario("fishnet_3d")
+    runs = execute([Run(scenario, seed) for seed in range(10)], jobs=2)
+    t_max = scenario.supervisor.t_max
     assert all(run["reached_goal"] and run["finish_time_s"] <= t_max for run in runs)
     share = [run["particles_delivered"] / run["particles_total"] for run in runs]
     assert statistics.median(share) >= 0.6
