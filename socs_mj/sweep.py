@@ -18,6 +18,7 @@ import csv
 import itertools
 import json
 import re
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -165,7 +166,11 @@ def execute(
             return _collect(runs, -1, progress, work)
     if jobs < 1:
         raise ValueError(f"jobs {jobs}: must be at least 1")
-    with parallel_config(backend="loky"):
+    with parallel_config(backend="loky"), warnings.catch_warnings():
+        # loky retires a worker whose memory grew past its leak threshold (MuJoCo
+        # models and caches of several episodes) and hands its queue to a fresh one;
+        # the rows are unaffected, so its warning would only alarm.
+        warnings.filterwarnings("ignore", "A worker stopped while some jobs", UserWarning)
         return _collect(runs, jobs, progress, work)
 
 
