@@ -31,6 +31,8 @@ class EpisodeMetrics:
     nonfinite: bool = False
     last_centre: np.ndarray | None = None
     centre_path: list = field(default_factory=list)
+    tracks: list = field(default_factory=list)  # each formation's centre path, stretch by stretch
+    open_tracks: list = field(default_factory=list)  # the tracks the current formations extend
     ticks: int = 0
     spacing_ticks: int = 0  # control ticks outside transitions, once formed
     spacing_ok_ticks: int = 0  # of those, ticks with every neighbour in [D_Rmin, D_Rmax]
@@ -62,6 +64,9 @@ class EpisodeMetrics:
             self.path_length_m += math.hypot(*(centre - self.last_centre))
         self.last_centre = centre
         self.centre_path.append(centre.copy())
+        self._extend_tracks(
+            [robot_xy[g].mean(axis=0) for g in groups] if len(groups) > 1 else [centre]
+        )
         self.robots_used = max(self.robots_used, len(members))
         if spacing_applies:
             self.spacing_ticks += 1
@@ -74,6 +79,20 @@ class EpisodeMetrics:
         self.ticks += 1
         self.delivered = int(self.in_goal(particle_xy).sum())
         self.max_penetration_m = max(self.max_penetration_m, penetration)
+
+    def _extend_tracks(self, centres: list[np.ndarray]) -> None:
+        """A split starts one track per sub-flock and a merge one for the whole flock,
+        each from the nearest end of the tracks before: the mean of a split flock's
+        robots lies between its halves, often inside the obstacle they go round."""
+        if len(centres) != len(self.open_tracks):
+            ends = [self.tracks[i][-1] for i in self.open_tracks]
+            self.open_tracks = []
+            for centre in centres:
+                start = min(ends, key=lambda end: float(np.linalg.norm(end - centre)), default=None)
+                self.tracks.append([] if start is None else [start])
+                self.open_tracks.append(len(self.tracks) - 1)
+        for index, centre in zip(self.open_tracks, centres, strict=True):
+            self.tracks[index].append(centre.copy())
 
     def _spacing_ok(self, robot_xy: np.ndarray, groups: list[np.ndarray]) -> bool:
         """Every pair of arc neighbours within [D_Rmin, D_Rmax] (the paper's connectivity)."""

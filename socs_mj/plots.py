@@ -20,7 +20,8 @@ class RunPicture:
     """Everything the run picture shows, independent of where it came from (run or log)."""
 
     scenario: Scenario
-    centre_path: np.ndarray  # (T, dims) flock centre
+    centre_path: np.ndarray  # (T, dims) flock centre: the mean of all its robots
+    tracks: tuple[np.ndarray, ...]  # each formation's centre path (two while split)
     temporary_goals: np.ndarray  # (G, dims) in the order chosen
     sensed_cells: np.ndarray  # (K, dims) centres of mapped obstacle cells
     cell: float
@@ -70,7 +71,9 @@ def _draw_view(ax, picture: RunPicture, axes: tuple[int, int]) -> None:
             label="sensed obstacle",
             zorder=3,
         )
-    ax.plot(*picture.centre_path[:, a].T, color="navy", lw=1.6, label="flock centre path", zorder=4)
+    for index, track in enumerate(picture.tracks):
+        label = "flock centre path" if index == 0 else None
+        ax.plot(*track[:, a].T, color="navy", lw=1.6, label=label, zorder=4)
     _draw_particles(ax, picture, a)
     ax.scatter(
         *picture.robots_end[:, a].T,

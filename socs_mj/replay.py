@@ -66,6 +66,7 @@ def picture(log: RunLog) -> RunPicture:
     return RunPicture(
         scenario=scenario,
         centre_path=np.asarray(metrics.centre_path),
+        tracks=tuple(np.asarray(track) for track in metrics.tracks),
         temporary_goals=np.asarray(result["temporary_goal_positions"]).reshape(-1, scenario.dims),
         sensed_cells=(cells + 0.5) * cell,
         cell=cell,

@@ -90,6 +90,7 @@ def _picture(scenario: Scenario, task, physics, start: np.ndarray, summary: dict
     return RunPicture(
         scenario=scenario,
         centre_path=np.asarray(metrics.centre_path),
+        tracks=tuple(np.asarray(track) for track in metrics.tracks),
         temporary_goals=np.asarray(summary["temporary_goal_positions"]).reshape(-1, scenario.dims),
         sensed_cells=controller.map.obstacle_points(),
         cell=controller.map.cell,

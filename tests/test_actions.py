@@ -201,7 +201,8 @@ def test_without_deformation_the_gap_stops_the_flock():
 
 
 def test_split_merge_splits_merges_and_delivers_both_clusters():
-    summary = run_episode(load_scenario("split_merge"), 0).summary
+    result = run_episode(load_scenario("split_merge"), 0)
+    summary = result.summary
     _clean(summary)
     (split,) = _events(summary, "split")
     (merge,) = _events(summary, "merge")
@@ -209,6 +210,10 @@ def test_split_merge_splits_merges_and_delivers_both_clusters():
     assert split["robots"] == [6, 6]
     assert summary["reached_goal"]
     assert summary["particles_delivered"] > 12  # more than one cluster's worth
+    whole, left, right, merged = result.picture.tracks  # the picture draws each sub-flock
+    assert {round(float(np.sign(t[:, 0].mean() - 10.0))) for t in (left, right)} == {-1, 1}
+    assert np.allclose(left[0], whole[-1]) and np.allclose(right[0], whole[-1])
+    assert len(merged) > 1
 
 
 def test_expansion_recruits_every_waiting_robot_and_delivers_more():
