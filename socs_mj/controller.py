@@ -157,6 +157,9 @@ class FlockState:
 class FlockController:
     """The paper's online model for one flock, ticking at the control rate."""
 
+    state_type = FlockState
+    spacing_slack = SPACING_SLACK
+
     def __init__(
         self,
         scenario: Scenario,
@@ -212,14 +215,7 @@ class FlockController:
         s = self.scenario
         if s.robots.initial is not None:
             return s.robots.initial
-        return formation.initial_flock_size(
-            s.robots.count,
-            s.supervisor.q_min,
-            s.flock.d_rmax,
-            s.particles.safety_radius,
-            s.robots.radius,
-            self.span,
-        )
+        return formation.smallest_flock(s.robots.count, s.supervisor.q_min, self.capacity)
 
     @functools.cache  # noqa: B019 - one controller per episode, a few flock sizes
     def capacity(self, n: int) -> int:
@@ -228,43 +224,63 @@ class FlockController:
             n, s.flock.d_rmax, s.particles.safety_radius, s.robots.radius, self.span
         )
 
+    def _spacing_radius(self, n: int, spacing: float) -> float:
+        """Radius of the shape at which its n robots stand `spacing` apart."""
+        return formation.arc_radius(n, spacing, self.span)
+
+    def _load_radius(self, load: int, n: int) -> float:
+        """Smallest radius whose cage holds `load`, within the spacing limits."""
+        f, p, r = self.scenario.flock, self.scenario.particles, self.scenario.robots.radius
+        return formation.radius_for_load(load, n, f.d_rmin, f.d_rmax, p.safety_radius, r, self.span)
+
     @functools.cache  # noqa: B019 - one controller per episode, a few flock sizes
     def _radius_range(self, n: int) -> tuple[float, float]:
-        """Arc radii with neighbours D_Rmin apart and SPACING_SLACK short of D_Rmax."""
+        """Radii with neighbours D_Rmin apart and `spacing_slack` short of D_Rmax."""
         f = self.scenario.flock
-        return formation.arc_radius(n, f.d_rmin, self.span), formation.arc_radius(
-            n, f.d_rmax - SPACING_SLACK, self.span
+        return self._spacing_radius(n, f.d_rmin), self._spacing_radius(
+            n, f.d_rmax - self.spacing_slack
         )
 
     @functools.cache  # noqa: B019 - one controller per episode, a few flock sizes
     def _nominal_radius(self, n: int) -> float:
         f = self.scenario.flock
-        return formation.arc_radius(n, 0.5 * (f.d_rmin + f.d_rmax), self.span)
+        return self._spacing_radius(n, 0.5 * (f.d_rmin + f.d_rmax))
 
     def _initial_state(self) -> FlockState:
+        """The flock just outside the depot, its mouth toward the workspace's middle
+        (level in 3D: the net starts at the depot's depth)."""
+        s = self.scenario
         n = self.initial_flock_size()
         members = np.arange(n)
         radius = self._nominal_radius(n)
-        arena = np.asarray(self.scenario.arena.size[:2], dtype=float)
-        depot = np.asarray(self.scenario.depot.center[:2], dtype=float)
+        arena = np.asarray(s.arena.size, dtype=float)
+        depot = np.asarray(s.depot.center, dtype=float)
         outward = arena / 2 - depot
-        heading = math.atan2(outward[1], outward[0])
+        outward[2:] = 0.0
         unit = outward / np.linalg.norm(outward)
-        half_extent = float(np.abs(unit) @ np.asarray(self.scenario.depot.size[:2])) / 2
-        margin = radius + 2 * self.scenario.robots.radius
+        half_extent = float(np.abs(unit) @ np.asarray(s.depot.size)) / 2
+        margin = radius + 2 * s.robots.radius
         centre = np.clip(depot + (half_extent + margin) * unit, margin, arena - margin)
-        slots = formation.arc_slots(centre, heading, radius, n, self.span)
-        flock = Formation(centre, heading, radius, radius, self.span, members)
-        flock.members = self._arc_order(members, slots, self.parking[members])
-        flock.caged = np.zeros(self.scenario.particles_total, dtype=bool)
-        state = FlockState(
-            centre=centre, heading=heading, radius=radius, span=self.span, members=flock.members
+        flock = self._formation(centre, outward, radius, members)
+        flock.members = self._arc_order(members, self._layout(flock, n), self.parking[members])
+        flock.caged = np.zeros(s.particles_total, dtype=bool)
+        state = self.state_type(
+            centre=centre,
+            heading=flock.heading,
+            radius=radius,
+            span=self.span,
+            members=flock.members,
         )
         state.formations = [flock]
         state.caged = flock.caged
         state.capacity = self.capacity(n)
         self._sync_state(state)
         return state
+
+    def _formation(self, centre, facing: np.ndarray, radius: float, members) -> Formation:
+        """A circular formation at `centre`, its mouth toward `facing`."""
+        heading = math.atan2(facing[1], facing[0])
+        return Formation(centre, heading, radius, radius, self.span, members)
 
     @staticmethod
     def _arc_order(robots: np.ndarray, slots: np.ndarray, positions: np.ndarray) -> np.ndarray:
@@ -532,14 +548,8 @@ class FlockController:
             n = len(members)
             centre = robot_xy[members].mean(axis=0)
             offset = goal.position - centre
-            heading = math.atan2(offset[1], offset[0])
-            radius = self._nominal_radius(n)
-            sub = Formation(centre, heading, radius, radius, self.span, members)
-            sub.members = self._arc_order(
-                members,
-                formation.arc_slots(centre, heading, radius, n, self.span),
-                robot_xy[members],
-            )
+            sub = self._formation(centre, offset, self._nominal_radius(n), members)
+            sub.members = self._arc_order(members, self._layout(sub, n), robot_xy[members])
             sub.caged = np.zeros_like(state.caged)
             sub.temporary_goal, sub.settled = goal, False
             subs.append(sub)
@@ -571,9 +581,8 @@ class FlockController:
         heading = actions.merge_heading(centre, self)
         n = len(members)
         radius = max(self._nominal_radius(n), min(sub.radius for sub in subs))
-        slots = formation.arc_slots(centre, heading, radius, n, self.span)
         whole = Formation(centre, heading, radius, radius, self.span, members)
-        whole.members = self._arc_order(members, slots, robot_xy[members])
+        whole.members = self._arc_order(members, self._layout(whole, n), robot_xy[members])
         whole.caged, whole.collected = state.caged, state.collected
         whole.settled = False
         state.formations = [whole]
@@ -736,13 +745,17 @@ class FlockController:
             self.travelled += speed * self.dt
             self.moving_time += self.dt
         if speed > 1e-3:
-            wanted = math.atan2(velocity[1], velocity[0])
-            turn = (wanted - flock.heading + math.pi) % (2 * math.pi) - math.pi
-            flock.heading += _clamp(turn, -TURN_RATE * self.dt, TURN_RATE * self.dt)
+            self._turn(flock, velocity)
         self._shape(flock, time_s)
         wanted_span = DELIVERY_SPAN if self._delivering(flock) else self.span
         turn = SPAN_RATE * self.dt
         flock.span = _clamp(wanted_span, flock.span - turn, flock.span + turn)
+
+    def _turn(self, flock: Formation, velocity: np.ndarray) -> None:
+        """Turn the heading toward the motion, at TURN_RATE at most."""
+        wanted = math.atan2(velocity[1], velocity[0])
+        turn = (wanted - flock.heading + math.pi) % (2 * math.pi) - math.pi
+        flock.heading += _clamp(turn, -TURN_RATE * self.dt, TURN_RATE * self.dt)
 
     def _shape(self, flock: Formation, time_s: float) -> None:
         """Open the arc with the load, shrink it to the room it has, deform if it must.
@@ -755,10 +768,8 @@ class FlockController:
         """
         n = flock.size
         lo, hi = self._radius_range(n)
-        f, p, r = self.scenario.flock, self.scenario.particles, self.scenario.robots.radius
-        holding = formation.radius_for_load(
-            self._expected_load(flock), n, f.d_rmin, f.d_rmax, p.safety_radius, r, self.span
-        )
+        p, r = self.scenario.particles, self.scenario.robots.radius
+        holding = self._load_radius(self._expected_load(flock), n)
         room = self.navigator.clearance_at(flock.centre) - r - PLANNING_MARGIN
         wanted_radius = min(max(holding, self._nominal_radius(n)), room)
         deformed = self._deformed_axes(flock, lo)

@@ -153,22 +153,31 @@ class Explorer:
         zigzagging across it.
         """
         nav = self.navigator
-        reachable = nav.reachable(state.centre, inflation)
-        unexplored = reachable & ~coarsen(self.map.explored, nav.factor, nav.shape, fraction=0.5)
+        unexplored = nav.reachable(state.centre, inflation) & ~self._explored_cells()
         candidates = np.argwhere(unexplored)
         if len(candidates) == 0:
             return None
         count = min(RANDOM_CANDIDATES, len(candidates))
         picks = candidates[self.rng.choice(len(candidates), count, replace=False)]
         footprint = state.radius + self.scenario.robots.sensors.particle_range
-        uncovered = ndimage.convolve(
-            unexplored.astype(float), _disc_kernel(footprint / nav.cell), mode="constant"
-        )
+        uncovered = self._uncovered(unexplored, footprint / nav.cell)
         centres = (picks + 0.5) * nav.cell
         travel = nav.travel(state.centre, centres, inflation)
-        score = uncovered[picks[:, 0], picks[:, 1]] / (travel + RANDOM_GOAL_SCALE)
+        score = uncovered[tuple(picks.T)] / (travel + RANDOM_GOAL_SCALE)
         best = int(np.argmax(score))
         return TemporaryGoal(centres[best], "random", np.zeros(0, dtype=int), time_s, 0)
+
+    def _explored_cells(self) -> np.ndarray:
+        """The planner's cells that count as explored: half their map cells are."""
+        nav = self.navigator
+        return coarsen(self.map.explored, nav.factor, nav.shape, fraction=0.5)
+
+    @staticmethod
+    def _uncovered(unexplored: np.ndarray, footprint_cells: float) -> np.ndarray:
+        """Unexplored cells a flock standing on each cell would uncover (its disc)."""
+        return ndimage.convolve(
+            unexplored.astype(float), _disc_kernel(footprint_cells), mode="constant"
+        )
 
 
 def _disc_kernel(radius_cells: float) -> np.ndarray:

@@ -78,8 +78,16 @@ def initial_flock_size(
     count: int, q_min: int, d_rmax: float, safety_radius: float, robot_radius: float, span: float
 ) -> int:
     """n0 = min{n >= 3 : C(n) >= Q_min}, capped at the robots available."""
+    return smallest_flock(
+        count, q_min, lambda n: capacity(n, d_rmax, safety_radius, robot_radius, span)
+    )
+
+
+def smallest_flock(count: int, q_min: int, capacity_of) -> int:
+    """The least n >= 3 whose `capacity_of(n)` reaches Q_min (an arc's C(n), or a
+    net's), capped at the robots available."""
     for n in range(MIN_FLOCK, count + 1):
-        if capacity(n, d_rmax, safety_radius, robot_radius, span) >= q_min:
+        if capacity_of(n) >= q_min:
             return n
     return count
 

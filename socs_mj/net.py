@@ -124,16 +124,6 @@ def capacity(n: int, d_rmax: float, safety_radius: float, robot_radius: float, s
     return int(PACKING * region_volume(inner, span) / fish_volume(safety_radius))
 
 
-def initial_net_size(
-    count: int, q_min: int, d_rmax: float, safety_radius: float, robot_radius: float, span: float
-) -> int:
-    """n0 = min{n >= 3 : C(n) >= Q_min}, capped at the robots available (as in 2D)."""
-    for n in range(MIN_FLOCK, count + 1):
-        if capacity(n, d_rmax, safety_radius, robot_radius, span) >= q_min:
-            return n
-    return count
-
-
 def radius_for_load(
     load: int,
     n: int,

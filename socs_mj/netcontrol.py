@@ -34,17 +34,12 @@ from scipy import ndimage
 
 from socs_mj import net
 from socs_mj.controller import (
-    DELIVERY_SPAN,
-    PLANNING_MARGIN,
-    RADIUS_RATE,
-    SPAN_RATE,
     TURN_RATE,
     FlockController,
     FlockState,
     Formation,
-    _clamp,
 )
-from socs_mj.exploration import RANDOM_CANDIDATES, RANDOM_GOAL_SCALE, Explorer, TemporaryGoal
+from socs_mj.exploration import Explorer
 from socs_mj.voxelnav import COARSE, VoxelMap, VoxelNavigator
 
 VOXEL = 0.2  # m: fine voxel of the shared 3D map
@@ -65,31 +60,23 @@ class Net(Formation):
 
 
 class NetExplorer(Explorer):
-    """Temporary goals in 3D: particle clusters as in 2D, random goals among unexplored voxels."""
+    """Temporary goals in 3D: particle clusters as in 2D, random goals among unexplored
+    voxels, scored with a box footprint."""
 
-    def _random_goal(self, state, time_s: float, inflation: float) -> TemporaryGoal | None:
-        """A random reachable, unexplored voxel; the one that would uncover the most
-        unexplored volume per metre travelled wins (as in 2D, with a box footprint)."""
-        nav = self.navigator
-        reachable = nav.reachable(state.centre, inflation)
-        unexplored = reachable & ~self.map.explored
-        candidates = np.argwhere(unexplored)
-        if len(candidates) == 0:
-            return None
-        count = min(RANDOM_CANDIDATES, len(candidates))
-        picks = candidates[self.rng.choice(len(candidates), count, replace=False)]
-        footprint = state.radius + self.scenario.robots.sensors.particle_range
-        size = 2 * int(math.ceil(footprint / nav.cell)) + 1
-        uncovered = ndimage.uniform_filter(unexplored.astype(float), size=size, mode="constant")
-        centres = (picks + 0.5) * nav.cell
-        travel = nav.travel(state.centre, centres, inflation)
-        score = uncovered[tuple(picks.T)] / (travel + RANDOM_GOAL_SCALE)
-        best = int(np.argmax(score))
-        return TemporaryGoal(centres[best], "random", np.zeros(0, dtype=int), time_s, 0)
+    def _explored_cells(self) -> np.ndarray:
+        return self.map.explored  # kept on the planner's coarse voxels (socs_mj.voxelnav)
+
+    @staticmethod
+    def _uncovered(unexplored: np.ndarray, footprint_cells: float) -> np.ndarray:
+        size = 2 * int(math.ceil(footprint_cells)) + 1
+        return ndimage.uniform_filter(unexplored.astype(float), size=size, mode="constant")
 
 
 class NetController(FlockController):
     """The online SOCS model for a fishing net of robots in 3D."""
+
+    state_type = NetState
+    spacing_slack = 0.0  # the cap's spacing is read nearest-neighbour (socs_mj.metrics)
 
     def __init__(self, scenario, rng, gains=None, explorer_factory=NetExplorer):
         super().__init__(scenario, rng, gains, explorer_factory)
@@ -105,19 +92,6 @@ class NetController(FlockController):
         return voxels, VoxelNavigator(voxels, COARSE)
 
     # ----------------------------------------------------------- geometry
-    def initial_flock_size(self) -> int:
-        s = self.scenario
-        if s.robots.initial is not None:
-            return s.robots.initial
-        return net.initial_net_size(
-            s.robots.count,
-            s.supervisor.q_min,
-            s.flock.d_rmax,
-            s.particles.safety_radius,
-            s.robots.radius,
-            self.span,
-        )
-
     @functools.cache  # noqa: B019 - one controller per episode, a few net sizes
     def capacity(self, n: int) -> int:
         s = self.scenario
@@ -125,42 +99,17 @@ class NetController(FlockController):
             n, s.flock.d_rmax, s.particles.safety_radius, s.robots.radius, self.span
         )
 
-    @functools.cache  # noqa: B019 - one controller per episode, a few net sizes
-    def _radius_range(self, n: int) -> tuple[float, float]:
-        f = self.scenario.flock
-        return net.net_radius(n, f.d_rmin, self.span), net.net_radius(n, f.d_rmax, self.span)
+    def _spacing_radius(self, n: int, spacing: float) -> float:
+        return net.net_radius(n, spacing, self.span)
 
-    @functools.cache  # noqa: B019 - one controller per episode, a few net sizes
-    def _nominal_radius(self, n: int) -> float:
-        f = self.scenario.flock
-        return net.net_radius(n, 0.5 * (f.d_rmin + f.d_rmax), self.span)
+    def _load_radius(self, load: int, n: int) -> float:
+        f, p, r = self.scenario.flock, self.scenario.particles, self.scenario.robots.radius
+        return net.radius_for_load(load, n, f.d_rmin, f.d_rmax, p.safety_radius, r, self.span)
 
-    def _initial_state(self) -> NetState:
-        """The net just outside the depot, at the depot's depth, mouth toward the workspace."""
-        s = self.scenario
-        n = self.initial_flock_size()
-        radius = self._nominal_radius(n)
-        arena = np.asarray(s.arena.size, dtype=float)
-        depot = np.asarray(s.depot.center, dtype=float)
-        outward = arena / 2 - depot
-        outward[2] = 0.0
-        forward = outward / np.linalg.norm(outward)
-        half_extent = float(np.abs(forward) @ np.asarray(s.depot.size)) / 2
-        margin = radius + 2 * s.robots.radius
-        centre = np.clip(depot + (half_extent + margin) * forward, margin, arena - margin)
+    def _formation(self, centre, facing: np.ndarray, radius: float, members) -> Net:
+        forward = facing / np.linalg.norm(facing)
         heading = math.atan2(forward[1], forward[0])
-        flock = Net(centre, heading, radius, radius, self.span, np.arange(n), forward=forward)
-        members = np.arange(n)
-        flock.members = self._arc_order(members, self._layout(flock, n), self.parking[members])
-        flock.caged = np.zeros(s.particles_total, dtype=bool)
-        state = NetState(
-            centre=centre, heading=heading, radius=radius, span=self.span, members=flock.members
-        )
-        state.formations = [flock]
-        state.caged = flock.caged
-        state.capacity = self.capacity(n)
-        self._sync_state(state)
-        return state
+        return Net(centre, heading, radius, radius, self.span, members, forward=forward)
 
     def _sync_state(self, state: NetState | None = None) -> None:
         state = state or self.state
@@ -177,39 +126,8 @@ class NetController(FlockController):
         return net.inside_net(points, robots)
 
     # -------------------------------------------------------------- motion
-    def _advance(self, flock: Net, velocity: np.ndarray, time_s: float) -> None:
-        """Move the centre, turn the heading toward the motion, size the net."""
-        state = self.state
-        speed = float(np.linalg.norm(velocity))
-        flock.centre = flock.centre + velocity * self.dt
-        if state.formed and flock is state.formations[0]:
-            self.travelled += speed * self.dt
-            self.moving_time += self.dt
-        if speed > 1e-3:
-            flock.forward = net.turn_toward(flock.forward, velocity, TURN_RATE * self.dt)
-            flock.heading = math.atan2(flock.forward[1], flock.forward[0])
-        self._size_net(flock)
-
-    def _size_net(self, flock: Net) -> None:
-        """Open the net with its load, within the room the map leaves and the spacing
-        limits; open its span into a hemisphere while delivering."""
-        s = self.scenario
-        n = flock.size
-        lo, hi = self._radius_range(n)
-        load_radius = net.radius_for_load(
-            flock.collected,
-            n,
-            s.flock.d_rmin,
-            s.flock.d_rmax,
-            s.particles.safety_radius,
-            s.robots.radius,
-            self.span,
-        )
-        room = self.navigator.clearance_at(flock.centre) - s.robots.radius - PLANNING_MARGIN
-        wanted_radius = min(max(load_radius, self._nominal_radius(n)), room)
-        step = RADIUS_RATE * self.dt
-        radius = _clamp(_clamp(wanted_radius, flock.radius - step, flock.radius + step), lo, hi)
-        flock.radius = flock.along = radius
-        wanted_span = DELIVERY_SPAN if self._delivering(flock) else self.span
-        turn = SPAN_RATE * self.dt
-        flock.span = _clamp(wanted_span, flock.span - turn, flock.span + turn)
+    def _turn(self, flock: Net, velocity: np.ndarray) -> None:
+        """Turn the 3D heading toward the motion at TURN_RATE at most; `heading` keeps
+        its yaw."""
+        flock.forward = net.turn_toward(flock.forward, velocity, TURN_RATE * self.dt)
+        flock.heading = math.atan2(flock.forward[1], flock.forward[0])
