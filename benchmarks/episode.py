@@ -1,6 +1,6 @@
 """Time one full episode against the controller-free physics of the same scene.
 
-1. The full closed-loop episode: `socs_mj.task.environment` stepped from reset to its
+1. The full closed-loop episode: `socs_mj.env.task.environment` stepped from reset to its
    last step (controller, particle behaviour, metrics, rangefinders at the control rate).
 2. Controller-free: the same scenario compiled into a fresh `SocsPhysics`, put in the
    same initial state by the task's `initialize_episode`, then stepped for the same
@@ -31,9 +31,9 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 
 import mujoco  # noqa: E402
 
-from socs_mj.physics import SocsPhysics  # noqa: E402
-from socs_mj.scenario import load_scenario  # noqa: E402
-from socs_mj.task import SocsTask, environment  # noqa: E402
+from socs_mj.config.scenario import load_scenario  # noqa: E402
+from socs_mj.env.task import SocsTask, environment  # noqa: E402
+from socs_mj.sim.physics import SocsPhysics  # noqa: E402
 
 
 def time_episode(scenario, seed: int) -> tuple[float, float, dict]:

@@ -1,6 +1,6 @@
 """Cost of the MCAP log: the same episode with and without it, side by side.
 
-Runs `socs_mj.runner.run_episode` on a scenario (default paper_fig8) alternately with
+Runs `socs_mj.env.rollout.run_episode` on a scenario (default paper_fig8) alternately with
 the LogWriter observer (what `socs run` does) and without it (`socs run --no-log`),
 --repeat times each, and keeps the fastest of each. Also reports the log's size and,
 with --video, the time to render it to MP4 (socs replay --video). Prints readable
@@ -26,9 +26,9 @@ _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 os.environ.setdefault("MUJOCO_GL", "disable")
 
-from socs_mj.mcaplog import LogWriter, read_log  # noqa: E402
-from socs_mj.runner import run_episode  # noqa: E402
-from socs_mj.scenario import load_scenario  # noqa: E402
+from socs_mj.config.scenario import load_scenario  # noqa: E402
+from socs_mj.env.rollout import run_episode  # noqa: E402
+from socs_mj.io.mcaplog import LogWriter, read_log  # noqa: E402
 
 OVERHEAD_TARGET = 0.15
 SIZE_TARGET_BYTES = 10 * 1024 * 1024
@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> dict:
             "seed": seed,
         }
         if args.video:
-            from socs_mj.render import render_video
+            from socs_mj.io.render import render_video
 
             stats = render_video(log, Path(tmp) / "run.mp4")
             result["video_wall_s"] = stats["wall_s"]

@@ -1,7 +1,9 @@
 """socs_mj: Simultaneous Object Collecting and Shepherding on MuJoCo.
 
 `socs_mj.load(name_or_path, seed=None, **overrides)` returns a dm_control
-Environment, as the dm_control suite's `load()` does.
+Environment, as the dm_control suite's `load()` does. The layers, lowest first:
+core, config, sim, control, env, io, analysis, cli (each says in its `__init__`
+what it does and what it may import).
 """
 
 import os
@@ -10,11 +12,7 @@ import os
 # sets MUJOCO_GL=egl itself before importing MuJoCo's GL bindings.
 os.environ.setdefault("MUJOCO_GL", "disable")
 
-__version__ = "0.1.0"
+from socs_mj.core.version import __version__  # noqa: E402
+from socs_mj.env.task import load  # noqa: E402
 
-
-def load(task_name_or_path="paper_fig8", seed=None, **overrides):
-    """A dm_control Environment for a bundled scenario name or a TOML path."""
-    from socs_mj.task import load as _load
-
-    return _load(task_name_or_path, seed, **overrides)
+__all__ = ["__version__", "load"]

@@ -36,7 +36,7 @@ class TrajectoryDigest:
 
 
 def golden_tasks() -> list[str]:
-    from socs_mj.scenario import scenario_names
+    from socs_mj.config.scenario import scenario_names
 
     return scenario_names()
 
@@ -47,8 +47,8 @@ def golden_path(task: str, seed: int) -> Path:
 
 def golden_run(task: str, seed: int) -> dict:
     """The record of one run: its summary and the digest of its trajectory."""
-    from socs_mj.runner import run_episode
-    from socs_mj.scenario import load_scenario
+    from socs_mj.config.scenario import load_scenario
+    from socs_mj.env.rollout import run_episode
 
     digest = TrajectoryDigest()
     result = run_episode(load_scenario(task), seed, observer=digest)

@@ -1,5 +1,5 @@
 """Expansion, Deformation, Split and Merge: their geometry, their triggers, and whole
-episodes on the scenarios made to need them (socs_mj.formation, socs_mj.actions)."""
+episodes on the scenarios made to need them (control.geometry.arc, control.actions)."""
 
 from __future__ import annotations
 
@@ -9,13 +9,14 @@ import statistics
 import numpy as np
 import pytest
 
-from socs_mj import actions, formation
-from socs_mj.controller import FlockController
-from socs_mj.exploration import TemporaryGoal
-from socs_mj.perception import SharedMap
-from socs_mj.runner import run_episode
-from socs_mj.scenario import load_scenario
-from socs_mj.sweep import Run, execute
+from socs_mj.analysis.sweep import Run, execute
+from socs_mj.config.scenario import load_scenario
+from socs_mj.control import actions
+from socs_mj.control.controller import FlockController
+from socs_mj.control.exploration import TemporaryGoal
+from socs_mj.control.geometry import arc as formation
+from socs_mj.control.perception import SharedMap
+from socs_mj.env.rollout import run_episode
 
 SPAN = math.radians(240.0)
 LIMITS = {"d_rmin": 0.4, "d_rmax": 0.9, "safety_radius": 0.15, "robot_radius": 0.15}
@@ -210,7 +211,7 @@ def test_split_merge_splits_merges_and_delivers_both_clusters():
     assert split["robots"] == [6, 6]
     assert summary["reached_goal"]
     assert summary["particles_delivered"] > 12  # more than one cluster's worth
-    whole, left, right, merged = result.picture.tracks  # the picture draws each sub-flock
+    whole, left, right, merged = result.tracks  # the picture draws each sub-flock
     assert {round(float(np.sign(t[:, 0].mean() - 10.0))) for t in (left, right)} == {-1, 1}
     assert np.allclose(left[0], whole[-1]) and np.allclose(right[0], whole[-1])
     assert len(merged) > 1

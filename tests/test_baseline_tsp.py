@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from scenarios import tiny
 
-from socs_mj import baseline_tsp as tsp
-from socs_mj.navigation import Navigator
-from socs_mj.runner import run_episode
-from socs_mj.scenario import load_scenario, parse_scenario
-from socs_mj.task import initial_particles
+from socs_mj.analysis.baselines import tsp
+from socs_mj.config.scenario import load_scenario, parse_scenario
+from socs_mj.control.navigation.grid import Navigator
+from socs_mj.env.rollout import run_episode
+from socs_mj.env.task import initial_particles
 
 WALL = ((0.0, 3.8), (2.4, 3.8), (2.4, 4.2), (0.0, 4.2))
 POINTS = [(1.5, 1.5), (1.8, 1.6), (1.5, 6.5), (1.7, 6.3), (6.5, 6.5), (6.3, 6.7)]
@@ -121,7 +121,7 @@ def test_sites_are_the_centres_of_mass_of_their_particles():
 
 
 def test_sites_depend_on_the_seed_only():
-    from socs_mj.scenario import load_scenario
+    from socs_mj.config.scenario import load_scenario
 
     scenario = load_scenario("paper_fig8")
     a, b = tsp.offline_sites(scenario, 3, 6), tsp.offline_sites(scenario, 3, 6)
@@ -144,7 +144,7 @@ def test_sites_visited_counts_the_sites_the_centre_came_near():
 
 
 def test_the_offline_flock_knows_every_obstacle_and_particle_from_the_start():
-    from socs_mj.controller import FlockController
+    from socs_mj.control.controller import FlockController
 
     scenario = walled()
     factory = tsp.tsp_explorer_factory(scenario, 0, 3)
@@ -161,12 +161,12 @@ def test_the_flock_runs_the_tour_in_order():
     sites = tsp.offline_sites(scenario, 0, 3)
     result = run_episode(scenario, 0, explorer_factory=tsp.tsp_explorer_factory(scenario, 0, 3))
     goals = np.array(result.summary["temporary_goal_positions"])
-    tour = tsp.plan_tour(scenario, sites, result.picture.centre_path[0], inflation=0.8)
+    tour = tsp.plan_tour(scenario, sites, result.centre_path[0], inflation=0.8)
     assert len(goals) == 3
     np.testing.assert_allclose(goals, np.round(sites.centres[tour.order], 4))
     assert result.summary["exploit_reason"] is not None
     assert result.summary["particles_collected"] > 0
-    visited = tsp.sites_visited(result.picture.centre_path, sites, tsp.visit_radius(scenario))
+    visited = tsp.sites_visited(result.centre_path, sites, tsp.visit_radius(scenario))
     assert visited >= 2
     again = run_episode(scenario, 0, explorer_factory=tsp.tsp_explorer_factory(scenario, 0, 3))
     assert again.summary == result.summary
@@ -188,9 +188,9 @@ def test_table2_online_medians_reach_the_papers(name, sites, paper):
     """The paper's online model collected 28 of 63, 31 of 60 and 26 of 61 (Table 2)."""
     from statistics import median
 
-    from socs_mj.compare import comparison_runs
-    from socs_mj.scenario import load_scenario
-    from socs_mj.sweep import execute
+    from socs_mj.analysis.compare import comparison_runs
+    from socs_mj.analysis.sweep import execute
+    from socs_mj.config.scenario import load_scenario
 
     scenario = load_scenario(name)
     assert (scenario.particles_total, len(scenario.particles.clusters)) == (

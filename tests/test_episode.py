@@ -7,11 +7,11 @@ import statistics
 import numpy as np
 import pytest
 
-from socs_mj import geometry
-from socs_mj.runner import run_episode
-from socs_mj.scenario import load_scenario
-from socs_mj.sweep import Run, execute
-from socs_mj.task import environment
+from socs_mj.analysis.sweep import Run, execute
+from socs_mj.config.scenario import load_scenario
+from socs_mj.core import geometry
+from socs_mj.env.rollout import run_episode
+from socs_mj.env.task import environment
 
 
 def distance_to_true_obstacles(scenario, points: np.ndarray) -> np.ndarray:

@@ -7,10 +7,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from socs_mj.exploration import Explorer
-from socs_mj.navigation import Navigator
-from socs_mj.perception import ParticleMemory, SharedMap
-from socs_mj.scenario import load_scenario
+from socs_mj.config.scenario import load_scenario
+from socs_mj.control.exploration import Explorer
+from socs_mj.control.navigation.grid import Navigator
+from socs_mj.control.perception import ParticleMemory, SharedMap
 
 START = np.array([4.0, 4.0])
 

@@ -9,17 +9,17 @@ import numpy as np
 import pytest
 from scenarios import tiny
 
-from socs_mj import actions
+from socs_mj.analysis.sweep import Run, execute
 from socs_mj.cli import main
-from socs_mj.mcaplog import read_log
-from socs_mj.netcontrol import NetController
-from socs_mj.particles import wall_field
-from socs_mj.render import FrameRenderer, RenderUnavailable
-from socs_mj.runner import run_episode
-from socs_mj.scenario import load_scenario, parse_override, parse_scenario
-from socs_mj.sweep import Run, execute
-from socs_mj.task import environment
-from socs_mj.voxelnav import VoxelMap, VoxelNavigator
+from socs_mj.config.scenario import load_scenario, parse_override, parse_scenario
+from socs_mj.control import actions
+from socs_mj.control.navigation.voxel import VoxelMap, VoxelNavigator
+from socs_mj.control.netcontrol import NetController
+from socs_mj.env.rollout import run_episode
+from socs_mj.env.task import environment
+from socs_mj.io.mcaplog import read_log
+from socs_mj.io.render import FrameRenderer, RenderUnavailable
+from socs_mj.sim.particles import wall_field
 
 SHORT_SETS = [
     "supervisor.t_max=12.0",
@@ -94,9 +94,9 @@ def test_a_short_3d_episode_has_the_2d_summary_and_3d_state():
     assert set(result.summary) == set(run_episode(flat, 0).summary)
     assert result.summary["mujoco_warnings"] == {} and not result.summary["nonfinite"]
     assert result.summary["path_length_m"] > 1.0
-    assert result.picture.centre_path.shape[1] == 3
+    assert result.centre_path.shape[1] == 3
     assert all(len(p) == 3 for p in result.summary["temporary_goal_positions"])
-    depth = result.picture.robots_end[:, 2]
+    depth = result.robots_end[:, 2]
     assert (depth > 0).all() and (depth < scenario.arena.size[2]).all()
 
 

@@ -1,4 +1,4 @@
-"""Arc geometry, the caged region and the capacity C(n) (socs_mj.formation)."""
+"""Arc geometry, the caged region and the capacity C(n) (socs_mj.control.geometry.arc)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from socs_mj import formation
+from socs_mj.control.geometry import arc as formation
 
 SPAN_240 = math.radians(240.0)
 # paper_fig8: D_Rmax 1.2, S_p 0.15, robot radius 0.15, arc span 240 degrees.

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from socs_mj import geometry as g
+from socs_mj.core import geometry as g
 
 SQUARE = [(0, 0), (1, 0), (1, 1), (0, 1)]
 L_SHAPE = [(6, 14), (9, 14), (9, 15), (7, 15), (7, 16.5), (6, 16.5)]

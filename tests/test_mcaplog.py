@@ -19,7 +19,9 @@ from mcap_protobuf.decoder import DecoderFactory
 
 import socs_mj
 from socs_mj.cli import main
-from socs_mj.mcaplog import (
+from socs_mj.config.scenario import parse_scenario
+from socs_mj.env.rollout import run_episode
+from socs_mj.io.mcaplog import (
     FORMAT,
     JSON_TOPICS,
     PROTO_TOPICS,
@@ -28,8 +30,6 @@ from socs_mj.mcaplog import (
     read_log,
     salvage,
 )
-from socs_mj.runner import run_episode
-from socs_mj.scenario import parse_scenario
 
 # 8 x 8 m, 4 robots, 5 moving particles, one square obstacle: ~44 simulated seconds with
 # temporary goals, a behaviour switch and map updates.
@@ -217,9 +217,9 @@ def test_truncated_log_is_salvaged_up_to_its_last_flush(logged, tmp_path):
 KILLED_RUN = textwrap.dedent(
     """
     import os, signal, sys
-    from socs_mj.mcaplog import LogWriter
-    from socs_mj.runner import run_episode
-    from socs_mj.scenario import load_scenario
+    from socs_mj.io.mcaplog import LogWriter
+    from socs_mj.env.rollout import run_episode
+    from socs_mj.config.scenario import load_scenario
 
     scenario = load_scenario("paper_fig8")
     writer = LogWriter(sys.argv[1], scenario, 0)

@@ -1,12 +1,12 @@
-"""Waypoints around mapped obstacles (socs_mj.navigation.Navigator)."""
+"""Waypoints around mapped obstacles (socs_mj.control.navigation.grid.Navigator)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from socs_mj.navigation import Navigator
-from socs_mj.perception import SharedMap
+from socs_mj.control.navigation.grid import Navigator
+from socs_mj.control.perception import SharedMap
 
 SIZE = (10.0, 10.0)
 INFLATION = 0.4

@@ -7,18 +7,20 @@ import math
 import numpy as np
 import pytest
 
-from socs_mj import formation, net
+from socs_mj.control.geometry import arc as formation
+from socs_mj.control.geometry import net
+from socs_mj.core.rays import sphere_directions
 
 SPANS = [180.0, 240.0, 270.0]
 
 
 @pytest.mark.parametrize("count", [8, 26, 32, 64])
 def test_sphere_directions_are_unit_and_cover_the_sphere(count):
-    rays = net.sphere_directions(count)
+    rays = sphere_directions(count)
     assert rays.shape == (count, 3)
     np.testing.assert_allclose(np.linalg.norm(rays, axis=1), 1.0)
     assert abs(rays.mean(axis=0)).max() < 0.05  # no side of the sphere is favoured
-    probes = net.sphere_directions(4000)
+    probes = sphere_directions(4000)
     gap = np.arccos(np.clip(probes @ rays.T, -1, 1)).min(axis=1).max()
     assert gap < 2.8 / math.sqrt(count)  # every direction has a ray nearby
     assert rays[0, 2] > 0.8 and rays[-1, 2] < -0.8  # up and down are covered

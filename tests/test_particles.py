@@ -1,4 +1,4 @@
-"""Particle behaviour on hand-made states (socs_mj.particles.ParticleSwarm)."""
+"""Particle behaviour on hand-made states (socs_mj.sim.particles.ParticleSwarm)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from socs_mj.particles import ParticleSwarm
-from socs_mj.scenario import parse_scenario
+from socs_mj.config.scenario import parse_scenario
+from socs_mj.sim.particles import ParticleSwarm
 
 MAX_SPEED = 0.3
 FLEE = 0.8

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from test_mcaplog import SMALL
 
-from socs_mj.mcaplog import LogWriter, read_log
-from socs_mj.runner import run_episode
-from socs_mj.scenario import parse_scenario
+from socs_mj.config.scenario import parse_scenario
+from socs_mj.env.rollout import run_episode
+from socs_mj.io.mcaplog import LogWriter, read_log
 
 
 @pytest.fixture(scope="module")
 def renderer(tmp_path_factory):
-    from socs_mj.render import FrameRenderer, RenderUnavailable
+    from socs_mj.io.render import FrameRenderer, RenderUnavailable
 
     path = tmp_path_factory.mktemp("render") / "run.mcap"
     scenario = parse_scenario(
@@ -40,7 +40,7 @@ def test_rendered_frame_shows_the_scene(renderer):
 
 
 def test_video_is_an_mp4_with_one_frame_per_tick(renderer, tmp_path):
-    from socs_mj.render import render_video
+    from socs_mj.io.render import render_video
 
     path = tmp_path / "run.mp4"
     stats = render_video(renderer.log, path, width=320, height=240)

@@ -10,8 +10,7 @@ import pickle
 import numpy as np
 import pytest
 
-from socs_mj import geometry
-from socs_mj.scenario import (
+from socs_mj.config.scenario import (
     ScenarioError,
     apply_overrides,
     depot_slots,
@@ -22,6 +21,7 @@ from socs_mj.scenario import (
     sample_particles,
     scenario_names,
 )
+from socs_mj.core import geometry
 
 DELETE = object()
 

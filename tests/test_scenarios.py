@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from socs_mj.resources import tasks_dir
-from socs_mj.scenario import load_scenario
-from socs_mj.task import environment
+from socs_mj.config.scenario import load_scenario
+from socs_mj.core.resources import tasks_dir
+from socs_mj.env.task import environment
 
 STEPS = 100
 SCENARIO_FILES = sorted(tasks_dir().glob("*.toml"))

@@ -10,7 +10,7 @@ import pytest
 import skfuzzy as fuzz
 from skfuzzy import control as ctrl
 
-from socs_mj.supervisor import (
+from socs_mj.control.supervisor import (
     EXPLOIT_TERM,
     EXPLOIT_UNIVERSE,
     EXPLORE_TERM,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scenarios import tiny
 
-from socs_mj import sweep
+from socs_mj.analysis import sweep
 
 SWEEP_TOML = tiny(
     "tiny_sweep", 0, [(1.5, 1.5), (1.8, 1.6), (1.5, 6.5), (6.5, 6.5)],
@@ -93,7 +93,7 @@ def test_group_stats_has_one_row_per_group_and_metric():
 
 
 def test_sweep_runs_validate_every_grid_point(tmp_path):
-    from socs_mj.scenario import ScenarioError
+    from socs_mj.config.scenario import ScenarioError
 
     path = tmp_path / "tiny_sweep.toml"
     path.write_text(SWEEP_TOML)

@@ -13,9 +13,9 @@ from dm_env import test_utils
 from scenarios import tiny as tiny_toml
 
 import socs_mj
-from socs_mj import formation
-from socs_mj.scenario import ScenarioError, parse_scenario
-from socs_mj.task import environment
+from socs_mj.config.scenario import ScenarioError, parse_scenario
+from socs_mj.control.geometry import arc as formation
+from socs_mj.env.task import environment
 
 OBSERVATION_KEYS = [
     "robot_position",

@@ -1,0 +1,1 @@
+"""Offline baselines the online model is compared against."""

@@ -1,0 +1,5 @@
+import sys
+
+from socs_mj.cli import main
+
+sys.exit(main())

@@ -1,0 +1,186 @@
+"""Exploration: choosing the flock's temporary goals (the paper's section 4.1).
+
+The sensed, uncaged particles are clustered (DBSCAN, socs_mj.control.perception); the
+cluster with the largest gain becomes the temporary goal. With no cluster worth
+it, a random reachable cell the flock has not explored becomes the goal. A goal is
+kept until it is reached, emptied, given up on, or drifts next to the final goal,
+which exploring must not enter (the run would end).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from socs_mj.config.scenario import Scenario
+from socs_mj.control.navigation.grid import Navigator, coarsen
+from socs_mj.control.perception import ParticleMemory, SharedMap
+
+REACHED_FRACTION = 0.5  # of R_F: temporary goal reached
+CLUSTER_TRAVEL_SCALE = 4.0  # m: travel that halves a cluster's gain when choosing one
+MIN_CLUSTER_GAIN = 2.0  # particles at hand: a cluster worth less is not a goal
+GOAL_PATIENCE = 60.0  # s: a temporary goal not reached by then is given up
+IGNORE_LEFTOVERS = 60.0  # s: particles a finished goal left uncaged are not chased again
+RANDOM_GOAL_SCALE = 4.0  # m: travel that halves a random temporary goal's appeal
+RANDOM_CANDIDATES = 32  # random cells weighed when choosing a random temporary goal
+
+
+@dataclass
+class TemporaryGoal:
+    position: np.ndarray
+    kind: str  # "cluster" or "random"
+    members: np.ndarray  # particle ids of the cluster (empty for random goals)
+    chosen_at: float
+    count: int
+    # Where it was when chosen: `position` follows the cluster's particles.
+    origin: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        self.origin = np.array(self.position, dtype=float)
+
+
+class Explorer:
+    """Temporary goals from what the flock knows: its map and its particle memory."""
+
+    splits = True  # the flock may split toward two of its open clusters (socs_mj.control.actions)
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        rng: np.random.Generator,
+        shared_map: SharedMap,
+        navigator: Navigator,
+        memory: ParticleMemory,
+    ):
+        self.scenario = scenario
+        self.rng = rng
+        self.map = shared_map
+        self.navigator = navigator
+        self.memory = memory
+        self.goal = np.asarray(scenario.goal.center, dtype=float)
+        self.ignored_until = np.zeros(len(memory.known))
+
+    def update(self, state, time_s: float, inflation: float, capacity: int) -> TemporaryGoal | None:
+        """The current temporary goal while it lasts, else the next; None: all explored.
+
+        `state` is the controller's FlockState; `inflation` the clearance the flock's
+        centre keeps from obstacles; `capacity` the flock's C(n).
+        """
+        current = state.temporary_goal
+        if current is not None and self.keep(current, state, time_s, inflation):
+            return current
+        clusters = self.open_clusters(state, time_s)
+        goal = (
+            self._best_cluster(clusters, state, time_s, capacity, inflation) if clusters else None
+        )
+        return goal or self._random_goal(state, time_s, inflation)
+
+    def keep(self, goal: TemporaryGoal, state, time_s: float, inflation: float) -> bool:
+        """Whether `goal` still holds (it then follows its particles); when it does
+        not, the particles it left uncaged are let be for IGNORE_LEFTOVERS."""
+        if not self._done(goal, state, time_s, inflation):
+            self._follow(goal, state)
+            return True
+        left = goal.members[~state.caged[goal.members]]
+        self.ignored_until[left] = time_s + IGNORE_LEFTOVERS
+        return False
+
+    def open_clusters(self, state, time_s: float) -> list:
+        """Clusters of known particles not caged, not next to the goal, not let be."""
+        near_goal = (
+            np.linalg.norm(self.memory.position - self.goal, axis=1)
+            < self.scenario.goal.radius + state.radius
+        )
+        ignored = self.ignored_until > time_s
+        return self.memory.clusters(exclude=state.caged | near_goal | ignored)
+
+    def _follow(self, goal: TemporaryGoal, state) -> None:
+        """A cluster goal moves with its particles that are still known and uncaged."""
+        if goal.kind == "cluster":
+            alive = goal.members[self.memory.known[goal.members] & ~state.caged[goal.members]]
+            goal.position = self.memory.position[alive].mean(axis=0)
+
+    def _done(self, goal: TemporaryGoal, state, time_s: float, inflation: float) -> bool:
+        """Reached, emptied, given up on, or drifted next to the final goal."""
+        if time_s - goal.chosen_at > GOAL_PATIENCE:
+            return True
+        reachable_point = self.navigator.open_point(goal.position, inflation)
+        if np.linalg.norm(reachable_point - state.centre) < REACHED_FRACTION * state.radius:
+            return True
+        if np.linalg.norm(goal.position - self.goal) < self.scenario.goal.radius + state.radius:
+            return True
+        if goal.kind == "cluster":
+            members = goal.members
+            return not (self.memory.known[members] & ~state.caged[members]).any()
+        return False
+
+    def _best_cluster(
+        self, clusters, state, time_s: float, capacity: int, inflation: float
+    ) -> TemporaryGoal | None:
+        """The cluster with the largest gain, as the flock would see it on arrival.
+
+        Its gain is G_p times the particles the flock still has room for, discounted
+        by the travel around known obstacles: ``gain / (1 + travel /
+        CLUSTER_TRAVEL_SCALE)``. Without the
+        discount a remembered cluster across the map outbids the one at hand and the
+        flock shuttles between them (the paper's Exploitation likewise turns to
+        "the closest dense area"). A cluster worth less than MIN_CLUSTER_GAIN
+        particles at hand is left for later: exploring pays more. So is one the flock
+        could not visit and still reach the goal within the critical distance D_C.
+        """
+        room = max(capacity - state.collected, 1)
+        gain = self.scenario.particles.gain
+        centres = np.array([cluster.centre for cluster in clusters])
+        travel = self.navigator.travel(state.centre, centres, inflation)
+        onward = np.linalg.norm(centres - self.goal, axis=1)
+        counts = np.minimum([cluster.count for cluster in clusters], room)
+        value = gain * counts / (1.0 + travel / CLUSTER_TRAVEL_SCALE)
+        value[travel + onward > state.critical_distance] = 0.0
+        pick = int(np.argmax(value))
+        if value[pick] < gain * MIN_CLUSTER_GAIN:
+            return None
+        best = clusters[pick]
+        return TemporaryGoal(best.centre.copy(), "cluster", best.members, time_s, best.count)
+
+    def _random_goal(self, state, time_s: float, inflation: float) -> TemporaryGoal | None:
+        """A random temporary goal in an unexplored, reachable area.
+
+        Candidates are drawn at random among the reachable unexplored cells; the one
+        that would uncover the most unexplored area per metre travelled (around the
+        obstacles it knows) wins, so the flock sweeps the workspace instead of
+        zigzagging across it.
+        """
+        nav = self.navigator
+        unexplored = nav.reachable(state.centre, inflation) & ~self._explored_cells()
+        candidates = np.argwhere(unexplored)
+        if len(candidates) == 0:
+            return None
+        count = min(RANDOM_CANDIDATES, len(candidates))
+        picks = candidates[self.rng.choice(len(candidates), count, replace=False)]
+        footprint = state.radius + self.scenario.robots.sensors.particle_range
+        uncovered = self._uncovered(unexplored, footprint / nav.cell)
+        centres = (picks + 0.5) * nav.cell
+        travel = nav.travel(state.centre, centres, inflation)
+        score = uncovered[tuple(picks.T)] / (travel + RANDOM_GOAL_SCALE)
+        best = int(np.argmax(score))
+        return TemporaryGoal(centres[best], "random", np.zeros(0, dtype=int), time_s, 0)
+
+    def _explored_cells(self) -> np.ndarray:
+        """The planner's cells that count as explored: half their map cells are."""
+        nav = self.navigator
+        return coarsen(self.map.explored, nav.factor, nav.shape, fraction=0.5)
+
+    @staticmethod
+    def _uncovered(unexplored: np.ndarray, footprint_cells: float) -> np.ndarray:
+        """Unexplored cells a flock standing on each cell would uncover (its disc)."""
+        return ndimage.convolve(
+            unexplored.astype(float), _disc_kernel(footprint_cells), mode="constant"
+        )
+
+
+def _disc_kernel(radius_cells: float) -> np.ndarray:
+    r = int(np.ceil(radius_cells))
+    x, y = np.mgrid[-r : r + 1, -r : r + 1]
+    return (x * x + y * y <= radius_cells * radius_cells).astype(float)

@@ -1,0 +1,180 @@
+"""Fishing-net geometry for dims = 3: the 2D arc (control.geometry.arc) lifted onto a sphere.
+
+The net is a spherical cap of radius R_F around the flock's centre, its pole at
+the back and its open side (the mouth) facing the heading. ``span`` keeps its 2D
+meaning: the arc's span, so the cap reaches the polar angle ``theta = span / 2``
+from the back pole (a 240-degree arc gives a cap whose rim is 120 degrees from the
+pole).
+
+Slots. One robot sits on the back pole and the rest on rings of equal polar steps
+out to the rim, each ring getting robots in proportion to its circumference, so the
+mesh is about as fine along the rings as across them. The rim ring closes the
+mouth's edge, as the arc's two tips do in 2D. The neighbour spacing at unit radius is
+the largest distance from a slot to its nearest neighbour; R(n, d) scales the unit
+layout so that it equals d.
+
+Capacity. The caged region is the ball of radius R_F minus the cap cut off by the
+mouth's plane, whose height is ``R (1 + cos theta)``. A fish needs a ball of its
+safety radius S_p, and loose fish fill the region with the packing density
+formation.PACKING; as in 2D the usable radius is R_F minus a robot radius and S_p::
+
+    C(n) = floor(PACKING * V(R(n, D_Rmax) - r_robot - S_p) / (4/3 pi S_p^3))
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from socs_mj.control.geometry.arc import MIN_FLOCK, PACKING
+
+
+
+def rim_angle(span: float) -> float:
+    """Polar angle of the cap's rim from its back pole."""
+    return span / 2.0
+
+
+def ring_counts(n: int, span: float) -> tuple[int, ...]:
+    """Robots per ring, from the pole's single robot out to the rim ring."""
+    theta = rim_angle(span)
+    rings = max(1, round(math.sqrt((n - 1) * theta**2 / (2 * math.pi * (1 - math.cos(theta))))))
+    weights = np.sin(theta * np.arange(1, rings + 1) / rings)
+    share = (n - 1) * weights / weights.sum()
+    counts = np.floor(share).astype(int)
+    counts[np.argsort(counts - share, kind="stable")[: n - 1 - counts.sum()]] += 1
+    return (1, *(int(c) for c in counts if c > 0))
+
+
+@functools.lru_cache(maxsize=64)
+def unit_slots(n: int, span: float) -> np.ndarray:
+    """(n, 3) slots of a unit cap whose back pole is -z (mouth toward +z); cached."""
+    theta = rim_angle(span)
+    counts = ring_counts(n, span)
+    rings = len(counts) - 1
+    points = []
+    for ring, count in enumerate(counts):
+        polar = theta * ring / max(rings, 1)
+        azimuth = 2 * math.pi * (np.arange(count) + 0.5 * (ring % 2)) / count
+        points.append(
+            np.stack(
+                [
+                    math.sin(polar) * np.cos(azimuth),
+                    math.sin(polar) * np.sin(azimuth),
+                    np.full(count, -math.cos(polar)),
+                ],
+                axis=1,
+            )
+        )
+    slots = np.concatenate(points)
+    slots.flags.writeable = False
+    return slots
+
+
+@functools.lru_cache(maxsize=64)
+def unit_spacing(n: int, span: float) -> float:
+    """Largest nearest-neighbour distance of the unit layout: the mesh's widest gap."""
+    slots = unit_slots(n, span)
+    gaps = np.linalg.norm(slots[:, None] - slots[None], axis=2)
+    np.fill_diagonal(gaps, np.inf)
+    return float(gaps.min(axis=1).max())
+
+
+def net_radius(n: int, spacing: float, span: float) -> float:
+    """R(n, d): the cap radius at which neighbouring robots are `spacing` apart."""
+    return spacing / unit_spacing(n, span)
+
+
+def region_volume(radius: float, span: float) -> float:
+    """Volume of the ball minus the cap beyond the mouth's plane."""
+    if radius <= 0.0:
+        return 0.0
+    cut = radius * (1.0 + math.cos(rim_angle(span)))
+    return 4.0 / 3.0 * math.pi * radius**3 - math.pi * cut**2 * (3 * radius - cut) / 3.0
+
+
+def fish_volume(safety_radius: float) -> float:
+    """Room one fish needs: a ball of its safety radius."""
+    return 4.0 / 3.0 * math.pi * safety_radius**3
+
+
+def capacity(n: int, d_rmax: float, safety_radius: float, robot_radius: float, span: float) -> int:
+    """C(n): fish a net of n robots can hold at its widest (module docstring)."""
+    if n < MIN_FLOCK:
+        return 0
+    inner = max(net_radius(n, d_rmax, span) - robot_radius - safety_radius, 0.0)
+    return int(PACKING * region_volume(inner, span) / fish_volume(safety_radius))
+
+
+def radius_for_load(
+    load: int,
+    n: int,
+    d_rmin: float,
+    d_rmax: float,
+    safety_radius: float,
+    robot_radius: float,
+    span: float,
+) -> float:
+    """Smallest cap radius whose region holds `load` fish, within the spacing limits."""
+    needed = load * fish_volume(safety_radius) / PACKING
+    unit = region_volume(1.0, span)
+    radius = (needed / unit) ** (1.0 / 3.0) + robot_radius + safety_radius
+    return min(max(radius, net_radius(n, d_rmin, span)), net_radius(n, d_rmax, span))
+
+
+def frame(forward: np.ndarray) -> np.ndarray:
+    """(3, 3) rows: two axes across the heading, then the heading itself.
+
+    The first axis is kept horizontal (up x heading) so the net does not roll as it
+    turns; a vertical heading falls back to the y axis. Written out, not np.cross:
+    the net is laid every control tick.
+    """
+    fx, fy, fz = np.asarray(forward, dtype=float) / max(float(np.linalg.norm(forward)), 1e-12)
+    across = math.hypot(fx, fy)
+    if across < 1e-6:
+        return np.array([[0.0, 1.0, 0.0], [-fz, 0.0, 0.0], [fx, fy, fz]])
+    sx, sy = -fy / across, fx / across
+    return np.array([[sx, sy, 0.0], [-fz * sy, fz * sx, fx * sy - fy * sx], [fx, fy, fz]])
+
+
+def cap_slots(
+    centre: np.ndarray, forward: np.ndarray, radius: float, n: int, span: float
+) -> np.ndarray:
+    """(n, 3) slot positions of a cap around `centre` whose mouth faces `forward`."""
+    return np.asarray(centre)[None, :3] + radius * (unit_slots(n, span) @ frame(forward))
+
+
+def inside_net(points: np.ndarray, robots: np.ndarray) -> np.ndarray:
+    """Which points lie inside the convex hull of the net's robots (its caged region).
+
+    The hull of robots on a cap is the ball's part behind the mouth's plane, which
+    is what the capacity counts. Fewer than four robots, or robots all in a plane,
+    enclose nothing.
+    """
+    if len(robots) < 4 or len(points) == 0:
+        return np.zeros(len(points), dtype=bool)
+    try:
+        faces = ConvexHull(robots).equations
+    except QhullError:
+        return np.zeros(len(points), dtype=bool)
+    return np.all(points @ faces[:, :3].T + faces[:, 3] <= 0.0, axis=1)
+
+
+def turn_toward(current: np.ndarray, wanted: np.ndarray, max_angle: float) -> np.ndarray:
+    """Unit vector `current` rotated toward `wanted` by at most `max_angle` rad."""
+    w = np.asarray(wanted, dtype=float)
+    w = w / max(np.linalg.norm(w), 1e-12)
+    cos = float(np.clip(current @ w, -1.0, 1.0))
+    angle = math.acos(cos)
+    if angle <= max_angle:
+        return w
+    across = w - cos * current
+    norm = np.linalg.norm(across)
+    if norm < 1e-9:  # straight behind: turn about the horizontal side axis
+        across = frame(current)[0]
+        norm = 1.0
+    across = across / norm
+    return math.cos(max_angle) * current + math.sin(max_angle) * across

@@ -1,0 +1,357 @@
+"""Getting out of the potential field's traps with the shared map.
+
+Attraction straight to the goal plus repulsion from the nearest obstacle stalls in
+front of concave obstacles (the L-shape of paper_fig8, for instance). The flock
+therefore aims its attraction at a waypoint rather than at the goal itself:
+
+1. On a coarse copy of the shared map, known obstacle cells are inflated by the
+   flock's half-width; unknown cells count as free (the flock is optimistic and
+   re-plans when it learns more).
+2. If the straight segment to the goal crosses no inflated cell, the waypoint is
+   the goal: pure potential-field motion.
+3. Otherwise a Dijkstra wavefront from the goal (8-connected grid, scipy's
+   csgraph) gives every cell its travel cost to the goal, a navigation function
+   with no local minima. The waypoint is the farthest point along its descent that
+   the flock still sees in a straight line.
+
+Squeezing. With a `least` clearance (what a single robot needs), cells closer to an
+obstacle than the flock's half-width but farther than `least` are not blocked but
+costly: up to 1 + SQUEEZE_COST times their length. A narrow gap then costs less
+than a long detour, and the robots' obstacle repulsion bends the arc through it.
+
+Wavefronts are cached per goal cell and map state, so they run again only when the
+flock meets new obstacles on its way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from socs_mj.control.perception import SharedMap, grid_index
+
+COARSE = 0.3
+SQUEEZE_COST = 3.0  # extra cost per metre through the tightest allowed clearance
+LOOKAHEAD = 40  # cells followed down the wavefront when picking a waypoint
+SIGHT_EVERY = 3  # cells between line-of-sight checks along the descent
+
+
+class Navigator:
+    """Waypoints toward a goal around the obstacles the flock has mapped."""
+
+    def __init__(self, shared_map: SharedMap, cell: float = COARSE, least: float | None = None):
+        """`least`: the clearance below which a cell is blocked whatever the flock's
+        width; None plans with the flock's full clearance only (no squeezing)."""
+        self.map = shared_map
+        self.least = least
+        self.factor = max(int(round(cell / shared_map.cell)), 1)
+        self.cell = shared_map.cell * self.factor
+        self.shape = tuple(int(np.ceil(s / self.factor)) for s in shared_map.shape)
+        rows, cols, weights = _grid_edges(self.shape, self.cell)
+        size = self.shape[0] * self.shape[1]
+        graph = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
+        graph.sort_indices()
+        self._graph = (graph, graph.data.copy())
+        self._edge_ends = (np.repeat(np.arange(size), np.diff(graph.indptr)), graph.indices)
+        self._keep_out: tuple = ()
+        self._keep_out_cells = np.zeros(self.shape, dtype=bool)
+        self._clearance_key = -1  # map version last looked at
+        self._clearance_version = 0  # changes with the coarse obstacle grid
+        self._coarse_clearance = None
+        self._grids: dict = {}  # clearance -> (map state, blocked grid, grid version)
+        self._versions = 0
+        self._nearest: dict = {}  # grid version -> nearest open cell indices
+        self._distances: dict = {}  # wavefront key -> travel costs
+
+    def set_keep_out(self, discs: tuple[tuple[tuple[float, float], float], ...]) -> None:
+        """Discs (centre, radius) the flock's centre must not enter, on top of obstacles.
+
+        The flock uses it to stay out of the goal region while exploring: entering
+        it ends the run.
+        """
+        if discs != self._keep_out:
+            self._keep_out = discs
+            self._keep_out_cells = self._keep_out_mask()
+
+    def blocked(self, inflation: float) -> np.ndarray:
+        """Coarse cells within `inflation` of a mapped obstacle, or in a keep-out disc."""
+        return self._grid(inflation)[0]
+
+    def visible(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> bool:
+        """True when the flock's centre can go straight from start to goal."""
+        blocked = self.blocked(inflation)
+        return not blocked[self._cell(start)] and self._visible(start, goal, blocked)
+
+    def waypoint(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> np.ndarray:
+        """Where the flock's attraction should point to reach `goal` from `start`.
+
+        A start inside the blocked margin first heads for the nearest open cell; a
+        goal inside it is planned to its nearest open cell. Inside a squeeze the line
+        of sight is judged with the least clearance.
+        """
+        full, _ = self._grid(inflation)
+        hard, hard_version = self._grid(self._hard(inflation))
+        start_cell = self._cell(start)
+        if hard[start_cell]:
+            return self._centre(self._nearest_open(start_cell, hard, hard_version))
+        if not full[start_cell] and self._visible(start, goal, full):
+            return np.asarray(goal, dtype=float)
+        distance = self._wavefront(goal, inflation)
+        if not np.isfinite(distance[start_cell]):
+            return np.asarray(goal, dtype=float)
+        sight = hard if full[start_cell] else full
+        best = self._first_step(start, start_cell, distance, hard)
+        cell = start_cell
+        for step in range(1, LOOKAHEAD + 1):
+            cell = self._descend(cell, distance)
+            if cell is None:
+                break
+            if step % SIGHT_EVERY:
+                continue  # line-of-sight checks are the costly part: test every few cells
+            centre = self._centre(cell)
+            if not self._visible(start, centre, sight):
+                break
+            best = centre
+        return best
+
+    def can_reach(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> bool:
+        """Whether a path to `goal` exists (the wavefront `waypoint` plans on)."""
+        if self.visible(start, goal, inflation):
+            return True
+        hard, version = self._grid(self._hard(inflation))
+        start_cell = self._nearest_open(self._cell(start), hard, version)
+        return bool(np.isfinite(self._wavefront(goal, inflation)[start_cell]))
+
+    def path_length(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> float:
+        """Travel cost from start to goal around mapped obstacles (inf if cut off)."""
+        if self.visible(start, goal, inflation):
+            return float(np.linalg.norm(np.asarray(goal) - start))
+        return float(self.travel(start, np.asarray(goal, dtype=float)[None], inflation)[0])
+
+    def travel(self, start: np.ndarray, points: np.ndarray, inflation: float) -> np.ndarray:
+        """Travel cost from `start` to each of `points` around mapped obstacles.
+
+        Points cut off from the start get inf. One wavefront serves them all.
+        """
+        hard, version = self._grid(self._hard(inflation))
+        open_start = self._nearest_open(self._cell(start), hard, version)
+        field = self._wavefront(start, inflation)
+        ix, iy = self._cells(np.asarray(points, dtype=float))
+        return field[ix, iy] + np.linalg.norm(self._centre(open_start) - start)
+
+    def reachable(self, start: np.ndarray, inflation: float) -> np.ndarray:
+        """Cells open at `inflation` that the flock's centre can reach from `start`."""
+        hard, version = self._grid(self._hard(inflation))
+        labels, _ = ndimage.label(~hard)
+        label = labels[self._nearest_open(self._cell(start), hard, version)]
+        if not label:
+            return np.zeros(self.shape, dtype=bool)
+        return (labels == label) & ~self.blocked(inflation)
+
+    def open_point(self, point: np.ndarray, inflation: float) -> np.ndarray:
+        """`point` itself if the flock's centre may stand there, else the nearest open cell."""
+        blocked, version = self._grid(inflation)
+        cell = self._cell(point)
+        if not blocked[cell]:
+            return np.asarray(point, dtype=float)
+        return self._centre(self._nearest_open(cell, blocked, version))
+
+    def clearance_at(self, point: np.ndarray) -> float:
+        """Distance from `point` to the nearest mapped obstacle (cell resolution).
+
+        It reads the clearance field of the last plan, without recomputing it for
+        obstacle cells mapped since: cheap enough for every control tick.
+        """
+        if self._coarse_clearance is None:
+            self._clearance()
+        return float(self._coarse_clearance[1][self._cell(point)])
+
+    def clearance_of(self, points: np.ndarray) -> np.ndarray:
+        """`clearance_at` for many points; 0 inside mapped obstacle cells."""
+        if self._coarse_clearance is None:
+            self._clearance()
+        return self._coarse_clearance[1][self._cells(points)]
+
+    def _hard(self, inflation: float) -> float:
+        return inflation if self.least is None else min(self.least, inflation)
+
+    def _grid(self, inflation: float) -> tuple[np.ndarray, int]:
+        """Blocked grid at `inflation` and its version (new only when its cells change)."""
+        key = round(inflation, 2)
+        entry = self._grids.get(key)
+        self._clearance()
+        state = (self._clearance_version, self._keep_out)
+        if entry is None or entry[0] != state:
+            coarse, clearance = self._coarse_clearance
+            blocked = coarse | (clearance < inflation) | self._keep_out_cells
+            if entry is None or not np.array_equal(blocked, entry[1]):
+                self._versions += 1
+                entry = (state, blocked, self._versions)
+            else:
+                entry = (state, entry[1], entry[2])
+            self._grids[key] = entry
+        return entry[1], entry[2]
+
+    def _clearance(self) -> tuple[np.ndarray, np.ndarray]:
+        """Coarse obstacle cells and every cell's distance to them.
+
+        Recomputed only when a new hit changes the coarse grid, not for every fine
+        cell mapped inside an obstacle cell it already knew. (Measured from the fine
+        map instead, gaps look up to two coarse cells wider; flocks then plan closer
+        to obstacles, and paper_fig8 measured worse.)
+        """
+        if self._clearance_key != self.map.version:
+            self._clearance_key = self.map.version
+            coarse = coarsen(self.map.obstacle, self.factor, self.shape)
+            if self._coarse_clearance is None or not np.array_equal(
+                coarse, self._coarse_clearance[0]
+            ):
+                clearance = ndimage.distance_transform_edt(~coarse) * self.cell
+                self._coarse_clearance = coarse, clearance
+                self._clearance_version += 1
+        return self._coarse_clearance
+
+    def _keep_out_mask(self) -> np.ndarray:
+        mask = np.zeros(self.shape, dtype=bool)
+        if self._keep_out:
+            centres = self._centre(np.indices(self.shape).transpose(1, 2, 0))
+            for centre, radius in self._keep_out:
+                mask |= np.linalg.norm(centres - np.asarray(centre), axis=-1) < radius
+        return mask
+
+    def _nearest_open(self, cell, blocked: np.ndarray, version: int) -> tuple[int, int]:
+        """The open cell of `blocked` nearest to `cell` (itself when open)."""
+        if not blocked[cell]:
+            return cell
+        nearest = self._nearest.get(version)
+        if nearest is None:
+            nearest = ndimage.distance_transform_edt(
+                blocked, return_distances=False, return_indices=True
+            )
+            _remember(self._nearest, version, nearest)
+        return int(nearest[0][cell]), int(nearest[1][cell])
+
+    def _wavefront(self, goal, inflation: float) -> np.ndarray:
+        """Travel cost of every coarse cell to the goal's (nearest open) cell, cached."""
+        hard_clearance = self._hard(inflation)
+        hard, version = self._grid(hard_clearance)
+        goal_cell = self._nearest_open(self._cell(goal), hard, version)
+        key = (goal_cell, version, self._clearance_version, round(inflation, 2))
+        distance = self._distances.get(key)
+        if distance is None:
+            graph, base = self._graph
+            rows, cols = self._edge_ends
+            cost = self._squeeze_cost(inflation, hard_clearance).ravel()
+            open_cells = ~hard.ravel()
+            graph.data = np.where(
+                open_cells[rows] & open_cells[cols],
+                base * np.maximum(cost[rows], cost[cols]),
+                np.inf,
+            )
+            source = np.ravel_multi_index(goal_cell, self.shape)
+            distance = dijkstra(graph, indices=source).reshape(self.shape)
+            _remember(self._distances, key, distance)
+        return distance
+
+    def _squeeze_cost(self, inflation: float, least: float) -> np.ndarray:
+        """Cost factor per cell: 1 with the full clearance, up to 1 + SQUEEZE_COST at `least`."""
+        if inflation <= least:
+            return np.ones(self.shape)
+        _, clearance = self._clearance()
+        tight = np.clip((inflation - clearance) / (inflation - least), 0.0, 1.0)
+        return 1.0 + SQUEEZE_COST * tight
+
+    def _first_step(self, start, cell, distance, blocked) -> np.ndarray:
+        """The lowest downhill neighbour `start` sees, or its own cell's centre."""
+        x, y = cell
+        downhill = sorted(
+            (distance[nx, ny], (nx, ny))
+            for nx in (x - 1, x, x + 1)
+            for ny in (y - 1, y, y + 1)
+            if 0 <= nx < self.shape[0]
+            and 0 <= ny < self.shape[1]
+            and distance[nx, ny] < distance[cell]
+        )
+        for _, neighbour in downhill:
+            centre = self._centre(neighbour)
+            if self._visible(start, centre, blocked):
+                return centre
+        return self._centre(cell)
+
+    def _descend(self, cell, distance):
+        x, y = cell
+        best, best_value = None, distance[cell]
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                nx, ny = x + dx, y + dy
+                if (
+                    0 <= nx < self.shape[0]
+                    and 0 <= ny < self.shape[1]
+                    and distance[nx, ny] < best_value
+                ):
+                    best, best_value = (nx, ny), distance[nx, ny]
+        return best
+
+    def _visible(self, a: np.ndarray, b: np.ndarray, blocked: np.ndarray) -> bool:
+        """True when the segment a-b touches no blocked cell.
+
+        Samples at most half a cell apart move at most one cell per axis, so also
+        testing the two cells beside each diagonal move covers every cell the
+        segment passes (a supercover line): no corner of a blocked cell is cut.
+        """
+        steps = int(np.ceil(np.linalg.norm(np.asarray(b) - a) / (0.5 * self.cell))) + 1
+        t = np.linspace(0.0, 1.0, steps)
+        ix, iy = self._cells(a[None, :] + t[:, None] * (np.asarray(b) - a)[None, :])
+        return not (
+            blocked[ix[1:], iy[1:]].any()
+            or blocked[ix[1:], iy[:-1]].any()
+            or blocked[ix[:-1], iy[1:]].any()
+        )
+
+    def _cells(self, points: np.ndarray):
+        return grid_index(points, self.cell, self.shape)
+
+    def _cell(self, point) -> tuple[int, int]:
+        ix, iy = self._cells(np.asarray(point, dtype=float)[None, :])
+        return int(ix[0]), int(iy[0])
+
+    def _centre(self, cell) -> np.ndarray:
+        return (np.asarray(cell, dtype=float) + 0.5) * self.cell
+
+
+def coarsen(
+    fine: np.ndarray, factor: int, shape: tuple[int, int], fraction: float = 0.0
+) -> np.ndarray:
+    """Coarse cells in which more than `fraction` of the fine cells are set."""
+    padded = np.zeros((shape[0] * factor, shape[1] * factor), dtype=bool)
+    padded[: fine.shape[0], : fine.shape[1]] = fine
+    blocks = padded.reshape(shape[0], factor, shape[1], factor)
+    if fraction == 0.0:
+        return blocks.any(axis=(1, 3))
+    return np.count_nonzero(blocks, axis=(1, 3)) > fraction * factor * factor
+
+
+def _grid_edges(shape: tuple[int, int], cell: float):
+    """8-connected edges (both directions) of a grid, with their lengths in metres."""
+    index = np.arange(shape[0] * shape[1]).reshape(shape)
+    rows, cols, weights = [], [], []
+    for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        a = index[max(0, -dx) : shape[0] - max(0, dx), max(0, -dy) : shape[1] - max(0, dy)]
+        b = index[
+            max(0, dx) : shape[0] + min(0, dx) or None, max(0, dy) : shape[1] + min(0, dy) or None
+        ]
+        a, b = a.ravel(), b.ravel()
+        w = np.full(a.size, cell * np.hypot(dx, dy))
+        rows += [a, b]
+        cols += [b, a]
+        weights += [w, w]
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+
+
+def _remember(cache: dict, key, value, size: int = 4) -> None:
+    """Keep `value` under `key`, dropping the oldest entries beyond `size`."""
+    cache[key] = value
+    while len(cache) > size:
+        del cache[next(iter(cache))]

@@ -1,0 +1,282 @@
+"""Waypoints for the 3D net on the voxel map: the planar grid planner lifted to 3D.
+
+It offers the planar Navigator's interface (waypoint, travel, reachable,
+open_point, clearance_at, set_keep_out, blocked) on a coarse copy of the voxel map:
+
+1. A coarse voxel is an obstacle if any fine voxel in it is; its clearance is the
+   Euclidean distance transform to the nearest one. The arena's box (seabed,
+   surface, side walls) is known from the start, as a depth gauge and the scenario's
+   extent give it; rocks are known only once the rangefinders have hit them.
+2. A voxel is blocked when its clearance is below the flock's inflation or it lies
+   in a keep-out ball (the ship's region while exploring). Blocked is costly, not
+   forbidden: moving through it costs 1 + SQUEEZE_COST times its length, so a net
+   that drifted into the margin flows out of it along the wavefront instead of
+   jumping to the nearest open voxel and back. Only voxels closer than HARD_CLEARANCE
+   to an obstacle (where a robot itself would touch it) are cut out of the graph.
+3. If the straight segment to the goal crosses no blocked voxel, the waypoint is
+   the goal. Otherwise a Dijkstra wavefront from the goal over the 26-connected
+   voxels gives a navigation function; the waypoint is the farthest voxel along its
+   descent still in sight, and at least its first step.
+
+Blocked grids and wavefronts are cached, and recomputed only when the blocked voxels
+change; inflations are rounded to INFLATION_STEP so the slowly breathing net does
+not make a new grid every tick.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from socs_mj.control.navigation.grid import _remember
+from socs_mj.control.perception import SharedMap
+
+COARSE = 0.6
+HARD_CLEARANCE = 0.5  # m: a robot and a margin; closer voxels are impassable
+SQUEEZE_COST = 4.0  # extra cost per metre through blocked (too narrow) voxels
+IMPASSABLE_COST = 1e6  # cost factor of impassable voxels: the graph keeps its shape
+UNREACHABLE = 1e5  # m: travel costs beyond this mean "cut off"
+INFLATION_STEP = 0.1  # m
+LOOKAHEAD = 30  # voxels followed down the wavefront when picking a waypoint
+SIGHT_EVERY = 3  # voxels between line-of-sight checks along the descent
+NEIGHBOURS = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if any(d)])
+
+
+class VoxelMap(SharedMap):
+    """The shared 3D map: obstacles and free space on fine voxels, the explored volume
+    on the planner's coarse ones.
+
+    Marking a ball of R_part around every robot on fine voxels costs more than the
+    physics; the explorer only ever reads the explored volume coarsened anyway.
+    """
+
+    def __init__(self, size: tuple[float, ...], max_range: float, cell: float, coarse: float):
+        super().__init__(size, max_range, cell)
+        self.size = np.asarray(size, dtype=float)
+        self.explored_volume = SharedMap(size, max_range, cell * max(round(coarse / cell), 1))
+        self.explored = self.explored_volume.explored
+
+    def mark_explored(self, centres: np.ndarray, radius: float) -> None:
+        self.explored_volume.mark_explored(centres, radius)
+
+
+class VoxelNavigator:
+    """Waypoints toward a goal around the rocks the net has mapped, in 3D."""
+
+    def __init__(self, voxel_map: SharedMap, cell: float = COARSE, least: float | None = None):
+        """`least` is kept for the controller's interface; the squeeze cost replaces it."""
+        self.map = voxel_map
+        self.least = least
+        self.factor = max(int(round(cell / voxel_map.cell)), 1)
+        self.cell = voxel_map.cell * self.factor
+        self.shape = tuple(int(np.ceil(s / self.factor)) for s in voxel_map.shape)
+        rows, cols, weights = _grid_edges(self.shape, self.cell)
+        size = int(np.prod(self.shape))
+        self._base = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
+        self._base.sort_indices()
+        self._edge_ends = (
+            np.repeat(np.arange(size), np.diff(self._base.indptr)),
+            self._base.indices,
+        )
+        self._keep_out: tuple = ()
+        self._keep_out_cells = np.zeros(self.shape, dtype=bool)
+        self._map_version = -1
+        centres = self._centres(np.indices(self.shape).transpose(1, 2, 3, 0))
+        self._face_clearance = np.minimum(centres, voxel_map.size - centres).min(axis=-1)
+        self._clearance = self._face_clearance
+        self._grids: dict = {}  # inflation -> (map version, keep-out, blocked, grid key)
+        self._fields: dict = {}  # (grid key, source voxel) -> travel costs
+        self._graphs: dict = {}  # grid key -> weighted graph over the passable voxels
+        self._nearest: dict = {}  # grid key -> nearest open voxel of each voxel
+
+    # ------------------------------------------------------------ interface
+    def set_keep_out(self, balls: tuple[tuple[tuple[float, ...], float], ...]) -> None:
+        """Balls (centre, radius) the net's centre must not enter, on top of obstacles."""
+        if balls != self._keep_out:
+            self._keep_out = balls
+            centres = self._centres(np.indices(self.shape).reshape(3, -1).T)
+            mask = np.zeros(len(centres), dtype=bool)
+            for centre, radius in balls:
+                mask |= np.linalg.norm(centres - np.asarray(centre), axis=1) < radius
+            self._keep_out_cells = mask.reshape(self.shape)
+
+    def blocked(self, inflation: float) -> np.ndarray:
+        """Coarse voxels within `inflation` of a mapped obstacle, or in a keep-out ball."""
+        return self._grid(inflation)[0]
+
+    def waypoint(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> np.ndarray:
+        """Where the net's attraction should point to reach `goal` from `start`."""
+        blocked, key = self._grid(inflation)
+        goal = self.open_point(goal, inflation)
+        start_cell = self._cell(start)
+        if not blocked[start_cell] and self._visible(start, goal, blocked):
+            return goal
+        field = self._field(goal, blocked, key)
+        cell = self._descend(start_cell, field) if np.isfinite(field[start_cell]) else None
+        if cell is None:
+            return goal
+        best = self._centre(cell)  # one step down the wavefront, in sight or not
+        for step in range(2, LOOKAHEAD + 1):
+            cell = self._descend(cell, field)
+            if cell is None:
+                break
+            if step % SIGHT_EVERY:
+                continue
+            centre = self._centre(cell)
+            if not self._visible(start, centre, blocked):
+                break
+            best = centre
+        return best
+
+    def travel(self, start: np.ndarray, points: np.ndarray, inflation: float) -> np.ndarray:
+        """Travel cost from `start` to each of `points` around mapped obstacles (inf: cut off)."""
+        blocked, key = self._grid(inflation)
+        field = self._field(start, blocked, key)
+        return field[self._cells(np.asarray(points, dtype=float))]
+
+    def reachable(self, start: np.ndarray, inflation: float) -> np.ndarray:
+        """Voxels open at `inflation` that the net's centre can reach from `start`."""
+        blocked, _ = self._grid(inflation)
+        labels, _ = ndimage.label(~self._impassable(), structure=np.ones((3, 3, 3)))
+        label = labels[self._cell(start)]
+        if not label:
+            return np.zeros(self.shape, dtype=bool)
+        return (labels == label) & ~blocked
+
+    def open_point(self, point: np.ndarray, inflation: float) -> np.ndarray:
+        """`point` itself if the net's centre may stand there, else the nearest open voxel."""
+        blocked, key = self._grid(inflation)
+        cell = self._cell(point)
+        if not blocked[cell]:
+            return np.asarray(point, dtype=float)
+        return self._centre(self._nearest_open(cell, blocked, key))
+
+    def clearance_at(self, point: np.ndarray) -> float:
+        """Distance from `point` to the nearest mapped obstacle or arena face (voxel resolution).
+
+        It reads the clearance of the last plan, without recomputing it for voxels
+        mapped since: cheap enough for every control tick.
+        """
+        return float(self._clearance[self._cell(point)])
+
+    # ------------------------------------------------------------ internals
+    def _impassable(self) -> np.ndarray:
+        return self._clearance < HARD_CLEARANCE
+
+    def _refresh_clearance(self) -> None:
+        """Clearance of every coarse voxel centre, when the map has new obstacle voxels.
+
+        The arena's faces count exactly (`_face_clearance`); mapped obstacles at voxel
+        resolution.
+        """
+        if self._map_version == self.map.version:
+            return
+        self._map_version = self.map.version
+        coarse = np.zeros(self.shape, dtype=bool)
+        coarse[tuple(i // self.factor for i in np.nonzero(self.map.obstacle))] = True
+        clearance = self._face_clearance
+        if coarse.any():
+            edt = ndimage.distance_transform_edt(~coarse)
+            clearance = np.minimum(clearance, np.maximum(edt - 0.5, 0.0) * self.cell)
+        self._clearance = clearance
+
+    def _grid(self, inflation: float) -> tuple[np.ndarray, bytes]:
+        """Blocked voxels at `inflation` and a key that changes only with them."""
+        self._refresh_clearance()
+        step = round(max(inflation, 0.0) / INFLATION_STEP)
+        entry = self._grids.get(step)
+        state = (self._map_version, self._keep_out)
+        if entry is not None and entry[0] == state:
+            return entry[1], entry[2]
+        blocked = (self._clearance < step * INFLATION_STEP) | self._keep_out_cells
+        key = np.packbits(blocked).tobytes() + np.packbits(self._impassable()).tobytes()
+        _remember(self._grids, step, (state, blocked, key), size=8)
+        return blocked, key
+
+    def _graph(self, blocked: np.ndarray, key: bytes):
+        """The 26-connected voxel graph, blocked voxels costly and impassable ones
+        prohibitive (cached; only the edge weights change)."""
+        graph = self._graphs.get(key)
+        if graph is None:
+            rows, cols = self._edge_ends
+            squeezed, stuck = blocked.ravel(), self._impassable().ravel()
+            factor = np.where(
+                stuck[rows] | stuck[cols],
+                IMPASSABLE_COST,
+                1.0 + SQUEEZE_COST * (squeezed[rows] | squeezed[cols]),
+            )
+            graph = self._base.copy()
+            graph.data = self._base.data * factor
+            _remember(self._graphs, key, graph, size=2)
+        return graph
+
+    def _field(self, source: np.ndarray, blocked: np.ndarray, key: bytes) -> np.ndarray:
+        """Travel costs from the voxel of `source` to every voxel (cached)."""
+        cell = self._cell(source)
+        field = self._fields.get((key, cell))
+        if field is None:
+            index = np.ravel_multi_index(cell, self.shape)
+            field = dijkstra(self._graph(blocked, key), indices=index).reshape(self.shape)
+            field[field > UNREACHABLE] = np.inf
+            _remember(self._fields, (key, cell), field, size=8)
+        return field
+
+    def _nearest_open(self, cell: tuple, blocked: np.ndarray, key: bytes) -> tuple:
+        if not blocked[cell]:
+            return cell
+        nearest = self._nearest.get(key)
+        if nearest is None:
+            if blocked.all():
+                return cell
+            nearest = ndimage.distance_transform_edt(
+                blocked, return_distances=False, return_indices=True
+            )
+            _remember(self._nearest, key, nearest, size=4)
+        return tuple(int(nearest[a][cell]) for a in range(3))
+
+    def _descend(self, cell: tuple, field: np.ndarray) -> tuple | None:
+        """The lowest of the 26 neighbours, if it is lower than `cell`."""
+        around = np.asarray(cell) + NEIGHBOURS
+        inside = np.all((around >= 0) & (around < self.shape), axis=1)
+        around = around[inside]
+        values = field[tuple(around.T)]
+        best = int(np.argmin(values))
+        return tuple(int(v) for v in around[best]) if values[best] < field[cell] else None
+
+    def _visible(self, a: np.ndarray, b: np.ndarray, blocked: np.ndarray) -> bool:
+        """True when samples half a voxel apart along a-b touch no blocked voxel."""
+        steps = int(np.ceil(np.linalg.norm(np.asarray(b) - a) / (0.5 * self.cell))) + 1
+        t = np.linspace(0.0, 1.0, steps)
+        return not blocked[self._cells(a[None, :] + t[:, None] * (np.asarray(b) - a))].any()
+
+    def _cells(self, points: np.ndarray) -> tuple[np.ndarray, ...]:
+        idx = (np.maximum(points, 0.0) / self.cell).astype(int)
+        return tuple(np.minimum(idx[..., a], n - 1) for a, n in enumerate(self.shape))
+
+    def _cell(self, point) -> tuple[int, int, int]:
+        return tuple(int(i[0]) for i in self._cells(np.asarray(point, dtype=float)[None, :]))
+
+    def _centre(self, cell) -> np.ndarray:
+        return (np.asarray(cell, dtype=float) + 0.5) * self.cell
+
+    def _centres(self, cells: np.ndarray) -> np.ndarray:
+        return (cells + 0.5) * self.cell
+
+
+def _grid_edges(shape: tuple[int, int, int], cell: float):
+    """26-connected edges (both directions) of a voxel grid, with their lengths in metres."""
+    index = np.arange(np.prod(shape)).reshape(shape)
+    rows, cols, weights = [], [], []
+    for offset in NEIGHBOURS[len(NEIGHBOURS) // 2 :]:  # one of each opposite pair
+        src = tuple(slice(max(0, -d), n - max(0, d)) for d, n in zip(offset, shape, strict=True))
+        dst = tuple(slice(max(0, d), n + min(0, d)) for d, n in zip(offset, shape, strict=True))
+        a, b = index[src].ravel(), index[dst].ravel()
+        w = np.full(a.size, cell * float(np.linalg.norm(offset)))
+        rows += [a, b]
+        cols += [b, a]
+        weights += [w, w]
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)

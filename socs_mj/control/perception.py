@@ -1,0 +1,171 @@
+"""What the flock knows: the shared occupancy map and the particles it has sensed.
+
+Nothing here reads ground truth. Obstacles enter the map only through rangefinder
+hits: the hit cell is marked as obstacle, the cells along the ray before it as
+free. Robots and particles never reach the map, because the rangefinders see
+through them (their geoms have alpha 0, see models/robot.xml), so a hit is always
+an obstacle or a wall surface. Particles are known only while some robot of the
+flock is within R_part of them; the flock remembers where it last saw each one.
+An area counts as explored once the flock has passed over it, i.e. once it has lain
+within R_part of one of the flock's robots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.cluster import DBSCAN
+
+from socs_mj.core.geometry import distances
+
+CELL = 0.1
+CLUSTER_EPS = 1.0
+FREE_STEP = 1.0  # ray sample spacing in cells, for marking free cells
+
+
+def grid_index(points: np.ndarray, cell: float, shape) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of the grid cell holding each point, clipped to the grid."""
+    idx = (np.maximum(points, 0.0) / cell).astype(int)
+    return np.minimum(idx[..., 0], shape[0] - 1), np.minimum(idx[..., 1], shape[1] - 1)
+
+
+class SharedMap:
+    """Occupancy grid shared by the flock: obstacle, free and explored cells."""
+
+    def __init__(self, size: tuple[float, ...], max_range: float, cell: float = CELL):
+        """`size` has 2 or 3 extents: a planar grid or, for dims = 3, voxels."""
+        self.cell = cell
+        self.shape = tuple(int(np.ceil(s / cell)) for s in size)
+        self.obstacle = np.zeros(self.shape, dtype=bool)
+        self.free = np.zeros(self.shape, dtype=bool)
+        self.explored = np.zeros(self.shape, dtype=bool)
+        self.max_range = max_range
+        self.version = 0  # bumps whenever a new obstacle cell appears
+        self._fractions = np.arange(0.0, max_range, cell * FREE_STEP)
+        self._disc_cache: dict[float, np.ndarray] = {}
+
+    def cells_of(self, points: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Grid indices of points, one array per axis, clipped to the grid."""
+        idx = (np.maximum(points, 0.0) / self.cell).astype(int)
+        return tuple(np.minimum(idx[..., a], n - 1) for a, n in enumerate(self.shape))
+
+    def free_sides(self, points: np.ndarray, normals: np.ndarray, reach: float) -> np.ndarray:
+        """(N, 2) free distance from each point along its unit normal and against it:
+        to the first mapped obstacle cell (or the arena's edge), each counted up to
+        `reach`. A passage is narrow only where both sides are near."""
+        steps = np.arange(1, int(np.ceil(reach / self.cell)) + 1) * self.cell
+        sides = np.zeros((len(points), 2))
+        size = np.array(self.shape) * self.cell
+        for column, side in enumerate((1.0, -1.0)):
+            probes = points[:, None, :] + side * steps[None, :, None] * normals[:, None, :]
+            outside = ((probes < 0.0) | (probes >= size)).any(axis=-1)
+            hit = self.obstacle[self.cells_of(probes)] | outside
+            first = np.where(hit.any(axis=1), hit.argmax(axis=1), len(steps) - 1)
+            sides[:, column] = steps[first]
+        return sides
+
+    def cell_centres(self, *index: np.ndarray) -> np.ndarray:
+        return np.stack([(i + 0.5) * self.cell for i in index], axis=-1)
+
+    def integrate_rays(
+        self, origins: np.ndarray, directions: np.ndarray, dists: np.ndarray, mark_free: bool = True
+    ) -> int:
+        """Add one scan: (R, dims) origins, (K, dims) unit directions, (R, K) distances.
+
+        Free cells change nothing the controller decides from tick to tick, so callers
+        may mark them at a lower rate (`mark_free`). Returns the number of new
+        obstacle cells.
+        """
+        hit = (dists >= 0.0) & (dists < self.max_range - 1e-6)
+        if mark_free:
+            self._mark_free(origins, directions, np.where(hit, dists, self.max_range))
+        if not hit.any():
+            return 0
+        hits = origins[:, None, :] + directions[None, :, :] * dists[..., None]
+        cells = self.cells_of(hits[hit])
+        new = int((~self.obstacle[cells]).sum())
+        if new:
+            self.obstacle[cells] = True
+            self.version += 1
+        return new
+
+    def _mark_free(self, origins: np.ndarray, directions: np.ndarray, reach: np.ndarray) -> None:
+        samples = self._fractions
+        along = samples[None, None, :] < (reach[..., None] - 0.5 * self.cell)
+        offsets = directions[:, None, :] * samples[None, :, None]
+        points = origins[:, None, None, :] + offsets[None]
+        self.free[self.cells_of(points[along])] = True
+
+    def mark_explored(self, centres: np.ndarray, radius: float) -> None:
+        """Mark the cells within `radius` of each centre as explored."""
+        disc = self._disc(radius)
+        cells = self.cells_of(centres)
+        self.explored[
+            tuple(
+                np.clip(i[:, None] + disc[None, :, a], 0, n - 1)
+                for a, (i, n) in enumerate(zip(cells, self.shape, strict=True))
+            )
+        ] = True
+
+    def _disc(self, radius: float) -> np.ndarray:
+        """Cell offsets within `radius`: a disc, or a ball for voxels."""
+        if radius not in self._disc_cache:
+            r = int(np.ceil(radius / self.cell))
+            dims = len(self.shape)
+            grid = np.mgrid[(slice(-r, r + 1),) * dims].reshape(dims, -1).T
+            self._disc_cache[radius] = grid[np.hypot.reduce(grid, axis=1) * self.cell <= radius]
+        return self._disc_cache[radius]
+
+    def obstacle_points(self) -> np.ndarray:
+        """(K, dims) centres of the obstacle cells."""
+        return self.cell_centres(*np.nonzero(self.obstacle))
+
+
+@dataclass(frozen=True)
+class ParticleCluster:
+    """A group of sensed, uncollected particles: a candidate temporary goal."""
+
+    centre: np.ndarray
+    count: int
+    members: np.ndarray  # particle ids
+
+
+class ParticleMemory:
+    """Last sensed position of every particle the flock has seen."""
+
+    def __init__(self, count: int, sensing_range: float, dims: int = 2):
+        self.position = np.zeros((count, dims))
+        self.known = np.zeros(count, dtype=bool)
+        self.range = sensing_range
+
+    def sense(self, robot_xy: np.ndarray, particle_xy: np.ndarray) -> np.ndarray:
+        """Update from the particles within R_part of any robot; returns the sensed mask.
+
+        A remembered particle whose last position is in range but which is no
+        longer seen there has moved away; it is forgotten until sensed again.
+        """
+        sensed = (distances(particle_xy, robot_xy) < self.range).any(axis=1)
+        self.position[sensed] = particle_xy[sensed]
+        remembered = self.known & ~sensed
+        if remembered.any():
+            stale = distances(self.position[remembered], robot_xy)
+            gone = (stale < 0.8 * self.range).any(axis=1)
+            self.known[np.flatnonzero(remembered)[gone]] = False
+        self.known |= sensed
+        return sensed
+
+    def clusters(self, exclude: np.ndarray) -> list[ParticleCluster]:
+        """Clusters of known particles outside `exclude` (e.g. those already caged)."""
+        ids = np.flatnonzero(self.known & ~exclude)
+        if len(ids) == 0:
+            return []
+        labels = DBSCAN(eps=CLUSTER_EPS, min_samples=1).fit_predict(self.position[ids])
+        return [
+            ParticleCluster(
+                self.position[ids[labels == k]].mean(axis=0),
+                int((labels == k).sum()),
+                ids[labels == k],
+            )
+            for k in np.unique(labels)
+        ]

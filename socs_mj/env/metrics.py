@@ -1,0 +1,203 @@
+"""Episode outcome from ground truth: the score, collection, delivery and safety.
+
+Metrics observe the run and never steer it: the controller does not read them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from socs_mj.config.scenario import Scenario
+from socs_mj.control.geometry.net import inside_net
+from socs_mj.core.geometry import point_in_polygon
+
+
+@dataclass
+class EpisodeMetrics:
+    """Accumulated over the control ticks of one episode."""
+
+    scenario: Scenario
+    seed: int
+    time_s: float = 0.0
+    path_length_m: float = 0.0
+    reached_goal: bool = False
+    delivered: int = 0
+    ever_collected: np.ndarray = field(default=None)
+    robots_used: int = 0
+    max_penetration_m: float = 0.0
+    nonfinite: bool = False
+    last_centre: np.ndarray | None = None
+    centre_path: list = field(default_factory=list)
+    tracks: list = field(default_factory=list)  # each formation's centre path, stretch by stretch
+    open_tracks: list = field(default_factory=list)  # the tracks the current formations extend
+    ticks: int = 0
+    spacing_ticks: int = 0  # control ticks outside transitions, once formed
+    spacing_ok_ticks: int = 0  # of those, ticks with every neighbour in [D_Rmin, D_Rmax]
+
+    def __post_init__(self):
+        if self.ever_collected is None:
+            self.ever_collected = np.zeros(self.scenario.particles_total, dtype=bool)
+
+    def update(
+        self,
+        time_s: float,
+        robot_xy: np.ndarray,
+        groups: list[np.ndarray],
+        particle_xy: np.ndarray,
+        penetration: float,
+        spacing_applies: bool = False,
+    ) -> None:
+        """Fold in one control tick (true positions).
+
+        `groups` are the formations' robots in arc order (one group, or two while
+        split); `spacing_applies` says whether the flock holds its formation now
+        (formed, in no expansion, split or merge), so that neighbour spacing counts.
+        """
+        self.time_s = time_s
+        members = np.concatenate(groups)
+        xy = robot_xy[members]
+        centre = xy.mean(axis=0)
+        if self.last_centre is not None:
+            self.path_length_m += math.hypot(*(centre - self.last_centre))
+        self.last_centre = centre
+        self.centre_path.append(centre.copy())
+        self._extend_tracks(
+            [robot_xy[g].mean(axis=0) for g in groups] if len(groups) > 1 else [centre]
+        )
+        self.robots_used = max(self.robots_used, len(members))
+        if spacing_applies:
+            self.spacing_ticks += 1
+            self.spacing_ok_ticks += self._spacing_ok(robot_xy, groups)
+        if self.ticks % self.collect_every == 0:
+            for group in groups:
+                if len(group) >= 3 and len(particle_xy):
+                    self.ever_collected |= self.caged_by(particle_xy, robot_xy[group])
+            self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
+        self.ticks += 1
+        self.delivered = int(self.in_goal(particle_xy).sum())
+        self.max_penetration_m = max(self.max_penetration_m, penetration)
+
+    def _extend_tracks(self, centres: list[np.ndarray]) -> None:
+        """A split starts one track per sub-flock and a merge one for the whole flock,
+        each from the nearest end of the tracks before: the mean of a split flock's
+        robots lies between its halves, often inside the obstacle they go round."""
+        if len(centres) != len(self.open_tracks):
+            ends = [self.tracks[i][-1] for i in self.open_tracks]
+            self.open_tracks = []
+            for centre in centres:
+                start = min(ends, key=lambda end: float(np.linalg.norm(end - centre)), default=None)
+                self.tracks.append([] if start is None else [start])
+                self.open_tracks.append(len(self.tracks) - 1)
+        for index, centre in zip(self.open_tracks, centres, strict=True):
+            self.tracks[index].append(centre.copy())
+
+    def _spacing_ok(self, robot_xy: np.ndarray, groups: list[np.ndarray]) -> bool:
+        """Every pair of arc neighbours within [D_Rmin, D_Rmax] (the paper's connectivity)."""
+        flock = self.scenario.flock
+        for group in groups:
+            gaps = self._neighbour_gaps(robot_xy[group])
+            if len(gaps) and (gaps.min() < flock.d_rmin or gaps.max() > flock.d_rmax):
+                return False
+        return True
+
+    def _neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
+        """Distances between neighbours: along the arc in 2D; on a net's cap, which
+        has no single order, from each robot to its nearest fellow."""
+        if self.scenario.dims == 2:
+            return np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        if len(xy) < 2:
+            return np.zeros(0)
+        apart = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=2)
+        np.fill_diagonal(apart, np.inf)
+        return apart.min(axis=1)
+
+    @property
+    def spacing_share(self) -> float | None:
+        """Share of formation-holding ticks with all neighbours in range (None if none)."""
+        return self.spacing_ok_ticks / self.spacing_ticks if self.spacing_ticks else None
+
+    @property
+    def collect_every(self) -> int:
+        """Ticks between the slower checks (caged particles, NaNs): once a simulated second."""
+        return max(int(round(self.scenario.sim.control_hz)), 1)
+
+    def caged_by(self, points: np.ndarray, robots: np.ndarray) -> np.ndarray:
+        """Points inside the flock: its arc's polygon, or in 3D its net's hull."""
+        if self.scenario.dims == 3:
+            return inside_net(points, robots)
+        return point_in_polygon(points, robots)
+
+    def in_goal(self, points: np.ndarray) -> np.ndarray:
+        """Points in the goal region: its disc, or in 3D the ship's ball."""
+        goal = self.scenario.goal
+        offset = points - np.asarray(goal.center)
+        return (offset * offset).sum(axis=1) < goal.radius**2
+
+    def centre_in_goal(self) -> bool:
+        return self.last_centre is not None and bool(self.in_goal(self.last_centre[None])[0])
+
+    @property
+    def gain(self) -> float:
+        return self.scenario.particles.gain * self.delivered
+
+    @property
+    def penalty(self) -> float:
+        return self.scenario.scoring.penalty_per_s * max(
+            0.0, self.time_s - self.scenario.supervisor.t_max
+        )
+
+
+def summary(metrics: EpisodeMetrics, state, warnings: dict[str, int]) -> dict:
+    """The run's summary.json content."""
+    goals = state.temporary_goals
+    return {
+        "scenario": metrics.scenario.name,
+        "seed": metrics.seed,
+        "finish_time_s": round(metrics.time_s, 6),
+        "reached_goal": metrics.reached_goal,
+        "robots_used": metrics.robots_used,
+        "particles_total": metrics.scenario.particles_total,
+        "particles_collected": int(metrics.ever_collected.sum()),
+        "particles_caged_at_end": int(state.collected),
+        "particles_delivered": metrics.delivered,
+        "gain": metrics.gain,
+        "penalty": round(metrics.penalty, 6),
+        "net_score": round(metrics.gain - metrics.penalty, 6),
+        "temporary_goals": len(goals),
+        "temporary_goal_positions": [[round(float(v), 4) for v in g.origin] for g in goals],
+        "path_length_m": round(metrics.path_length_m, 6),
+        "exploit_switch_time_s": None
+        if state.exploit_time is None
+        else round(state.exploit_time, 6),
+        "exploit_reason": state.exploit_reason or None,
+        "actions": action_events(state.events),
+        "spacing_ok_share": None
+        if metrics.spacing_share is None
+        else round(metrics.spacing_share, 6),
+        "max_penetration_m": round(metrics.max_penetration_m, 6),
+        "mujoco_warnings": warnings,
+        "nonfinite": metrics.nonfinite,
+    }
+
+
+ACTION_EVENTS = (
+    "expansion_start",
+    "recruit_joined",
+    "expansion_end",
+    "deformation_start",
+    "deformation_end",
+    "split",
+    "merge",
+)
+
+
+def action_events(events: list[tuple[float, str, dict]]) -> list[dict]:
+    """The flock's Expansion, Deformation, Split and Merge events, in time order."""
+    return [
+        {"time_s": round(t, 6), "event": kind, **detail}
+        for t, kind, detail in events
+        if kind in ACTION_EVENTS
+    ]

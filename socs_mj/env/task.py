@@ -1,0 +1,198 @@
+"""The SOCS dm_control task and its suite-style `load()`.
+
+The environment steps itself: the task's `before_step` runs the flock controller
+and the particles' behaviour, so `env.step()` takes no action (the action spec is
+empty). Each control step the reward is the gain of particles newly inside the
+goal region (negative if some leave it) minus the time penalty past T_max, so an
+episode's return is its net score. The episode ends with discount 0 when the
+flock's centre enters the goal region; the time limit of 2·T_max ends it too and
+counts as a failure.
+
+Randomness: one seed makes an `np.random.SeedSequence` per episode, spawned into
+independent streams for the particle layout, the particles' motion and the
+controller, so the same scenario and seed give the same run bit for bit.
+"""
+
+from __future__ import annotations
+
+import collections
+from collections.abc import Mapping
+
+import mujoco
+import numpy as np
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_env import specs
+
+from socs_mj.config.scenario import Scenario, depot_slots, load_scenario, sample_particles
+from socs_mj.control.controller import FlockController
+from socs_mj.control.netcontrol import NetController
+from socs_mj.env.metrics import EpisodeMetrics, summary
+from socs_mj.sim.particles import ParticleSwarm, wall_field
+from socs_mj.sim.physics import SocsPhysics
+
+
+def make_controller(scenario: Scenario, rng, explorer_factory=None) -> FlockController:
+    """The flock controller `dims` selects: an arc in 2D, a fishing net in 3D.
+
+    `explorer_factory` None keeps the controller's own explorer.
+    """
+    kind = NetController if scenario.dims == 3 else FlockController
+    if explorer_factory is None:
+        return kind(scenario, rng)
+    return kind(scenario, rng, explorer_factory=explorer_factory)
+
+
+class SocsTask(base.Task):
+    """Online SOCS: explore, collect, shepherd to the goal."""
+
+    def __init__(self, scenario: Scenario, seed: int | None = None, explorer_factory=None):
+        self.scenario = scenario
+        self.explorer_factory = explorer_factory
+        self.seed = scenario.seed if seed is None else int(seed)
+        self.episode = -1
+        self.controller: FlockController | None = None
+        self.swarm: ParticleSwarm | None = None
+        self.metrics: EpisodeMetrics | None = None
+        self.walls = wall_field(scenario) if scenario.particles.motion == "pso" else None
+        self._reward = 0.0
+        super().__init__(random=np.random.RandomState(self.seed))
+
+    # ------------------------------------------------------------ episode
+    def initialize_episode(self, physics: SocsPhysics) -> None:
+        self.episode += 1
+        layout, motion, control_rng = episode_streams(self.seed, self.episode)
+        scenario = self.scenario
+        physics.robot_qpos[:] = depot_slots(scenario)
+        physics.particle_qpos[:] = sample_particles(scenario, layout)
+        physics.data.qvel[:] = 0.0
+        physics.data.ctrl[:] = 0.0
+        physics.data.qfrc_applied[:] = 0.0
+        mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
+        self.controller = make_controller(scenario, control_rng, self.explorer_factory)
+        self.swarm = ParticleSwarm(scenario, motion, walls=self.walls)
+        self.metrics = EpisodeMetrics(scenario, self.seed)
+        self._delivered_before = 0
+        self._reward = 0.0
+        self._observe(physics)
+
+    def before_step(self, action, physics: SocsPhysics) -> None:
+        del action  # the flock is autonomous
+        command = self.controller.tick(
+            physics.time(),
+            physics.robot_qpos,
+            physics.range_data,
+            physics.particle_qpos,
+        )
+        physics.set_robot_velocity(command)
+        physics.drive_particles(
+            self.swarm.velocities(
+                physics.particle_qpos, physics.particle_qvel, physics.robot_qpos, physics.robot_qvel
+            )
+        )
+
+    def after_step(self, physics: SocsPhysics) -> None:
+        self._observe(physics)
+        metrics = self.metrics
+        newly = metrics.delivered - self._delivered_before
+        self._delivered_before = metrics.delivered
+        t, t_max = physics.time(), self.scenario.supervisor.t_max
+        late = max(0.0, t - max(t_max, t - self.control_timestep))
+        self._reward = (
+            self.scenario.particles.gain * newly - self.scenario.scoring.penalty_per_s * late
+        )
+
+    def _observe(self, physics: SocsPhysics) -> None:
+        metrics, state = self.metrics, self.controller.state
+        metrics.update(
+            physics.time(),
+            physics.robot_qpos,
+            state.groups,
+            physics.particle_qpos,
+            physics.robot_penetration(),
+            spacing_applies=not state.transition,
+        )
+        metrics.reached_goal = metrics.centre_in_goal()
+
+    @property
+    def control_timestep(self) -> float:
+        return 1.0 / self.scenario.sim.control_hz
+
+    # --------------------------------------------------------------- specs
+    def action_spec(self, physics):
+        return specs.BoundedArray((0,), np.float64, np.zeros(0), np.zeros(0), name="none")
+
+    def get_observation(self, physics: SocsPhysics) -> collections.OrderedDict:
+        state = self.controller.state
+        in_flock = np.zeros(self.scenario.robots.count)
+        in_flock[state.members] = 1.0
+        return collections.OrderedDict(
+            robot_position=physics.robot_qpos.copy(),
+            robot_velocity=physics.robot_qvel.copy(),
+            in_flock=in_flock,
+            ranges=physics.range_data.copy(),
+            collected=np.array(state.collected, dtype=np.int64),
+            distance_to_goal=np.array(state.distance_to_goal),
+            critical_distance=np.array(state.critical_distance),
+            fd=np.array(state.fd),
+            behaviour=np.array(int(state.behaviour), dtype=np.int64),
+            time=np.array(physics.time()),
+        )
+
+    def get_reward(self, physics) -> float:
+        return self._reward
+
+    def get_termination(self, physics):
+        return 0.0 if self.metrics.reached_goal else None
+
+    def summary(self, physics: SocsPhysics) -> dict:
+        return summary(self.metrics, self.controller.state, physics.warnings())
+
+
+def episode_streams(seed: int, episode: int = 0) -> tuple[np.random.Generator, ...]:
+    """The episode's independent generators: particle layout, particle motion, controller."""
+    return tuple(np.random.default_rng(s) for s in np.random.SeedSequence([seed, episode]).spawn(3))
+
+
+def initial_particles(scenario: Scenario, seed: int, episode: int = 0) -> np.ndarray:
+    """Where the particles start in an episode: what an offline planner knows beforehand."""
+    return sample_particles(scenario, episode_streams(seed, episode)[0])
+
+
+def load(
+    task_name_or_path: str = "paper_fig8",
+    seed: int | None = None,
+    overrides: Mapping[str, object] | None = None,
+    **kwargs,
+) -> control.Environment:
+    """Suite-style factory: a dm_control Environment for a bundled name or a TOML path.
+
+    Scenario keys are overridden with `overrides={"flock.split": False}` or as keyword
+    arguments with `__` for the dots (`supervisor__alpha=0.3`).
+    """
+    merged = dict(overrides or {})
+    merged.update({key.replace("__", "."): value for key, value in kwargs.items()})
+    scenario = load_scenario(task_name_or_path, merged or None)
+    return environment(scenario, seed)
+
+
+def environment(
+    scenario: Scenario, seed: int | None = None, explorer_factory=None
+) -> control.Environment:
+    """The Environment of an already loaded scenario; `explorer_factory` as in
+    socs_mj.control.controller.FlockController."""
+    physics = SocsPhysics.from_scenario(scenario)
+    task = SocsTask(scenario, seed, explorer_factory)
+    return SocsEnvironment(
+        physics,
+        task,
+        time_limit=2 * scenario.supervisor.t_max,
+        n_sub_steps=int(round(1.0 / (scenario.sim.control_hz * scenario.sim.timestep))),
+    )
+
+
+class SocsEnvironment(control.Environment):
+    """An Environment whose `step()` needs no action: the flock drives itself."""
+
+    def step(self, action=None):
+        return super().step(np.zeros(0) if action is None else action)

@@ -1,0 +1,293 @@
+"""Particle behaviour: PSO-like schooling and fleeing robots (the paper's section 6).
+
+Every control tick each particle picks a desired velocity; socs_mj.sim.physics turns
+it into a force that its joint damping settles at, and contacts with robots, walls
+and obstacles still act on top. Under ``motion = "pso"`` a particle, as in
+Kennedy and Eberhart's update, keeps a share `inertia` of its own velocity and
+moves the rest of the way toward a blend of targets, each weighted by a random
+number from the episode's generator:
+
+* the best velocity among its neighbours: the one whose direction deviates least
+  from the average direction of the robots near it (the paper's definition),
+* its neighbours' average motion,
+* the average velocity of the robots near it,
+
+(the first and the third only as far as the robots near it surround it: a particle
+caged by the arc moves with the flock, one in front of its mouth does not),
+* rest (zero velocity), so that a particle nobody disturbs settles down.
+
+The blend is a weighted mean, so a caged particle keeps pace with its flock instead
+of lagging behind it. On top come a weak cohesion toward its neighbours' centre and
+pushes away from robots closer than `flee_radius`, from particles closer than two
+safety radii, and from walls and obstacles it nearly touches. The result never
+exceeds `max_speed`. Under ``motion = "static"`` particles only move when pushed.
+
+Particles are part of the world, not of the controller, so they use the true
+obstacle geometry.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from socs_mj.config.scenario import Obstacle, Scenario
+from socs_mj.core.geometry import distances, point_in_polygon
+from socs_mj.core.vec import clip_speed
+
+
+@dataclass(frozen=True)
+class SwarmGains:
+    """Weights of the PSO update, per control tick."""
+
+    inertia: float = 0.6
+    best: float = 0.5
+    alignment: float = 0.5
+    robots: float = 1.5
+    rest: float = 0.3
+    cohesion: float = 0.05
+    neighbour_radius: float = 1.0
+    robot_radius: float = 2.0
+    enclosure_start: float = 0.25  # enclosure at which a particle starts to follow robots
+    enclosure_span: float = 0.3  # ... and follows them fully 0.3 later
+    wall_margin: float = 0.3
+    noise: float = 0.02
+
+
+def obstacle_segments(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end points (E, 2) of every obstacle edge (walls are handled apart)."""
+    polygons = [np.asarray(obstacle.polygon, dtype=float) for obstacle in scenario.obstacles]
+    if not polygons:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    return np.concatenate(polygons), np.concatenate([np.roll(p, -1, axis=0) for p in polygons])
+
+
+def closest_points_on_segments(points: np.ndarray, starts: np.ndarray, ends: np.ndarray):
+    """Closest point of every segment to every point: (M, E, 2) points and (M, E) distances."""
+    edge = ends - starts
+    length2 = np.maximum(np.einsum("ij,ij->i", edge, edge), 1e-12)
+    rel = points[:, None, :] - starts[None, :, :]
+    t = np.clip(np.einsum("mej,ej->me", rel, edge) / length2, 0.0, 1.0)
+    closest = starts[None] + t[..., None] * edge[None]
+    offset = points[:, None, :] - closest
+    return closest, np.sqrt(np.einsum("mej,mej->me", offset, offset))
+
+
+def repulsion(a: np.ndarray, b: np.ndarray, dist: np.ndarray, radius, speed) -> np.ndarray:
+    """(A, 2) pushes of the rows of a away from the rows of b closer than `radius`.
+
+    Each push is linear in the intrusion, up to `speed` (radius and speed are scalars
+    or one value per row of b); the sum over b of scale * (a - b) is written as two
+    matrix products.
+    """
+    intrusion = np.maximum(1.0 - dist / radius, 0.0)
+    scale = np.where(dist > 1e-9, speed * intrusion / np.maximum(dist, 1e-9), 0.0)
+    return a * scale.sum(axis=1)[:, None] - scale @ b
+
+
+class WallField:
+    """Precomputed push away from walls and obstacles, on a fine grid.
+
+    Obstacles are static, so the push is tabulated once per scenario and looked up
+    per particle: far cheaper than distances to every edge at every tick.
+    """
+
+    def __init__(self, scenario: Scenario, margin: float, speed: float, cell: float = 0.05):
+        self.cell = cell
+        arena = np.asarray(scenario.arena.size[:2], dtype=float)
+        self.shape = np.ceil(arena / cell).astype(int)
+        ix, iy = np.meshgrid(*(np.arange(n) for n in self.shape), indexing="ij")
+        centres = (np.stack([ix.ravel(), iy.ravel()], axis=1) + 0.5) * cell
+        push = speed * (
+            np.clip(1.0 - centres / margin, 0.0, 1.0)
+            - np.clip(1.0 - (arena - centres) / margin, 0.0, 1.0)
+        )
+        starts, ends = obstacle_segments(scenario)
+        if len(starts):
+            push += _nearest_edge_push(centres, starts, ends, margin, speed)
+        self.push = push.reshape(*self.shape, 2)
+
+    def at(self, pos: np.ndarray) -> np.ndarray:
+        idx = np.minimum((np.maximum(pos, 0.0) / self.cell).astype(int), self.shape - 1)
+        return self.push[idx[:, 0], idx[:, 1]]
+
+
+def _nearest_edge_push(centres, starts, ends, margin: float, speed: float) -> np.ndarray:
+    """Push away from the nearest obstacle edge, for points within `margin` of one."""
+    push = np.zeros_like(centres)
+    for chunk in np.array_split(np.arange(len(centres)), max(len(centres) // 20000, 1)):
+        closest, dist = closest_points_on_segments(centres[chunk], starts, ends)
+        rows = np.arange(len(chunk))
+        nearest = np.argmin(dist, axis=1)
+        d = dist[rows, nearest]
+        strength = np.where(d < margin, speed * (1.0 - d / margin), 0.0)
+        away = centres[chunk] - closest[rows, nearest]
+        push[chunk] = away * (strength / np.maximum(d, 1e-9))[:, None]
+    return push
+
+
+DEPTH_MARGIN = 1.2  # m: how far fish keep off the seabed and the surface
+
+
+class RockField:
+    """The push fish feel from one rock prism: off its sides within its z extent, off
+    its top and bottom above and below its polygon.
+
+    The sides' push is tabulated on a grid over the polygon's bounding box only.
+    """
+
+    def __init__(self, obstacle: Obstacle, margin: float, speed: float, cell: float = 0.05):
+        polygon = np.asarray(obstacle.polygon, dtype=float)
+        self.low = polygon.min(axis=0) - margin
+        self.cell, self.margin, self.speed = cell, margin, speed
+        self.bottom, self.top = obstacle.z
+        self.shape = np.ceil((polygon.max(axis=0) + margin - self.low) / cell).astype(int) + 1
+        ix, iy = np.meshgrid(*(np.arange(n) for n in self.shape), indexing="ij")
+        centres = self.low + (np.stack([ix.ravel(), iy.ravel()], axis=1) + 0.5) * cell
+        starts, ends = polygon, np.roll(polygon, -1, axis=0)
+        self.sides = _nearest_edge_push(centres, starts, ends, margin, speed).reshape(
+            *self.shape, 2
+        )
+        self.over = point_in_polygon(centres, polygon).reshape(*self.shape)
+
+    def at(self, pos: np.ndarray) -> np.ndarray:
+        idx = ((pos[:, :2] - self.low) / self.cell).astype(int)
+        near = np.all((idx >= 0) & (idx < self.shape), axis=1)
+        push = np.zeros_like(pos)
+        if not near.any():
+            return push
+        ix, iy = idx[near, 0], idx[near, 1]
+        z = pos[near, 2]
+        beside = (z > self.bottom) & (z < self.top)
+        push[near, :2] = self.sides[ix, iy] * beside[:, None]
+        over = self.over[ix, iy]
+        above = np.clip(1.0 - (z - self.top) / self.margin, 0.0, 1.0) * (z >= self.top)
+        below = np.clip(1.0 - (self.bottom - z) / self.margin, 0.0, 1.0) * (z <= self.bottom)
+        push[near, 2] = self.speed * over * (above - below)
+        return push
+
+
+class WaterField:
+    """The push fish feel in 3D: off the side walls, the seabed, the surface and rocks.
+
+    Fish keep DEPTH_MARGIN off the seabed and the surface, farther than off walls and
+    rocks: a net can sweep no closer to them than its own radius, and fish pinned
+    against the bottom would be out of any net's reach.
+    """
+
+    def __init__(self, scenario: Scenario, margin: float, speed: float):
+        self.size = np.asarray(scenario.arena.size, dtype=float)
+        self.margin = np.array([margin, margin, DEPTH_MARGIN])
+        self.speed = speed
+        self.rocks = [RockField(obstacle, margin, speed) for obstacle in scenario.obstacles]
+
+    def at(self, pos: np.ndarray) -> np.ndarray:
+        push = self.speed * (
+            np.clip(1.0 - pos / self.margin, 0.0, 1.0)
+            - np.clip(1.0 - (self.size - pos) / self.margin, 0.0, 1.0)
+        )
+        for rock in self.rocks:
+            push += rock.at(pos)
+        return push
+
+
+def wall_field(scenario: Scenario, gains: SwarmGains | None = None) -> WallField | WaterField:
+    """The wall and obstacle push particles feel in `scenario` (in 3D, fish in water)."""
+    gains = gains or SwarmGains()
+    if scenario.dims == 3:
+        return WaterField(scenario, gains.wall_margin, scenario.particles.max_speed)
+    return WallField(scenario, gains.wall_margin, scenario.particles.max_speed)
+
+
+class ParticleSwarm:
+    """Desired velocities of all particles, from their state and the robots'."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        rng: np.random.Generator,
+        gains: SwarmGains | None = None,
+        walls: WallField | None = None,
+    ):
+        """`walls` may be shared between episodes of a scenario: it is the costly part."""
+        self.params = scenario.particles
+        self.gains = g = gains or SwarmGains()
+        self.static = scenario.particles.motion == "static"
+        self.rng = rng
+        self.weight_scale = np.array([g.best, g.alignment, g.robots, g.rest])
+        if walls is None and not self.static:
+            walls = wall_field(scenario, g)
+        self.walls = walls
+
+    @functools.cache  # noqa: B019 - one swarm per episode, a handful of sizes
+    def _push_profile(self, m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Radius and speed of the push from each of m particles, then from each of n robots."""
+        p = self.params
+        radius = np.r_[np.full(m, 2 * p.safety_radius), np.full(n, p.flee_radius)]
+        speed = np.r_[np.full(m, 0.5 * p.max_speed), np.full(n, p.max_speed)]
+        return radius, speed
+
+    def velocities(self, pos, vel, robot_pos, robot_vel) -> np.ndarray:
+        """(M, dims) desired velocities for this control tick."""
+        if self.static or len(pos) == 0:
+            return np.zeros_like(pos)
+        g, p = self.gains, self.params
+        m = len(pos)
+        # One distance matrix for particles and robots: one matrix product, not two.
+        dist_all = distances(pos, np.concatenate([pos, robot_pos]))
+        dist, robot_dist = dist_all[:, :m], dist_all[:, m:]
+        neighbours = (dist < g.neighbour_radius).astype(float)
+        robot_mean, enclosed = _nearby_robots(pos, robot_pos, robot_vel, robot_dist, g.robot_radius)
+        follow = np.clip((enclosed - g.enclosure_start) / g.enclosure_span, 0.0, 1.0)
+        weights = self.rng.random((m, 4)) * self.weight_scale
+        weights[:, 0] *= follow
+        weights[:, 2] *= follow
+        neighbour_mean = (neighbours @ np.concatenate([vel, pos], axis=1)) / neighbours.sum(
+            axis=1, keepdims=True
+        )
+        d = pos.shape[1]
+        targets = (
+            weights[:, :1] * _best_velocity(vel, neighbours, robot_mean, follow > 0)
+            + weights[:, 1:2] * neighbour_mean[:, :d]
+            + weights[:, 2:3] * robot_mean
+        ) / np.maximum(weights.sum(axis=1, keepdims=True), 1e-9)
+        steer = (1.0 - g.inertia) * targets + g.cohesion * (neighbour_mean[:, d:] - pos)
+        push_radius, push_speed = self._push_profile(m, len(robot_pos))
+        push = repulsion(
+            pos, np.concatenate([pos, robot_pos]), dist_all, push_radius, push_speed
+        ) + self.walls.at(pos)
+        noise = self.rng.normal(0.0, g.noise, pos.shape)
+        return clip_speed(g.inertia * vel + steer + push + noise, p.max_speed)
+
+
+def _nearby_robots(pos, robot_pos, robot_vel, robot_dist, radius: float):
+    """Mean velocity of the robots within `radius` of each particle, and how much they
+    surround it: from 0 (all on one side) to 1.
+
+    The enclosure is one minus the length of the mean offset to those robots over
+    their mean distance: 1 at the centre of a ring, about 0.6 inside a 240-degree
+    arc, near 0 in front of the arc's mouth. One matrix product gives both.
+    """
+    d = pos.shape[1]
+    near = (robot_dist < radius).astype(float)
+    sums = near @ np.concatenate([robot_pos, robot_vel, np.ones((len(robot_pos), 1))], axis=1)
+    count = sums[:, 2 * d :]
+    safe = np.maximum(count, 1.0)
+    mean_offset = sums[:, :d] / safe - pos
+    mean_dist = (near * robot_dist).sum(axis=1) / safe[:, 0]
+    ratio = np.sqrt((mean_offset * mean_offset).sum(axis=1)) / np.maximum(mean_dist, 1e-9)
+    return sums[:, d : 2 * d] / safe, np.where(count[:, 0] > 0, 1.0 - ratio, 0.0)
+
+
+def _best_velocity(vel, neighbours, robot_mean, following) -> np.ndarray:
+    """Per following particle, the neighbour velocity closest in direction to the nearby
+    robots' mean (the paper's "best" velocity); the others keep their own (unused)."""
+    best = vel.copy()
+    rows = np.flatnonzero(following)
+    if len(rows):
+        unit = vel / np.maximum(np.sqrt((vel * vel).sum(axis=1)), 1e-9)[:, None]
+        alignment = np.where(neighbours[rows] > 0, robot_mean[rows] @ unit.T, -np.inf)
+        best[rows] = vel[np.argmax(alignment, axis=1)]
+    return best

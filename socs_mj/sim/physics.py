@@ -1,0 +1,131 @@
+"""MuJoCo physics of a SOCS scene, with named, vectorised accessors.
+
+Robots come first in the model and particles second (socs_mj.sim.scene), so every
+accessor is a reshaped view of a contiguous block of qpos, qvel, qfrc_applied,
+ctrl or sensordata: no per-joint lookups in the control loop.
+
+Rangefinders are the expensive sensors, and the controller reads them only once
+per control tick, so `step(n)` runs the first n-1 substeps with sensors disabled.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from dm_control import mujoco as dm_mujoco
+
+from socs_mj.config.scenario import Scenario
+from socs_mj.sim.scene import build_model
+
+
+class SocsPhysics(dm_mujoco.Physics):
+    """Physics with robot, particle and rangefinder views."""
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> SocsPhysics:
+        root = build_model(scenario)
+        physics = cls.from_xml_string(root.to_xml_string(), assets=root.get_assets())
+        physics.bind_layout(scenario)
+        return physics
+
+    def bind_layout(self, scenario: Scenario) -> None:
+        """Cache the block views; checks the builder's ordering once."""
+        self.legacy_step = False
+        dims = scenario.dims
+        n, m, k = scenario.robots.count, scenario.particles_total, scenario.robots.sensors.rays
+        self.n_robots, self.n_particles, self.n_rays, self.dims = n, m, k, dims
+        model = self.model.ptr
+        axes = "xyz"[:dims]
+        robot_joints = [model.joint(f"robot{i}/{axis}").id for i in range(n) for axis in axes]
+        particle_joints = [model.joint(f"particle{j}/{axis}").id for j in range(m) for axis in axes]
+        joint_ids = robot_joints + particle_joints
+        if joint_ids != list(range(len(joint_ids))) or model.nq != len(joint_ids):
+            raise RuntimeError("scene layout: robot and particle joints are not contiguous")
+        first_sensor = model.sensor("robot0/range0").id
+        if first_sensor != 0 or model.nsensordata != n * k:
+            raise RuntimeError("scene layout: rangefinders are not the only sensors")
+        self._views()
+        self.bind_contact_groups()
+
+    def _views(self) -> None:
+        n, m, k, d = self.n_robots, self.n_particles, self.n_rays, self.dims
+        data = self.data.ptr
+        split = d * n
+        self.robot_qpos = data.qpos[:split].reshape(n, d)
+        self.robot_qvel = data.qvel[:split].reshape(n, d)
+        self.particle_qpos = data.qpos[split:].reshape(m, d)
+        self.particle_qvel = data.qvel[split:].reshape(m, d)
+        self.particle_force = data.qfrc_applied[split:].reshape(m, d)
+        self.robot_ctrl = data.ctrl.reshape(n, d)
+        self.range_data = data.sensordata.reshape(n, k)
+        self.particle_damping = float(self.model.ptr.dof_damping[split]) if m else 0.0
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance `nstep` substeps with sensors off, then read the sensors once.
+
+        mj_step evaluates sensors before it integrates, so the rangefinders are
+        computed after the last substep (kinematics, then the position-stage
+        sensors) to describe the state the controller will see. One invalid-state
+        check (dm_control's PhysicsError on a MuJoCo warning) covers the call.
+        """
+        model, data = self.model.ptr, self.data.ptr
+        with self.check_invalid_state():
+            flags = model.opt.disableflags
+            model.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_SENSOR
+            try:
+                mujoco.mj_step(model, data, nstep)
+            finally:
+                model.opt.disableflags = flags
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_sensorPos(model, data)
+
+    def robot_xy(self) -> np.ndarray:
+        return self.robot_qpos
+
+    def robot_velocity(self) -> np.ndarray:
+        return self.robot_qvel
+
+    def particle_xy(self) -> np.ndarray:
+        return self.particle_qpos
+
+    def particle_velocity(self) -> np.ndarray:
+        return self.particle_qvel
+
+    def ranges(self) -> np.ndarray:
+        """(N, K) rangefinder distances; R_obs (the sensor's cutoff) where nothing was hit."""
+        return self.range_data
+
+    def set_robot_velocity(self, velocity: np.ndarray) -> None:
+        self.robot_ctrl[:] = velocity
+
+    def drive_particles(self, velocity: np.ndarray) -> None:
+        """Force that makes each particle's joint damping settle at `velocity`."""
+        self.particle_force[:] = self.particle_damping * velocity
+
+    def warnings(self) -> dict[str, int]:
+        """MuJoCo warnings raised so far, by name, only those that occurred."""
+        counts = {}
+        for index, warning in enumerate(self.data.ptr.warning):
+            if warning.number:
+                counts[mujoco.mjtWarning(index).name] = int(warning.number)
+        return counts
+
+    def bind_contact_groups(self) -> None:
+        """Geom ids of robot shells and of static obstacles/walls, for penetration checks."""
+        model = self.model.ptr
+        names = [model.geom(i).name for i in range(model.ngeom)]
+        self.robot_geom = np.array([n.endswith("/shell") and n.startswith("robot") for n in names])
+        self.static_geom = np.array(
+            [n.startswith(("obstacle", "wall", "surface")) or n == "floor" for n in names]
+        )
+
+    def robot_penetration(self) -> float:
+        """Deepest current penetration of a robot into an obstacle or wall (m, >= 0)."""
+        contact = self.data.ptr.contact
+        if len(contact.dist) == 0:
+            return 0.0
+        g1, g2 = contact.geom1, contact.geom2
+        pair = (self.robot_geom[g1] & self.static_geom[g2]) | (
+            self.robot_geom[g2] & self.static_geom[g1]
+        )
+        return float(max(0.0, -contact.dist[pair].min())) if pair.any() else 0.0
