@@ -31,7 +31,7 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 
 import mujoco  # noqa: E402
 
-from socs_mj.config.scenario import load_scenario  # noqa: E402
+from socs_mj.config import load_scenario
 from socs_mj.env.task import SocsTask, environment  # noqa: E402
 from socs_mj.sim.physics import SocsPhysics  # noqa: E402
 

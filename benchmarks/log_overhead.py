@@ -26,9 +26,9 @@ _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 os.environ.setdefault("MUJOCO_GL", "disable")
 
-from socs_mj.config.scenario import load_scenario  # noqa: E402
+from socs_mj.config import load_scenario  # noqa: E402
 from socs_mj.env.rollout import run_episode  # noqa: E402
-from socs_mj.io.mcaplog import LogWriter, read_log  # noqa: E402
+from socs_mj.io.log import LogWriter, read_log  # noqa: E402
 
 OVERHEAD_TARGET = 0.15
 SIZE_TARGET_BYTES = 10 * 1024 * 1024

@@ -30,7 +30,7 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 from episode import time_raw_mj_step  # noqa: E402  (benchmarks/episode.py, beside this file)
 
 from socs_mj.analysis.sweep import Run, execute  # noqa: E402
-from socs_mj.config.scenario import load_scenario  # noqa: E402
+from socs_mj.config import load_scenario
 
 
 def time_sweep(runs: list[Run], jobs: int) -> tuple[float, list[dict]]:

@@ -36,7 +36,7 @@ class TrajectoryDigest:
 
 
 def golden_tasks() -> list[str]:
-    from socs_mj.config.scenario import scenario_names
+    from socs_mj.config import scenario_names
 
     return scenario_names()
 
@@ -47,7 +47,7 @@ def golden_path(task: str, seed: int) -> Path:
 
 def golden_run(task: str, seed: int) -> dict:
     """The record of one run: its summary and the digest of its trajectory."""
-    from socs_mj.config.scenario import load_scenario
+    from socs_mj.config import load_scenario
     from socs_mj.env.rollout import run_episode
 
     digest = TrajectoryDigest()

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from socs_mj.analysis.sweep import Run, execute
-from socs_mj.config.scenario import load_scenario
+from socs_mj.config import load_scenario
 from socs_mj.control import actions
 from socs_mj.control.controller import FlockController
 from socs_mj.control.exploration import TemporaryGoal

@@ -9,7 +9,7 @@ import pytest
 from scenarios import tiny
 
 from socs_mj.analysis.baselines import tsp
-from socs_mj.config.scenario import load_scenario, parse_scenario
+from socs_mj.config import load_scenario, parse_scenario
 from socs_mj.control.navigation.grid import Navigator
 from socs_mj.env.rollout import run_episode
 from socs_mj.env.task import initial_particles
@@ -121,7 +121,7 @@ def test_sites_are_the_centres_of_mass_of_their_particles():
 
 
 def test_sites_depend_on_the_seed_only():
-    from socs_mj.config.scenario import load_scenario
+    from socs_mj.config import load_scenario
 
     scenario = load_scenario("paper_fig8")
     a, b = tsp.offline_sites(scenario, 3, 6), tsp.offline_sites(scenario, 3, 6)
@@ -190,7 +190,7 @@ def test_table2_online_medians_reach_the_papers(name, sites, paper):
 
     from socs_mj.analysis.compare import comparison_runs
     from socs_mj.analysis.sweep import execute
-    from socs_mj.config.scenario import load_scenario
+    from socs_mj.config import load_scenario
 
     scenario = load_scenario(name)
     assert (scenario.particles_total, len(scenario.particles.clusters)) == (

@@ -10,7 +10,7 @@ import pytest
 from scenarios import tiny
 
 from socs_mj.cli import main
-from socs_mj.config.scenario import scenario_names
+from socs_mj.config import scenario_names
 
 TINY = tiny("tiny_cli", 4, [(5.6, 2.4), (4.0, 5.0)], t_min=2.0, t_max=10.0, q_min=1)
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from socs_mj.analysis.sweep import Run, execute
-from socs_mj.config.scenario import load_scenario
+from socs_mj.config import load_scenario
 from socs_mj.core import geometry
 from socs_mj.env.rollout import run_episode
 from socs_mj.env.task import environment

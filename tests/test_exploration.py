@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from socs_mj.config.scenario import load_scenario
+from socs_mj.config import load_scenario
 from socs_mj.control.exploration import Explorer
 from socs_mj.control.navigation.grid import Navigator
 from socs_mj.control.perception import ParticleMemory, SharedMap

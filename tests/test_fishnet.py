@@ -11,13 +11,13 @@ from scenarios import tiny
 
 from socs_mj.analysis.sweep import Run, execute
 from socs_mj.cli import main
-from socs_mj.config.scenario import load_scenario, parse_override, parse_scenario
+from socs_mj.config import load_scenario, parse_override, parse_scenario
 from socs_mj.control import actions
 from socs_mj.control.navigation.voxel import VoxelMap, VoxelNavigator
 from socs_mj.control.netcontrol import NetController
 from socs_mj.env.rollout import run_episode
 from socs_mj.env.task import environment
-from socs_mj.io.mcaplog import read_log
+from socs_mj.io.log import read_log
 from socs_mj.io.render import FrameRenderer, RenderUnavailable
 from socs_mj.sim.particles import wall_field
 

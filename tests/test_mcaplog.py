@@ -19,9 +19,9 @@ from mcap_protobuf.decoder import DecoderFactory
 
 import socs_mj
 from socs_mj.cli import main
-from socs_mj.config.scenario import parse_scenario
+from socs_mj.config import parse_scenario
 from socs_mj.env.rollout import run_episode
-from socs_mj.io.mcaplog import (
+from socs_mj.io.log import (
     FORMAT,
     JSON_TOPICS,
     PROTO_TOPICS,
@@ -217,9 +217,9 @@ def test_truncated_log_is_salvaged_up_to_its_last_flush(logged, tmp_path):
 KILLED_RUN = textwrap.dedent(
     """
     import os, signal, sys
-    from socs_mj.io.mcaplog import LogWriter
+    from socs_mj.io.log import LogWriter
     from socs_mj.env.rollout import run_episode
-    from socs_mj.config.scenario import load_scenario
+    from socs_mj.config import load_scenario
 
     scenario = load_scenario("paper_fig8")
     writer = LogWriter(sys.argv[1], scenario, 0)

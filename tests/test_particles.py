@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from socs_mj.config.scenario import parse_scenario
+from socs_mj.config import parse_scenario
 from socs_mj.sim.particles import ParticleSwarm
 
 MAX_SPEED = 0.3

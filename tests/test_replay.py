@@ -9,9 +9,9 @@ import pytest
 from test_mcaplog import SMALL
 
 from socs_mj.cli import main
-from socs_mj.config.scenario import parse_scenario
+from socs_mj.config import parse_scenario
 from socs_mj.env.rollout import run_episode
-from socs_mj.io.mcaplog import LogWriter, read_log
+from socs_mj.io.log import LogWriter, read_log
 from socs_mj.io.replay import recompute, verify
 
 PNG = b"\x89PNG\r\n\x1a\n"

@@ -10,18 +10,17 @@ import pickle
 import numpy as np
 import pytest
 
-from socs_mj.config.scenario import (
+from socs_mj.config import (
     ScenarioError,
     apply_overrides,
-    depot_slots,
     load_scenario,
     parse_override,
     parse_scenario,
     resolve_scenario,
-    sample_particles,
     scenario_names,
 )
 from socs_mj.core import geometry
+from socs_mj.sim.layout import depot_slots, sample_particles
 
 DELETE = object()
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from socs_mj.config.scenario import load_scenario
+from socs_mj.config import load_scenario
 from socs_mj.core.resources import tasks_dir
 from socs_mj.env.task import environment
 

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from socs_mj.config.scenario import parse_scenario
+from socs_mj.config import parse_scenario
 from socs_mj.control.perception import ParticleMemory, SharedMap
 from socs_mj.core.geometry import distance_to_polygon, signed_distance_to_polygon
 from socs_mj.sim.physics import SocsPhysics

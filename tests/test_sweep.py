@@ -93,7 +93,7 @@ def test_group_stats_has_one_row_per_group_and_metric():
 
 
 def test_sweep_runs_validate_every_grid_point(tmp_path):
-    from socs_mj.config.scenario import ScenarioError
+    from socs_mj.config import ScenarioError
 
     path = tmp_path / "tiny_sweep.toml"
     path.write_text(SWEEP_TOML)

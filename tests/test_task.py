@@ -13,7 +13,7 @@ from dm_env import test_utils
 from scenarios import tiny as tiny_toml
 
 import socs_mj
-from socs_mj.config.scenario import ScenarioError, parse_scenario
+from socs_mj.config import ScenarioError, parse_scenario
 from socs_mj.control.geometry import arc as formation
 from socs_mj.env.task import environment
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from socs_mj.analysis.baselines.tsp import check_site_count
 from socs_mj.analysis.sweep import Run, describe, markdown_table, write_csv
-from socs_mj.config.scenario import Scenario
+from socs_mj.config import Scenario
 
 MODELS = ("online", "tsp")
 CSV_COLUMNS = (

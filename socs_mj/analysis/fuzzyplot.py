@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from socs_mj.config.scenario import Scenario  # noqa: E402
+from socs_mj.config import Scenario
 from socs_mj.control.supervisor import FuzzySupervisor  # noqa: E402
 
 

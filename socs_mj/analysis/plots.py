@@ -13,9 +13,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 
-from socs_mj.config.scenario import Scenario  # noqa: E402
+from socs_mj.config import Scenario
 from socs_mj.env.rollout import RunResult  # noqa: E402
-from socs_mj.io.mcaplog import RunLog  # noqa: E402
+from socs_mj.io.log import RunLog  # noqa: E402
 
 
 @dataclass(frozen=True)

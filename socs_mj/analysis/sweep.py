@@ -28,7 +28,7 @@ from joblib import Parallel, delayed, parallel_config
 from tqdm import tqdm
 
 from socs_mj.analysis.baselines import tsp as baseline_tsp
-from socs_mj.config.scenario import Scenario, load_scenario, parse_override
+from socs_mj.config import Scenario, load_scenario, parse_override
 from socs_mj.env.rollout import run_episode
 
 BACKENDS = ("loky", "dask")

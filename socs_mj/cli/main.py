@@ -14,7 +14,7 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "disable")
 
-from socs_mj.config.scenario import (  # noqa: E402
+from socs_mj.config import (
     ScenarioError,
     load_scenario,
     parse_override,
@@ -305,7 +305,7 @@ def cmd_run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     logger = None
     if not args.no_log:
-        from socs_mj.io.mcaplog import LogWriter
+        from socs_mj.io.log import LogWriter
 
         logger = LogWriter(out / "run.mcap", scenario, seed, overrides)
     result = run_episode(
@@ -335,7 +335,7 @@ def _print_summary(summary: dict, written: list[Path]) -> None:
 
 
 def cmd_replay(args) -> int:
-    from socs_mj.io.mcaplog import LogError
+    from socs_mj.io.log import LogError
 
     if not args.fps > 0:
         raise InputError("socs replay: --fps: must be > 0")
@@ -348,7 +348,7 @@ def cmd_replay(args) -> int:
 def _replay(args) -> int:
     """The `socs replay` command on a readable log."""
     from socs_mj.analysis.plots import RunPicture, draw_run, draw_timeseries
-    from socs_mj.io.mcaplog import read_log, salvage
+    from socs_mj.io.log import read_log, salvage
     from socs_mj.io.replay import log_summary, replayed_run, verify
 
     log = read_log(args.log)

@@ -29,7 +29,6 @@ from socs_mj.core.resources import tasks_dir
 DEPOT_SPACING = 2.5
 """Depot grid spacing, in robot radii."""
 
-_MAX_ROUNDS = 200
 _KEY_RE = re.compile(r"[A-Za-z0-9_-]+(\.[A-Za-z0-9_-]+)*")
 _REQUIRED = object()
 _LIMITS = {
@@ -446,13 +445,13 @@ def _z_overlaps(obstacle: Obstacle, lo: float, hi: float) -> bool:
     return obstacle.z is None or (lo < obstacle.z[1] and obstacle.z[0] < hi)
 
 
-def _inside_arena(points: np.ndarray, arena: Arena, margin: float = 0.0) -> np.ndarray:
+def inside_arena(points: np.ndarray, arena: Arena, margin: float = 0.0) -> np.ndarray:
     """Points (M, dims) at least `margin` inside every wall."""
     size = np.asarray(arena.size)
     return np.all((points >= margin) & (points <= size - margin), axis=1)
 
 
-def _hits_obstacle(points: np.ndarray, obstacle: Obstacle, margin: float) -> np.ndarray:
+def hits_obstacle(points: np.ndarray, obstacle: Obstacle, margin: float) -> np.ndarray:
     """Points (M, dims) inside the obstacle or closer than `margin` to it (z extent in 3D)."""
     near = geometry.signed_distance_to_polygon(points[:, :2], obstacle.polygon) < margin
     if obstacle.z is not None:
@@ -461,7 +460,7 @@ def _hits_obstacle(points: np.ndarray, obstacle: Obstacle, margin: float) -> np.
     return near
 
 
-def _depot_grid(depot: Depot, radius: float) -> np.ndarray:
+def depot_grid(depot: Depot, radius: float) -> np.ndarray:
     """Every robot slot of the depot: a centred xy grid, spacing DEPOT_SPACING * radius."""
     spacing = DEPOT_SPACING * radius
     axes = []
@@ -473,17 +472,6 @@ def _depot_grid(depot: Depot, radius: float) -> np.ndarray:
     if len(depot.center) == 3:
         slots = np.column_stack([slots, np.full(len(slots), depot.center[2])])
     return slots
-
-
-def depot_slots(scenario: Scenario) -> np.ndarray:
-    """(robots.count, dims) start positions on the depot grid, nearest the arena centre first.
-
-    The robots nearest the workspace are the ones that leave first.
-    """
-    grid = _depot_grid(scenario.depot, scenario.robots.radius)
-    centre = np.asarray(scenario.arena.size[:2]) / 2
-    order = np.argsort(np.linalg.norm(grid[:, :2] - centre, axis=1), kind="stable")
-    return grid[order][: scenario.robots.count]
 
 
 def _depot(t: _Table, dims: int, arena: Arena, robots: Robots, obstacles) -> Depot:
@@ -500,7 +488,7 @@ def _depot(t: _Table, dims: int, arena: Arena, robots: Robots, obstacles) -> Dep
         z_lo, z_hi = (lo[2], hi[2]) if dims == 3 else (0.0, 0.0)
         if geometry.polygons_overlap(rect, obstacle.polygon) and _z_overlaps(obstacle, z_lo, z_hi):
             t.fail("center", f"depot overlaps [[obstacles]][{k}]")
-    capacity = len(_depot_grid(depot, robots.radius))
+    capacity = len(depot_grid(depot, robots.radius))
     if capacity < robots.count:
         t.fail(
             "size",
@@ -521,7 +509,7 @@ def _goal(t: _Table, dims: int, arena: Arena, obstacles) -> Goal:
             "radius", f"must be < half the smaller arena side ({half_side:g}), got {goal.radius:g}"
         )
     center = np.asarray(goal.center)
-    if not _inside_arena(center[None], arena)[0]:
+    if not inside_arena(center[None], arena)[0]:
         t.fail("center", f"{_fmt(center)} lies outside the arena {_fmt(arena.size)}")
     z = center[2] if dims == 3 else 0.0
     for k, obstacle in enumerate(obstacles, 1):
@@ -579,7 +567,7 @@ def _cluster(t: _Table, dims: int, arena: Arena) -> Cluster:
         count=t.integer("count", ge=1),
         spread=t.number("spread", gt=0),
     )
-    if not _inside_arena(np.asarray(cluster.center)[None], arena)[0]:
+    if not inside_arena(np.asarray(cluster.center)[None], arena)[0]:
         t.fail("center", f"{_fmt(cluster.center)} lies outside the arena {_fmt(arena.size)}")
     t.finish()
     return cluster
@@ -589,14 +577,14 @@ def _point(t: _Table, dims: int, arena: Arena, obstacles, radius: float) -> tupl
     """[[particles.points]] position: free space, by the same test samples must pass."""
     position = t.vector("position", dims)
     p = np.asarray(position)[None]
-    if not _inside_arena(p, arena, radius)[0]:
+    if not inside_arena(p, arena, radius)[0]:
         t.fail(
             "position",
             f"{_fmt(position)} lies outside the arena {_fmt(arena.size)} "
             f"(or within the particle radius {radius:g} of a wall)",
         )
     for k, obstacle in enumerate(obstacles, 1):
-        if _hits_obstacle(p, obstacle, radius)[0]:
+        if hits_obstacle(p, obstacle, radius)[0]:
             t.fail(
                 "position",
                 f"{_fmt(position)} lies inside [[obstacles]][{k}] "
@@ -800,39 +788,10 @@ def load_scenario(
     return parse_scenario(text, str(path), overrides)
 
 
-def _free(points: np.ndarray, scenario: Scenario) -> np.ndarray:
+def free_points(points: np.ndarray, scenario: Scenario) -> np.ndarray:
     """Points (M, dims) a particle may start at: off the walls and clear of every obstacle."""
     radius = scenario.particles.radius
-    ok = _inside_arena(points, scenario.arena, radius)
+    ok = inside_arena(points, scenario.arena, radius)
     for obstacle in scenario.obstacles:
-        ok &= ~_hits_obstacle(points, obstacle, radius)
+        ok &= ~hits_obstacle(points, obstacle, radius)
     return ok
-
-
-def _sample_cluster(scenario: Scenario, cluster: Cluster, k: int, rng) -> np.ndarray:
-    """`cluster.count` free Gaussian samples; redraws are bounded so bad clusters fail loudly."""
-    got = np.empty((0, scenario.dims))
-    for _ in range(_MAX_ROUNDS):
-        need = cluster.count - len(got)
-        if need == 0:
-            return got
-        draw = rng.normal(cluster.center, cluster.spread, size=(need, scenario.dims))
-        got = np.concatenate([got, draw[_free(draw, scenario)]])
-    if len(got) < cluster.count:
-        raise ScenarioError(
-            scenario.source,
-            f"[[particles.clusters]][{k}]",
-            f"only {len(got)} of {cluster.count} particles landed in free space "
-            f"after {_MAX_ROUNDS} rounds of redraws; move the centre away from "
-            "obstacles and walls or shrink spread",
-        )
-    return got
-
-
-def sample_particles(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
-    """(particles_total, dims) start positions: each cluster in order, then explicit points."""
-    chunks = [
-        _sample_cluster(scenario, c, k, rng) for k, c in enumerate(scenario.particles.clusters, 1)
-    ]
-    chunks.append(np.asarray(scenario.particles.points, dtype=float).reshape(-1, scenario.dims))
-    return np.concatenate(chunks)

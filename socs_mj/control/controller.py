@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from socs_mj.config.scenario import Flock, Scenario, depot_slots
+from socs_mj.config import Flock, Scenario
 from socs_mj.control import actions
 from socs_mj.control.exploration import Explorer, TemporaryGoal
 from socs_mj.control.geometry import arc as formation
@@ -49,6 +49,7 @@ from socs_mj.control.supervisor import Behaviour, SupervisorInput, make_supervis
 from socs_mj.core.geometry import point_in_polygon
 from socs_mj.core.rays import ray_directions
 from socs_mj.core.vec import clamp, clip_speed
+from socs_mj.sim.layout import depot_slots
 
 FORMED_ERROR = 0.25  # m: slot error under which a formation counts as formed (settled)
 LAG_SCALE = 0.3  # m: slot error that halves the flock's speed

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from socs_mj.config.scenario import Scenario
+from socs_mj.config import Scenario
 from socs_mj.control.navigation.grid import Navigator, coarsen
 from socs_mj.control.perception import ParticleMemory, SharedMap
 

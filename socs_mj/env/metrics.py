@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from socs_mj.config.scenario import Scenario
+from socs_mj.config import Scenario
 from socs_mj.control.geometry.net import inside_net
 from socs_mj.core.geometry import point_in_polygon
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from socs_mj.config.scenario import Scenario
+from socs_mj.config import Scenario
 from socs_mj.env.metrics import EpisodeMetrics
 from socs_mj.env.task import environment
 
@@ -50,7 +50,7 @@ def run_episode(
 ) -> RunResult:
     """Run the scenario to its end (goal or time cap) and summarise it.
 
-    `observer` (e.g. socs_mj.io.mcaplog.LogWriter) sees every control tick, the state
+    `observer` (e.g. socs_mj.io.log.LogWriter) sees every control tick, the state
     after reset included, through `observer.on_tick(task, physics)`, and the summary
     through `observer.close(summary)`, which runs even when the run fails.
     `explorer_factory` picks the temporary goals (socs_mj.control.controller). Ctrl-C

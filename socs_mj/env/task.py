@@ -24,10 +24,11 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
-from socs_mj.config.scenario import Scenario, depot_slots, load_scenario, sample_particles
+from socs_mj.config import Scenario, load_scenario
 from socs_mj.control.controller import FlockController
 from socs_mj.control.netcontrol import NetController
 from socs_mj.env.metrics import EpisodeMetrics, summary
+from socs_mj.sim.layout import depot_slots, sample_particles
 from socs_mj.sim.particles import ParticleSwarm, wall_field
 from socs_mj.sim.physics import SocsPhysics
 

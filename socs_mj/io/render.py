@@ -19,7 +19,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from socs_mj.io.mcaplog import RunLog
+from socs_mj.io.log import RunLog
 from socs_mj.sim.physics import SocsPhysics
 
 MEMBER_RGBA = (0.12, 0.42, 0.9, 1.0)

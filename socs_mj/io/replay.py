@@ -12,10 +12,10 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from socs_mj.config.scenario import Scenario
+from socs_mj.config import Scenario
 from socs_mj.env.metrics import EpisodeMetrics, summary
 from socs_mj.env.rollout import RunResult, run_episode
-from socs_mj.io.mcaplog import LogError, RunLog
+from socs_mj.io.log import LogError, RunLog
 
 
 def recompute(log: RunLog, scenario: Scenario | None = None) -> tuple[dict, EpisodeMetrics]:

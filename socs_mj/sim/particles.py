@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from socs_mj.config.scenario import Obstacle, Scenario
+from socs_mj.config import Obstacle, Scenario
 from socs_mj.core.geometry import distances, point_in_polygon
 from socs_mj.core.vec import clip_speed
 

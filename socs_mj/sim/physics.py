@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 
-from socs_mj.config.scenario import Scenario
+from socs_mj.config import Scenario
 from socs_mj.sim.scene import build_model
 
 

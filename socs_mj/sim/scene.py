@@ -18,7 +18,7 @@ import math
 import numpy as np
 from dm_control import mjcf
 
-from socs_mj.config.scenario import Scenario
+from socs_mj.config import Scenario
 from socs_mj.core.geometry import convex_decomposition
 from socs_mj.core.rays import ray_directions
 from socs_mj.core.resources import models_dir

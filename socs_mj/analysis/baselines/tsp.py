@@ -31,7 +31,7 @@ import numpy as np
 from sklearn.cluster import KMeans
 from threadpoolctl import threadpool_limits
 
-from socs_mj.config.scenario import Scenario
+from socs_mj.config import Scenario
 from socs_mj.control.exploration import Explorer, TemporaryGoal
 from socs_mj.control.geometry import arc as formation
 from socs_mj.control.navigation.grid import Navigator

@@ -32,7 +32,6 @@ from scipy.spatial import ConvexHull, QhullError
 from socs_mj.control.geometry.arc import MIN_FLOCK, PACKING
 
 
-
 def rim_angle(span: float) -> float:
     """Polar angle of the cap's rim from its back pole."""
     return span / 2.0

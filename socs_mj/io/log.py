@@ -55,7 +55,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
-from socs_mj.config.scenario import Scenario, parse_scenario
+from socs_mj.config import Scenario, parse_scenario
 from socs_mj.core.geometry import convex_decomposition
 from socs_mj.core.version import __version__
 from socs_mj.sim.scene import OBSTACLE_HEIGHT
