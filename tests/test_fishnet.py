@@ -124,7 +124,7 @@ def test_recruits_join_the_net_and_it_grows():
     controller._start_expansion(physics.time(), physics.robot_qpos, recruits)
     while physics.time() < 120.0:
         env.step()
-    joined = {d["robot"] for _, kind, d in controller.state.events if kind == "recruit_joined"}
+    joined = {e.data["robot"] for e in controller.events.of_kind("recruit_joined")}
     assert joined == set(recruits)
     assert len(controller.state.members) == 10 and not controller.state.recruits
     assert controller.state.capacity == controller.capacity(10)

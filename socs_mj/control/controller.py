@@ -46,6 +46,7 @@ from socs_mj.control.potential import (
     obstacle_repulsion,
 )
 from socs_mj.control.supervisor import Behaviour, SupervisorInput, make_supervisor
+from socs_mj.core.events import EventLog
 from socs_mj.core.geometry import point_in_polygon
 from socs_mj.core.rays import ray_directions
 from socs_mj.core.vec import clamp, clip_speed
@@ -110,6 +111,16 @@ class Formation:
         return self.along > self.radius + 1e-6
 
 
+@dataclass(frozen=True)
+class FlockOutcome:
+    """What a run's summary reports of the flock's own decisions (a log rebuilds it)."""
+
+    temporary_goal_origins: tuple[np.ndarray, ...]  # where each goal was when chosen
+    caged: int  # Q at the end
+    exploit_time: float | None
+    exploit_reason: str
+
+
 @dataclass
 class FlockState:
     """What the flock agrees on; exposed for observations, metrics and logs.
@@ -135,7 +146,6 @@ class FlockState:
     capacity: int = 0
     exploit_time: float | None = None
     exploit_reason: str = ""
-    events: list[tuple[float, str, dict]] = field(default_factory=list)
     formations: list[Formation] = field(default_factory=list)
     recruits: list[int] = field(default_factory=list)  # robots on their way to join
     along: float = 0.0  # first formation's semi-axis on the heading
@@ -155,6 +165,14 @@ class FlockState:
         """Each formation's robots in arc order."""
         return [f.members for f in self.formations]
 
+    def outcome(self) -> FlockOutcome:
+        return FlockOutcome(
+            tuple(goal.origin for goal in self.temporary_goals),
+            self.collected,
+            self.exploit_time,
+            self.exploit_reason,
+        )
+
 
 class FlockController:
     """The paper's online model for one flock, ticking at the control rate."""
@@ -168,12 +186,14 @@ class FlockController:
         rng: np.random.Generator,
         gains: FieldGains | None = None,
         explorer_factory=Explorer,
+        events: EventLog | None = None,
     ):
         """`explorer_factory(scenario, rng, map, navigator, memory)` makes what picks the
         temporary goals (socs_mj.control.exploration.Explorer's interface): an offline planner
         plugs in here."""
         self.scenario = scenario
         self.rng = rng
+        self.events = EventLog() if events is None else events
         self.gains = gains or FieldGains()
         self.dt = 1.0 / scenario.sim.control_hz
         self.supervisor_every = max(
@@ -422,7 +442,7 @@ class FlockController:
         for flock in state.formations:
             flock.temporary_goal = None
             flock.merging = len(state.formations) > 1
-        state.events.append((time_s, "behaviour", {"behaviour": "exploitation", "reason": reason}))
+        self.events.emit(time_s, "behaviour", behaviour="exploitation", reason=reason)
 
     def explorer_view(self, flock: Formation) -> _ExplorerView:
         """One formation as the explorer reads it, with the whole flock's cage."""
@@ -454,9 +474,18 @@ class FlockController:
         self._sync_state()
 
     def _announce_goal(self, time_s: float, goal: TemporaryGoal) -> None:
-        self.state.temporary_goals.append(goal)
-        event = {"kind": goal.kind, "x": float(goal.position[0]), "y": float(goal.position[1])}
-        self.state.events.append((time_s, "temporary_goal", {**event, "count": goal.count}))
+        goals = self.state.temporary_goals
+        goals.append(goal)
+        self.events.emit(
+            time_s,
+            "temporary_goal",
+            kind=goal.kind,
+            x=float(goal.position[0]),
+            y=float(goal.position[1]),
+            count=goal.count,
+            origin=[float(v) for v in goal.origin],
+            index=len(goals) - 1,
+        )
 
     # ------------------------------------------------------------- expansion
     def _start_expansion(self, time_s: float, robot_xy: np.ndarray, recruits: list[int]) -> None:
@@ -471,9 +500,7 @@ class FlockController:
             np.asarray(recruits), slots[list(flock.gaps)], robot_xy[recruits]
         ).tolist()
         self.recruit_since = time_s
-        state.events.append(
-            (time_s, "expansion_start", {"recruits": list(state.recruits), "robots": size})
-        )
+        self.events.emit(time_s, "expansion_start", recruits=list(state.recruits), robots=size)
 
     def _recruit_commands(self, time_s, robot_xy, ranges, command) -> None:
         """Recruits head for their gap slots around known obstacles and join on arrival."""
@@ -514,9 +541,9 @@ class FlockController:
         flock.members = np.array([r for r in order if r >= 0])
         flock.slots = self._slots(flock)
         self.recruit_waypoints.pop(robot, None)
-        state.events.append((time_s, "recruit_joined", {"robot": int(robot)}))
+        self.events.emit(time_s, "recruit_joined", robot=int(robot))
         if not state.recruits:
-            state.events.append((time_s, "expansion_end", {"robots": len(flock.members)}))
+            self.events.emit(time_s, "expansion_end", robots=len(flock.members))
         self._sync_state()
 
     def _abandon_recruits(self, time_s: float) -> None:
@@ -530,7 +557,7 @@ class FlockController:
         flock.slots = self._slots(flock)
         state.recruits = []
         self.recruit_waypoints.clear()
-        state.events.append((time_s, "expansion_end", {"abandoned": left}))
+        self.events.emit(time_s, "expansion_end", abandoned=left)
 
     @staticmethod
     def _slot_order(flock: Formation) -> np.ndarray:
@@ -559,7 +586,7 @@ class FlockController:
         state.formations = subs
         self._sync_state()
         sizes = [len(sub.members) for sub in subs]
-        state.events.append((time_s, "split", {"robots": sizes, "caged": state.collected}))
+        self.events.emit(time_s, "split", robots=sizes, caged=state.collected)
 
     def _steer_split(self, time_s: float) -> None:
         """Each sub-flock keeps its cluster until it is done, then heads to merge."""
@@ -590,7 +617,7 @@ class FlockController:
         state.formations = [whole]
         self.merge_since = self.merge_target = None
         self._sync_state()
-        state.events.append((time_s, "merge", {"robots": n, "caged": state.collected}))
+        self.events.emit(time_s, "merge", robots=n, caged=state.collected)
 
     # ---------------------------------------------------------------- motion
     def _target(self, flock: Formation) -> np.ndarray | None:
@@ -631,7 +658,7 @@ class FlockController:
             flock.centre = flock.centre + (xy - slots).mean(axis=0)
         if not state.formed and lag < FORMED_ERROR:
             state.formed = True
-            state.events.append((time_s, "formed", {"robots": int(len(members))}))
+            self.events.emit(time_s, "formed", robots=int(len(members)))
         if not flock.settled and lag < FORMED_ERROR:
             flock.settled = True
         velocity = self._flock_velocity(flock, lag) if state.formed else np.zeros_like(flock.centre)
@@ -818,7 +845,7 @@ class FlockController:
                 "along": round(flock.along, 3),
                 "caged": self.state.collected,
             }
-            self.state.events.append((time_s, kind, detail))
+            self.events.emit(time_s, kind, **detail)
 
     def _measure_passage(self, flock: Formation) -> None:
         """The room the passage ahead leaves the arc's half-width (inf where there is

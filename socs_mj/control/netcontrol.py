@@ -80,8 +80,8 @@ class NetController(FlockController):
     state_type = NetState
     spacing_slack = 0.0  # the cap's spacing is read nearest-neighbour (socs_mj.env.metrics)
 
-    def __init__(self, scenario, rng, gains=None, explorer_factory=NetExplorer):
-        super().__init__(scenario, rng, gains, explorer_factory)
+    def __init__(self, scenario, rng, gains=None, explorer_factory=NetExplorer, events=None):
+        super().__init__(scenario, rng, gains, explorer_factory, events)
 
     def _action_flags(self):
         """Expansion carries over to the net; Deformation and Split do not (module docstring)."""

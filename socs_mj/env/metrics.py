@@ -6,21 +6,30 @@ Metrics observe the run and never steer it: the controller does not read them.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from socs_mj.config import Scenario
+from socs_mj.control.controller import FlockOutcome
 from socs_mj.control.geometry.net import inside_net
+from socs_mj.core.events import ACTION_KINDS, Event, EventLog
 from socs_mj.core.geometry import point_in_polygon
 
 
 @dataclass
 class EpisodeMetrics:
-    """Accumulated over the control ticks of one episode."""
+    """Accumulated over the control ticks of one episode.
+
+    It emits what ground truth shows into `events`: the particles collected so far
+    (once a simulated second), particles entering or leaving the goal, and the
+    particles the flock believed caged that left its cage.
+    """
 
     scenario: Scenario
     seed: int
+    events: EventLog = field(default_factory=EventLog)
     time_s: float = 0.0
     path_length_m: float = 0.0
     reached_goal: bool = False
@@ -34,6 +43,7 @@ class EpisodeMetrics:
     tracks: list = field(default_factory=list)  # each formation's centre path, stretch by stretch
     open_tracks: list = field(default_factory=list)  # the tracks the current formations extend
     ticks: int = 0
+    caged_before: np.ndarray | None = None  # the flock's cage at the last slow check
     spacing_ticks: int = 0  # control ticks outside transitions, once formed
     spacing_ok_ticks: int = 0  # of those, ticks with every neighbour in [D_Rmin, D_Rmax]
 
@@ -49,12 +59,14 @@ class EpisodeMetrics:
         particle_xy: np.ndarray,
         penetration: float,
         spacing_applies: bool = False,
+        caged: np.ndarray | None = None,
     ) -> None:
         """Fold in one control tick (true positions).
 
         `groups` are the formations' robots in arc order (one group, or two while
         split); `spacing_applies` says whether the flock holds its formation now
-        (formed, in no expansion, split or merge), so that neighbour spacing counts.
+        (formed, in no expansion, split or merge), so that neighbour spacing counts;
+        `caged` is which particles the flock believes it cages.
         """
         self.time_s = time_s
         members = np.concatenate(groups)
@@ -71,14 +83,39 @@ class EpisodeMetrics:
         if spacing_applies:
             self.spacing_ticks += 1
             self.spacing_ok_ticks += self._spacing_ok(robot_xy, groups)
-        if self.ticks % self.collect_every == 0:
-            for group in groups:
-                if len(group) >= 3 and len(particle_xy):
-                    self.ever_collected |= self.caged_by(particle_xy, robot_xy[group])
-            self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
+        slow = self.ticks % self.collect_every == 0
+        if slow:
+            self._collect(robot_xy, groups, particle_xy)
         self.ticks += 1
-        self.delivered = int(self.in_goal(particle_xy).sum())
+        self._deliver(int(self.in_goal(particle_xy).sum()))
+        if slow and caged is not None:
+            self._watch_cage(caged)
         self.max_penetration_m = max(self.max_penetration_m, penetration)
+
+    def _collect(self, robot_xy, groups, particle_xy) -> None:
+        """Fold in the particles inside the flock now (once a simulated second)."""
+        before = int(np.count_nonzero(self.ever_collected))
+        for group in groups:
+            if len(group) >= 3 and len(particle_xy):
+                self.ever_collected |= self.caged_by(particle_xy, robot_xy[group])
+        self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
+        total = int(np.count_nonzero(self.ever_collected))
+        if total > before:
+            self.events.emit(self.time_s, "collected", total=total)
+
+    def _deliver(self, delivered: int) -> None:
+        if delivered != self.delivered:
+            kind = "delivered" if delivered > self.delivered else "escaped_goal"
+            self.events.emit(self.time_s, kind, delivered=delivered, was=self.delivered)
+        self.delivered = delivered
+
+    def _watch_cage(self, caged: np.ndarray) -> None:
+        """Particles the flock held at the last slow check and holds no more."""
+        if self.caged_before is not None and len(self.caged_before) == len(caged):
+            lost = np.flatnonzero(self.caged_before & ~caged)
+            if len(lost):
+                self.events.emit(self.time_s, "escaped_cage", particles=lost.tolist())
+        self.caged_before = np.array(caged, dtype=bool)
 
     def _extend_tracks(self, centres: list[np.ndarray]) -> None:
         """A split starts one track per sub-flock and a merge one for the whole flock,
@@ -150,9 +187,14 @@ class EpisodeMetrics:
         )
 
 
-def summary(metrics: EpisodeMetrics, state, warnings: dict[str, int]) -> dict:
+def summary(
+    metrics: EpisodeMetrics,
+    outcome: FlockOutcome,
+    events: Iterable[Event],
+    warnings: dict[str, int],
+) -> dict:
     """The run's summary.json content."""
-    goals = state.temporary_goals
+    goals = outcome.temporary_goal_origins
     return {
         "scenario": metrics.scenario.name,
         "seed": metrics.seed,
@@ -161,19 +203,19 @@ def summary(metrics: EpisodeMetrics, state, warnings: dict[str, int]) -> dict:
         "robots_used": metrics.robots_used,
         "particles_total": metrics.scenario.particles_total,
         "particles_collected": int(metrics.ever_collected.sum()),
-        "particles_caged_at_end": int(state.collected),
+        "particles_caged_at_end": int(outcome.caged),
         "particles_delivered": metrics.delivered,
         "gain": metrics.gain,
         "penalty": round(metrics.penalty, 6),
         "net_score": round(metrics.gain - metrics.penalty, 6),
         "temporary_goals": len(goals),
-        "temporary_goal_positions": [[round(float(v), 4) for v in g.origin] for g in goals],
+        "temporary_goal_positions": [[round(float(v), 4) for v in g] for g in goals],
         "path_length_m": round(metrics.path_length_m, 6),
         "exploit_switch_time_s": None
-        if state.exploit_time is None
-        else round(state.exploit_time, 6),
-        "exploit_reason": state.exploit_reason or None,
-        "actions": action_events(state.events),
+        if outcome.exploit_time is None
+        else round(outcome.exploit_time, 6),
+        "exploit_reason": outcome.exploit_reason or None,
+        "actions": action_events(events),
         "spacing_ok_share": None
         if metrics.spacing_share is None
         else round(metrics.spacing_share, 6),
@@ -183,21 +225,10 @@ def summary(metrics: EpisodeMetrics, state, warnings: dict[str, int]) -> dict:
     }
 
 
-ACTION_EVENTS = (
-    "expansion_start",
-    "recruit_joined",
-    "expansion_end",
-    "deformation_start",
-    "deformation_end",
-    "split",
-    "merge",
-)
-
-
-def action_events(events: list[tuple[float, str, dict]]) -> list[dict]:
+def action_events(events: Iterable[Event]) -> list[dict]:
     """The flock's Expansion, Deformation, Split and Merge events, in time order."""
     return [
-        {"time_s": round(t, 6), "event": kind, **detail}
-        for t, kind, detail in events
-        if kind in ACTION_EVENTS
+        {"time_s": round(e.time_s, 6), "event": e.kind, **e.data}
+        for e in events
+        if e.kind in ACTION_KINDS
     ]

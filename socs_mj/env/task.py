@@ -27,21 +27,24 @@ from dm_env import specs
 from socs_mj.config import Scenario, load_scenario
 from socs_mj.control.controller import FlockController
 from socs_mj.control.netcontrol import NetController
+from socs_mj.core.events import EventLog
 from socs_mj.env.metrics import EpisodeMetrics, summary
 from socs_mj.sim.layout import depot_slots, sample_particles
 from socs_mj.sim.particles import ParticleSwarm, wall_field
 from socs_mj.sim.physics import SocsPhysics
 
 
-def make_controller(scenario: Scenario, rng, explorer_factory=None) -> FlockController:
+def make_controller(
+    scenario: Scenario, rng, explorer_factory=None, events: EventLog | None = None
+) -> FlockController:
     """The flock controller `dims` selects: an arc in 2D, a fishing net in 3D.
 
     `explorer_factory` None keeps the controller's own explorer.
     """
     kind = NetController if scenario.dims == 3 else FlockController
     if explorer_factory is None:
-        return kind(scenario, rng)
-    return kind(scenario, rng, explorer_factory=explorer_factory)
+        return kind(scenario, rng, events=events)
+    return kind(scenario, rng, explorer_factory=explorer_factory, events=events)
 
 
 class SocsTask(base.Task):
@@ -55,6 +58,7 @@ class SocsTask(base.Task):
         self.controller: FlockController | None = None
         self.swarm: ParticleSwarm | None = None
         self.metrics: EpisodeMetrics | None = None
+        self.events = EventLog()  # the episode's: the controller and the metrics emit into it
         self.walls = wall_field(scenario) if scenario.particles.motion == "pso" else None
         self._reward = 0.0
         super().__init__(random=np.random.RandomState(self.seed))
@@ -70,9 +74,10 @@ class SocsTask(base.Task):
         physics.data.ctrl[:] = 0.0
         physics.data.qfrc_applied[:] = 0.0
         mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
-        self.controller = make_controller(scenario, control_rng, self.explorer_factory)
+        self.events = EventLog()
+        self.controller = make_controller(scenario, control_rng, self.explorer_factory, self.events)
         self.swarm = ParticleSwarm(scenario, motion, walls=self.walls)
-        self.metrics = EpisodeMetrics(scenario, self.seed)
+        self.metrics = EpisodeMetrics(scenario, self.seed, self.events)
         self._delivered_before = 0
         self._reward = 0.0
         self._observe(physics)
@@ -112,6 +117,7 @@ class SocsTask(base.Task):
             physics.particle_qpos,
             physics.robot_penetration(),
             spacing_applies=not state.transition,
+            caged=state.caged,
         )
         metrics.reached_goal = metrics.centre_in_goal()
 
@@ -147,7 +153,8 @@ class SocsTask(base.Task):
         return 0.0 if self.metrics.reached_goal else None
 
     def summary(self, physics: SocsPhysics) -> dict:
-        return summary(self.metrics, self.controller.state, physics.warnings())
+        outcome = self.controller.state.outcome()
+        return summary(self.metrics, outcome, self.events, physics.warnings())
 
 
 def episode_streams(seed: int, episode: int = 0) -> tuple[np.random.Generator, ...]:

@@ -254,18 +254,12 @@ class LogWriter:
                 "dims": str(scenario.dims),
             },
         )
-        self._ticks = 0
         self._last_flush = 0.0
         self._last_map_publish = -math.inf
         self._map_seen: np.ndarray | None = None
         self._map_version = -1
         self._map_dirty = False
         self._events_seen = 0
-        self._goals_seen = 0
-        self._behaviour = None
-        self._delivered = 0
-        self._collected = 0
-        self._caged: np.ndarray | None = None
         self._closed = False
         self._warning_total = 0
         self._warning_counts: dict[str, int] = {}
@@ -340,9 +334,8 @@ class LogWriter:
             self._flock(t, state, metrics, physics),
             cells,
             controller.map.cell,
-            self._events(t, state, metrics),
+            self._new_events(task.events),
         )
-        self._ticks += 1
         return snapshot
 
     def _write(self, snapshot: tuple) -> None:
@@ -362,8 +355,8 @@ class LogWriter:
         flock["slots"] = np.round(slots, 4).tolist()
         self._put_json("/flock", ns, flock)
         self._map(t, ns, cells, cell)
-        for time_s, kind, data in events:
-            self._event(_ns(time_s), time_s, kind, data)
+        for event in events:
+            self._event(_ns(event.time_s), event.time_s, event.kind, event.data)
         if t - self._last_flush >= self.flush_every_s - 1e-9:
             self._writer.flush()
             self._last_flush = t
@@ -404,7 +397,7 @@ class LogWriter:
             "exploit_time": state.exploit_time,
             "exploit_reason": state.exploit_reason,
             "delivered": int(metrics.delivered),
-            "collected": int(self._collected),
+            "collected": int(np.count_nonzero(metrics.ever_collected)),
             "max_penetration_m": float(metrics.max_penetration_m),
             "warnings": self._warnings(physics),
         }
@@ -448,47 +441,11 @@ class LogWriter:
             self._map_dirty = False
             self._last_map_publish = t
 
-    def _events(self, t: float, state, metrics) -> list[tuple[float, str, dict]]:
-        """Events since the last tick: the controller's own, and changes seen here."""
-        events = []
-        for time_s, kind, data in state.events[self._events_seen :]:
-            events.append((time_s, kind, dict(data)))
-        self._events_seen = len(state.events)
-        for index in range(self._goals_seen, len(state.temporary_goals)):
-            goal = state.temporary_goals[index]
-            for event in events:  # attach the exact origin to the controller's own event
-                if event[1] == "temporary_goal" and "origin" not in event[2]:
-                    event[2]["origin"] = [float(v) for v in goal.origin]
-                    event[2]["index"] = index
-                    break
-            else:
-                origin = [float(v) for v in goal.origin]
-                events.append((t, "temporary_goal", {"origin": origin, "index": index}))
-        self._goals_seen = len(state.temporary_goals)
-        behaviour = state.behaviour.name.lower()
-        switched = self._behaviour is not None and behaviour != self._behaviour
-        if switched and not any(kind == "behaviour" for _, kind, _ in events):
-            events.append((t, "behaviour", {"behaviour": behaviour}))
-        self._behaviour = behaviour
-        if (metrics.ticks - 1) % metrics.collect_every == 0:
-            collected = int(np.count_nonzero(metrics.ever_collected))  # changes at that rate
-            if collected > self._collected:
-                events.append((t, "collected", {"total": collected}))
-                self._collected = collected
-        if metrics.delivered != self._delivered:
-            kind = "delivered" if metrics.delivered > self._delivered else "escaped_goal"
-            events.append(
-                (t, kind, {"delivered": int(metrics.delivered), "was": int(self._delivered)})
-            )
-            self._delivered = metrics.delivered
-        caged = state.caged
-        if caged is not None and self._ticks % metrics.collect_every == 0:
-            if self._caged is not None and len(self._caged) == len(caged):
-                lost = np.flatnonzero(self._caged & ~caged)
-                if len(lost):
-                    events.append((t, "escaped_cage", {"particles": lost.tolist()}))
-            self._caged = np.array(caged, dtype=bool)
-        return events
+    def _new_events(self, events) -> list:
+        """The episode's events (controller and metrics) emitted since the last tick."""
+        new = events.since(self._events_seen)
+        self._events_seen += len(new)
+        return new
 
     def _event(self, ns: int, time_s: float, kind: str, data: dict, level: int = Log.INFO) -> None:
         text = f"{kind}: " + ", ".join(f"{k}={_short(v)}" for k, v in data.items())

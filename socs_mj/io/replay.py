@@ -8,11 +8,11 @@ run; a complete log also carries the run's own summary, and the two must agree.
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 
 from socs_mj.config import Scenario
+from socs_mj.control.controller import FlockOutcome
+from socs_mj.core.events import Event
 from socs_mj.env.metrics import EpisodeMetrics, summary
 from socs_mj.env.rollout import RunResult, run_episode
 from socs_mj.io.log import LogError, RunLog
@@ -32,15 +32,15 @@ def recompute(log: RunLog, scenario: Scenario | None = None) -> tuple[dict, Epis
         metrics.update(float(t), robots, groups, particles, tick["max_penetration_m"], holding)
     metrics.reached_goal = metrics.centre_in_goal()
     last = log.flock[-1]
-    goals = [e["data"]["origin"] for e in log.events if e["kind"] == "temporary_goal"]
-    state = SimpleNamespace(
-        temporary_goals=[SimpleNamespace(origin=np.asarray(g, dtype=float)) for g in goals],
-        collected=last["Q"],
-        exploit_time=last["exploit_time"],
-        exploit_reason=last["exploit_reason"],
-        events=[(e["t"], e["kind"], e["data"]) for e in log.events],
+    events = [Event(e["t"], e["kind"], e["data"]) for e in log.events]
+    goals = [e.data["origin"] for e in events if e.kind == "temporary_goal"]
+    outcome = FlockOutcome(
+        tuple(np.asarray(g, dtype=float) for g in goals),
+        last["Q"],
+        last["exploit_time"],
+        last["exploit_reason"],
     )
-    return summary(metrics, state, dict(last["warnings"])), metrics
+    return summary(metrics, outcome, events, dict(last["warnings"])), metrics
 
 
 def log_summary(log: RunLog) -> dict:
