@@ -3,7 +3,9 @@ one-line errors, every validation rule, --set overrides, and loading by name or 
 
 May import: socs_mj.core."""
 
-from socs_mj.config.scenario import (
+from socs_mj.config.loader import load_scenario, parse_scenario, resolve_scenario, scenario_names
+from socs_mj.config.overrides import apply_overrides, parse_override
+from socs_mj.config.schema import (
     DEPOT_SPACING,
     Arena,
     Cluster,
@@ -19,17 +21,8 @@ from socs_mj.config.scenario import (
     Sensors,
     Sim,
     Supervisor,
-    apply_overrides,
-    depot_grid,
-    free_points,
-    hits_obstacle,
-    inside_arena,
-    load_scenario,
-    parse_override,
-    parse_scenario,
-    resolve_scenario,
-    scenario_names,
 )
+from socs_mj.config.space import depot_grid, free_points, hits_obstacle, inside_arena
 
 __all__ = [
     "DEPOT_SPACING",
