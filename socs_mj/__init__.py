@@ -13,6 +13,17 @@ import os
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 from socs_mj.core.version import __version__  # noqa: E402
-from socs_mj.env.task import load  # noqa: E402
+
+
+def load(task_name_or_path="paper_fig8", seed=None, **overrides):
+    """A dm_control Environment for a bundled scenario name or a TOML path.
+
+    The import is deferred so that `import socs_mj` (and `socs --help`) does not pay
+    for MuJoCo and dm_control; see socs_mj.env.task.load.
+    """
+    from socs_mj.env.task import load as load_task
+
+    return load_task(task_name_or_path, seed, **overrides)
+
 
 __all__ = ["__version__", "load"]

@@ -1,5 +1,6 @@
 """Expansion, Deformation, Split and Merge: their geometry, their triggers, and whole
-episodes on the scenarios made to need them (control.geometry.arc, control.actions)."""
+episodes on the scenarios made to need them (control.geometry.arc, control.actions,
+control.deformation)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 
 from socs_mj.analysis.sweep import Run, execute
 from socs_mj.config import load_scenario
-from socs_mj.control import actions
+from socs_mj.control.actions import expansion, split_merge
 from socs_mj.control.controller import FlockController
 from socs_mj.control.exploration import TemporaryGoal
 from socs_mj.control.geometry import arc as formation
@@ -97,9 +98,9 @@ def test_free_sides_measure_passages_not_single_walls():
 # ------------------------------------------------------------------ triggers
 def test_gaps_for_recruits_are_inner_slots_nearest_them():
     slots = formation.arc_slots(np.zeros(2), 0.0, 2.0, 9, SPAN)
-    gaps = actions.gap_slots(slots, 2.5 * slots[0], 2)
+    gaps = expansion.gap_slots(slots, 2.5 * slots[0], 2)
     assert gaps == (1, 2)  # next to the tip nearest the recruits, never the tip itself
-    behind = actions.gap_slots(slots, np.array([-5.0, 0.0]), 1)
+    behind = expansion.gap_slots(slots, np.array([-5.0, 0.0]), 1)
     assert behind == (4,)
 
 
@@ -109,22 +110,26 @@ def _controller(name: str, overrides: dict | None = None) -> FlockController:
     return controller
 
 
+def _plan_expansion(controller: FlockController, robot_xy) -> list[int]:
+    return controller.expansion.plan(controller.state, robot_xy, controller.odometer.mean_speed())
+
+
 def test_a_nearly_full_flock_recruits_while_there_is_time():
     controller = _controller("expansion")
     state = controller.state
     robot_xy = controller.parking.copy()
-    state.collected = int(0.9 * controller.capacity(len(state.members)))
+    state.collected = int(0.9 * controller.geometry.capacity(len(state.members)))
     state.critical_distance, state.distance_to_goal = 100.0, 10.0
     controller.map.explored[:, :50] = True  # a quarter of the arena explored
     controller.memory.known[:30] = True  # with 30 particles found there
     controller.memory.position[:30] = [4.0, 4.0]
-    recruits = actions.plan_expansion(controller, robot_xy)
+    recruits = _plan_expansion(controller, robot_xy)
     assert len(recruits) == 2
     assert not set(recruits) & set(state.members.tolist())
     state.critical_distance = 12.0  # no time to spare: the trip is not worth it
-    assert actions.plan_expansion(controller, robot_xy) == []
+    assert _plan_expansion(controller, robot_xy) == []
     state.critical_distance, state.collected = 100.0, 3  # plenty of room left: no need
-    assert actions.plan_expansion(controller, robot_xy) == []
+    assert _plan_expansion(controller, robot_xy) == []
 
 
 def test_two_dense_clusters_apart_split_the_flock():
@@ -136,15 +141,14 @@ def test_two_dense_clusters_apart_split_the_flock():
         ids = np.arange(first, first + 12)
         controller.memory.known[ids] = True
         controller.memory.position[ids] = np.asarray(centre) + 0.3 * rng.standard_normal((12, 2))
-    controller.navigator.least = controller._least_clearance(state.formations[0])
-    plan = actions.plan_split(controller, 10.0)
+    plan = controller.split_merge.plan(controller.state, 10.0)
     assert plan is not None
     assert sorted(round(float(goal.position[0])) for goal in plan) == [7, 13]
     state.critical_distance = 15.0  # no time left to take both clusters home
-    assert actions.plan_split(controller, 10.0) is None
+    assert controller.split_merge.plan(controller.state, 10.0) is None
     state.critical_distance = 60.0
     state.collected = 40  # too heavy a cage to share out
-    assert actions.plan_split(controller, 10.0) is None
+    assert controller.split_merge.plan(controller.state, 10.0) is None
 
 
 def test_half_flocks_too_small_for_their_clusters_do_not_split():
@@ -154,8 +158,8 @@ def test_half_flocks_too_small_for_their_clusters_do_not_split():
         ids = np.arange(first, first + 12)
         controller.memory.known[ids] = True
         controller.memory.position[ids] = np.asarray(centre)
-    assert controller.capacity(3) < 12
-    assert actions.plan_split(controller, 10.0) is None
+    assert controller.geometry.capacity(3) < 12
+    assert controller.split_merge.plan(controller.state, 10.0) is None
 
 
 def test_each_half_of_the_arc_takes_the_goal_on_its_side():
@@ -165,7 +169,7 @@ def test_each_half_of_the_arc_takes_the_goal_on_its_side():
     robot_xy[flock.members] = formation.arc_slots(flock.centre, flock.heading, 1.7, 12, SPAN)
     left = TemporaryGoal(np.array([4.0, 5.0]), "cluster", np.arange(3), 0.0, 3)
     right = TemporaryGoal(np.array([16.0, 5.0]), "cluster", np.arange(3, 6), 0.0, 3)
-    for members, goal in actions.split_members(flock, robot_xy, right, left):
+    for members, goal in split_merge.split_members(flock, robot_xy, right, left):
         side = robot_xy[members].mean(axis=0)[0] - flock.centre[0]
         assert np.sign(side) == np.sign(goal.position[0] - flock.centre[0])
         assert len(members) == 6

@@ -10,7 +10,7 @@ from scenarios import tiny
 
 from socs_mj.analysis.baselines import tsp
 from socs_mj.config import load_scenario, parse_scenario
-from socs_mj.control.navigation.grid import Navigator
+from socs_mj.control.navigation.grid import GridNavigator as Navigator
 from socs_mj.env.rollout import run_episode
 from socs_mj.env.task import initial_particles
 

@@ -9,8 +9,10 @@ import pytest
 
 from socs_mj.config import load_scenario
 from socs_mj.control.exploration import Explorer
-from socs_mj.control.navigation.grid import Navigator
+from socs_mj.control.geometry import ArcGeometry
+from socs_mj.control.navigation.grid import GridNavigator
 from socs_mj.control.perception import ParticleMemory, SharedMap
+from socs_mj.control.planning import Planner
 
 START = np.array([4.0, 4.0])
 
@@ -21,7 +23,8 @@ def make_explorer(positions: np.ndarray):
     memory = ParticleMemory(len(positions), 2.0)
     memory.position[:] = positions
     memory.known[:] = True
-    explorer = Explorer(scenario, np.random.default_rng(0), shared, Navigator(shared), memory)
+    planner = Planner(GridNavigator(shared), ArcGeometry(scenario), scenario)
+    explorer = Explorer(scenario, np.random.default_rng(0), planner, memory)
     state = SimpleNamespace(
         centre=START.copy(),
         radius=1.0,
@@ -59,7 +62,7 @@ def test_a_lone_far_particle_is_left_for_exploring():
     explorer, state = make_explorer(group((16, 16), 1))
     goal = explorer.update(state, 0.0, 1.0, capacity=50)
     assert goal.kind == "random"
-    assert not explorer.map.explored[explorer.map.cells_of(goal.position[None])].any()
+    assert not explorer.planner.map.explored[explorer.planner.map.cells_of(goal.position[None])].any()
 
 
 def test_clusters_the_flock_could_not_visit_in_time_are_skipped():

@@ -12,9 +12,10 @@ from scenarios import tiny
 from socs_mj.analysis.sweep import Run, execute
 from socs_mj.cli import main
 from socs_mj.config import load_scenario, parse_override, parse_scenario
-from socs_mj.control import actions
+from socs_mj.control.controller import FlockController
+from socs_mj.control.geometry import NetGeometry
+from socs_mj.control.navigation.protocol import Clearance
 from socs_mj.control.navigation.voxel import VoxelMap, VoxelNavigator
-from socs_mj.control.netcontrol import NetController
 from socs_mj.env.rollout import run_episode
 from socs_mj.env.task import environment
 from socs_mj.io.log import read_log
@@ -59,8 +60,8 @@ def test_the_arena_box_and_obstacles_bound_the_clearance():
 
 def test_a_keep_out_ball_blocks_its_voxels():
     _, nav = _walled_map()
-    nav.set_keep_out((((9.0, 4.0, 5.0), 1.5),))
-    assert nav.blocked(0.5)[15, 6, 8] and not nav.blocked(0.5)[15, 6, 4]
+    ship = Clearance(0.5, keep_out=(((9.0, 4.0, 5.0), 1.5),))
+    assert nav.blocked(ship)[15, 6, 8] and not nav.blocked(ship)[15, 6, 4]
 
 
 def test_fish_are_pushed_off_the_seabed_the_surface_and_rocks():
@@ -86,7 +87,7 @@ def test_a_short_3d_episode_has_the_2d_summary_and_3d_state():
     scenario = load_scenario("fishnet_3d", SHORT)
     env = environment(scenario, 0)
     env.reset()
-    assert isinstance(env.task.controller, NetController)
+    assert isinstance(env.task.controller.geometry, NetGeometry)
     assert env.physics.robot_qpos.shape == (16, 3)
     assert env.physics.particle_qpos.shape == (20, 3)
     result = run_episode(scenario, 0)
@@ -120,14 +121,14 @@ def test_recruits_join_the_net_and_it_grows():
     controller, physics = env.task.controller, env.physics
     while physics.time() < 60.0:
         env.step()
-    recruits = actions.parked_robots(controller)[:2]
-    controller._start_expansion(physics.time(), physics.robot_qpos, recruits)
+    recruits = controller.expansion.parked(controller.state)[:2]
+    controller.expansion.start(controller.state, physics.time(), physics.robot_qpos, recruits)
     while physics.time() < 120.0:
         env.step()
     joined = {e.data["robot"] for e in controller.events.of_kind("recruit_joined")}
     assert joined == set(recruits)
     assert len(controller.state.members) == 10 and not controller.state.recruits
-    assert controller.state.capacity == controller.capacity(10)
+    assert controller.state.capacity == controller.geometry.capacity(10)
     assert np.isfinite(physics.robot_qpos).all()
 
 
@@ -136,10 +137,13 @@ def test_a_sweep_runs_the_3d_task_with_the_net_s_own_explorer():
     assert row["reached_goal"] and row["particles_delivered"] > 0 and not row["nonfinite"]
 
 
-def test_deformation_and_split_are_off_in_3d():
-    controller = NetController(load_scenario("fishnet_3d"), np.random.default_rng(0))
-    assert controller.flags.expansion
-    assert not controller.flags.deformation and not controller.flags.split
+def test_the_net_expands_but_neither_deforms_nor_splits():
+    scenario = load_scenario("fishnet_3d")
+    assert scenario.flock.deformation and scenario.flock.split  # asked for, yet not built
+    controller = FlockController(scenario, np.random.default_rng(0))
+    assert isinstance(controller.geometry, NetGeometry)
+    assert controller.expansion is not None
+    assert controller.deformation is None and controller.split_merge is None
 
 
 def test_socs_run_and_replay_a_3d_log(run_dir, capsys):

@@ -1,11 +1,12 @@
-"""Waypoints around mapped obstacles (socs_mj.control.navigation.grid.Navigator)."""
+"""Waypoints around mapped obstacles (control.navigation.grid.GridNavigator)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from socs_mj.control.navigation.grid import Navigator
+from socs_mj.control.navigation.grid import GridNavigator as Navigator
+from socs_mj.control.navigation.protocol import Clearance
 from socs_mj.control.perception import SharedMap
 
 SIZE = (10.0, 10.0)
@@ -64,7 +65,7 @@ def test_walk_toward_waypoints_stays_out_of_blocked_cells():
     nav = Navigator(u_shaped_map())
     path = walk(nav, START, GOAL)
     blocked = nav.blocked(INFLATION)
-    entered = [p for p in path if blocked[nav._cell(p)]]
+    entered = [p for p in path if blocked[nav.cell_of(p)]]
     assert not entered, entered[:3]
 
 
@@ -78,7 +79,7 @@ def test_waypoint_from_within_the_inflation_does_not_cut_through_the_obstacle():
     segment = start + np.linspace(0.0, 1.0, 200)[:, None] * (waypoint - start)
     assert not shared.obstacle[shared.cells_of(segment)].any(), waypoint
     assert np.isfinite(nav.path_length(start, GOAL, INFLATION))
-    assert nav.reachable(start, INFLATION)[nav._cell(GOAL)]
+    assert nav.reachable(start, INFLATION)[nav.cell_of(GOAL)]
 
 
 def test_path_length_is_at_least_the_straight_line():
@@ -99,9 +100,9 @@ def test_reachable_excludes_an_enclosed_region():
     nav = Navigator(shared)
     outside = nav.reachable(np.array([8.0, 8.0]), 0.2)
     inside = nav.reachable(np.array([4.0, 4.0]), 0.2)
-    assert outside[nav._cell((8.0, 8.0))] and outside[nav._cell((0.5, 9.5))]
-    assert not outside[nav._cell((4.0, 4.0))]
-    assert inside[nav._cell((4.0, 4.0))] and not inside[nav._cell((8.0, 8.0))]
+    assert outside[nav.cell_of((8.0, 8.0))] and outside[nav.cell_of((0.5, 9.5))]
+    assert not outside[nav.cell_of((4.0, 4.0))]
+    assert inside[nav.cell_of((4.0, 4.0))] and not inside[nav.cell_of((8.0, 8.0))]
     assert not (inside & outside).any()
     assert np.isinf(nav.path_length(np.array([4.0, 4.0]), np.array([8.0, 8.0]), 0.2))
 
@@ -118,10 +119,10 @@ def test_a_flock_with_a_least_clearance_squeezes_through_the_gap():
     start, goal = np.array([5.0, 3.0]), np.array([5.0, 7.5])
     wide = Navigator(gap_map())  # 1 m clearance closes the 1 m gap: detour east
     assert wide.waypoint(start, goal, 1.0)[0] > 6.5
-    squeezer = Navigator(gap_map(), least=0.3)
+    squeezer, squeeze = Navigator(gap_map()), Clearance(1.0, least=0.3)
     detour = wide.path_length(start, goal, 1.0)
-    through = squeezer.path_length(start, goal, 1.0)
+    through = squeezer.path_length(start, goal, squeeze)
     assert through < detour
-    walked = walk(squeezer, start, goal, 1.0)
+    walked = walk(squeezer, start, goal, squeeze)
     assert np.linalg.norm(walked[-1] - goal) < 0.2
     assert np.abs(walked[:, 0] - 5.0).max() < 1.0  # it never went round the east end

@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from socs_mj.control.geometry import arc as formation
-from socs_mj.control.geometry import net
+from socs_mj.control.geometry import base, net
 from socs_mj.core.rays import sphere_directions
 
 SPANS = [180.0, 240.0, 270.0]
@@ -82,7 +81,7 @@ def test_capacity_grows_with_the_net_and_is_zero_below_three():
     values = [net.capacity(n, 1.4, 0.15, 0.15, span) for n in range(1, 21)]
     assert values[:2] == [0, 0]
     assert all(a <= b for a, b in zip(values[2:], values[3:], strict=False))
-    assert formation.smallest_flock(20, values[9], lambda n: values[n - 1]) <= 10
+    assert base.smallest_flock(20, values[9], lambda n: values[n - 1]) <= 10
 
 
 def test_radius_for_load_is_clipped_and_monotone():

@@ -9,14 +9,15 @@ which exploring must not enter (the run would end).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from socs_mj.config import Scenario
-from socs_mj.control.navigation.grid import Navigator, coarsen
-from socs_mj.control.perception import ParticleMemory, SharedMap
+from socs_mj.control.perception import ParticleMemory
+from socs_mj.control.planning import Planner
+from socs_mj.control.state import FlockState, Formation, TemporaryGoal
+from socs_mj.core.events import EventLog
 
 REACHED_FRACTION = 0.5  # of R_F: temporary goal reached
 CLUSTER_TRAVEL_SCALE = 4.0  # m: travel that halves a cluster's gain when choosing one
@@ -27,37 +28,65 @@ RANDOM_GOAL_SCALE = 4.0  # m: travel that halves a random temporary goal's appea
 RANDOM_CANDIDATES = 32  # random cells weighed when choosing a random temporary goal
 
 
-@dataclass
-class TemporaryGoal:
-    position: np.ndarray
-    kind: str  # "cluster" or "random"
-    members: np.ndarray  # particle ids of the cluster (empty for random goals)
-    chosen_at: float
-    count: int
-    # Where it was when chosen: `position` follows the cluster's particles.
-    origin: np.ndarray = field(init=False)
+@dataclass(frozen=True)
+class ExplorerView:
+    """What the explorer reads of one formation, with the whole flock's cage."""
 
-    def __post_init__(self):
-        self.origin = np.array(self.position, dtype=float)
+    temporary_goal: TemporaryGoal | None
+    centre: np.ndarray
+    radius: float
+    collected: int
+    critical_distance: float
+    caged: np.ndarray
+
+    @classmethod
+    def of(cls, flock: Formation, caged: np.ndarray) -> ExplorerView:
+        return cls(
+            flock.temporary_goal,
+            flock.centre,
+            flock.radius,
+            flock.collected,
+            flock.critical_distance,
+            caged,
+        )
+
+
+def announce_goal(goal: TemporaryGoal, state: FlockState, events: EventLog, time_s: float):
+    """Record a new temporary goal in the flock's list and as an event."""
+    goals = state.temporary_goals
+    goals.append(goal)
+    events.emit(
+        time_s,
+        "temporary_goal",
+        kind=goal.kind,
+        x=float(goal.position[0]),
+        y=float(goal.position[1]),
+        count=goal.count,
+        origin=[float(v) for v in goal.origin],
+        index=len(goals) - 1,
+    )
 
 
 class Explorer:
-    """Temporary goals from what the flock knows: its map and its particle memory."""
+    """Temporary goals from what the flock knows: its map and its particle memory.
 
-    splits = True  # the flock may split toward two of its open clusters (socs_mj.control.actions)
+    It plans through the flock's Planner, so its travel costs see the way as the
+    flock last planned it.
+    """
+
+    splits = True  # the flock may split toward two of its open clusters (actions.split_merge)
 
     def __init__(
         self,
         scenario: Scenario,
         rng: np.random.Generator,
-        shared_map: SharedMap,
-        navigator: Navigator,
+        planner: Planner,
         memory: ParticleMemory,
     ):
         self.scenario = scenario
         self.rng = rng
-        self.map = shared_map
-        self.navigator = navigator
+        self.planner = planner
+        self.navigator = planner.navigator
         self.memory = memory
         self.goal = np.asarray(scenario.goal.center, dtype=float)
         self.ignored_until = np.zeros(len(memory.known))
@@ -65,8 +94,8 @@ class Explorer:
     def update(self, state, time_s: float, inflation: float, capacity: int) -> TemporaryGoal | None:
         """The current temporary goal while it lasts, else the next; None: all explored.
 
-        `state` is the controller's FlockState; `inflation` the clearance the flock's
-        centre keeps from obstacles; `capacity` the flock's C(n).
+        `state` is the formation's ExplorerView; `inflation` the clearance its centre
+        keeps from obstacles; `capacity` the flock's C(n).
         """
         current = state.temporary_goal
         if current is not None and self.keep(current, state, time_s, inflation):
@@ -106,7 +135,7 @@ class Explorer:
         """Reached, emptied, given up on, or drifted next to the final goal."""
         if time_s - goal.chosen_at > GOAL_PATIENCE:
             return True
-        reachable_point = self.navigator.open_point(goal.position, inflation)
+        reachable_point = self.planner.open_point(goal.position, inflation)
         if np.linalg.norm(reachable_point - state.centre) < REACHED_FRACTION * state.radius:
             return True
         if np.linalg.norm(goal.position - self.goal) < self.scenario.goal.radius + state.radius:
@@ -133,7 +162,7 @@ class Explorer:
         room = max(capacity - state.collected, 1)
         gain = self.scenario.particles.gain
         centres = np.array([cluster.centre for cluster in clusters])
-        travel = self.navigator.travel(state.centre, centres, inflation)
+        travel = self.planner.travel(state.centre, centres, inflation)
         onward = np.linalg.norm(centres - self.goal, axis=1)
         counts = np.minimum([cluster.count for cluster in clusters], room)
         value = gain * counts / (1.0 + travel / CLUSTER_TRAVEL_SCALE)
@@ -153,34 +182,16 @@ class Explorer:
         zigzagging across it.
         """
         nav = self.navigator
-        unexplored = nav.reachable(state.centre, inflation) & ~self._explored_cells()
+        unexplored = self.planner.reachable(state.centre, inflation) & ~nav.explored_cells()
         candidates = np.argwhere(unexplored)
         if len(candidates) == 0:
             return None
         count = min(RANDOM_CANDIDATES, len(candidates))
         picks = candidates[self.rng.choice(len(candidates), count, replace=False)]
         footprint = state.radius + self.scenario.robots.sensors.particle_range
-        uncovered = self._uncovered(unexplored, footprint / nav.cell)
+        uncovered = nav.uncovered(unexplored, footprint / nav.cell)
         centres = (picks + 0.5) * nav.cell
-        travel = nav.travel(state.centre, centres, inflation)
+        travel = self.planner.travel(state.centre, centres, inflation)
         score = uncovered[tuple(picks.T)] / (travel + RANDOM_GOAL_SCALE)
         best = int(np.argmax(score))
         return TemporaryGoal(centres[best], "random", np.zeros(0, dtype=int), time_s, 0)
-
-    def _explored_cells(self) -> np.ndarray:
-        """The planner's cells that count as explored: half their map cells are."""
-        nav = self.navigator
-        return coarsen(self.map.explored, nav.factor, nav.shape, fraction=0.5)
-
-    @staticmethod
-    def _uncovered(unexplored: np.ndarray, footprint_cells: float) -> np.ndarray:
-        """Unexplored cells a flock standing on each cell would uncover (its disc)."""
-        return ndimage.convolve(
-            unexplored.astype(float), _disc_kernel(footprint_cells), mode="constant"
-        )
-
-
-def _disc_kernel(radius_cells: float) -> np.ndarray:
-    r = int(np.ceil(radius_cells))
-    x, y = np.mgrid[-r : r + 1, -r : r + 1]
-    return (x * x + y * y <= radius_cells * radius_cells).astype(float)

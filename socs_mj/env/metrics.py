@@ -12,10 +12,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from socs_mj.config import Scenario
-from socs_mj.control.controller import FlockOutcome
-from socs_mj.control.geometry.net import inside_net
+from socs_mj.control.geometry import FormationGeometry, geometry_for
+from socs_mj.control.state import FlockOutcome
 from socs_mj.core.events import ACTION_KINDS, Event, EventLog
-from socs_mj.core.geometry import point_in_polygon
 
 
 @dataclass
@@ -44,10 +43,12 @@ class EpisodeMetrics:
     open_tracks: list = field(default_factory=list)  # the tracks the current formations extend
     ticks: int = 0
     caged_before: np.ndarray | None = None  # the flock's cage at the last slow check
+    geometry: FormationGeometry = field(init=False, repr=False)
     spacing_ticks: int = 0  # control ticks outside transitions, once formed
     spacing_ok_ticks: int = 0  # of those, ticks with every neighbour in [D_Rmin, D_Rmax]
 
     def __post_init__(self):
+        self.geometry = geometry_for(self.scenario)  # the shape rules the flock is held to
         if self.ever_collected is None:
             self.ever_collected = np.zeros(self.scenario.particles_total, dtype=bool)
 
@@ -135,21 +136,10 @@ class EpisodeMetrics:
         """Every pair of arc neighbours within [D_Rmin, D_Rmax] (the paper's connectivity)."""
         flock = self.scenario.flock
         for group in groups:
-            gaps = self._neighbour_gaps(robot_xy[group])
+            gaps = self.geometry.neighbour_gaps(robot_xy[group])
             if len(gaps) and (gaps.min() < flock.d_rmin or gaps.max() > flock.d_rmax):
                 return False
         return True
-
-    def _neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
-        """Distances between neighbours: along the arc in 2D; on a net's cap, which
-        has no single order, from each robot to its nearest fellow."""
-        if self.scenario.dims == 2:
-            return np.linalg.norm(np.diff(xy, axis=0), axis=1)
-        if len(xy) < 2:
-            return np.zeros(0)
-        apart = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=2)
-        np.fill_diagonal(apart, np.inf)
-        return apart.min(axis=1)
 
     @property
     def spacing_share(self) -> float | None:
@@ -163,9 +153,7 @@ class EpisodeMetrics:
 
     def caged_by(self, points: np.ndarray, robots: np.ndarray) -> np.ndarray:
         """Points inside the flock: its arc's polygon, or in 3D its net's hull."""
-        if self.scenario.dims == 3:
-            return inside_net(points, robots)
-        return point_in_polygon(points, robots)
+        return self.geometry.cages(points, robots)
 
     def in_goal(self, points: np.ndarray) -> np.ndarray:
         """Points in the goal region: its disc, or in 3D the ship's ball."""

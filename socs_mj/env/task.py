@@ -26,7 +26,6 @@ from dm_env import specs
 
 from socs_mj.config import Scenario, load_scenario
 from socs_mj.control.controller import FlockController
-from socs_mj.control.netcontrol import NetController
 from socs_mj.core.events import EventLog
 from socs_mj.env.metrics import EpisodeMetrics, summary
 from socs_mj.sim.layout import depot_slots, sample_particles
@@ -37,14 +36,13 @@ from socs_mj.sim.physics import SocsPhysics
 def make_controller(
     scenario: Scenario, rng, explorer_factory=None, events: EventLog | None = None
 ) -> FlockController:
-    """The flock controller `dims` selects: an arc in 2D, a fishing net in 3D.
+    """The flock controller, with the geometry and navigator `dims` selects.
 
     `explorer_factory` None keeps the controller's own explorer.
     """
-    kind = NetController if scenario.dims == 3 else FlockController
     if explorer_factory is None:
-        return kind(scenario, rng, events=events)
-    return kind(scenario, rng, explorer_factory=explorer_factory, events=events)
+        return FlockController(scenario, rng, events=events)
+    return FlockController(scenario, rng, explorer_factory=explorer_factory, events=events)
 
 
 class SocsTask(base.Task):

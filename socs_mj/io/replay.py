@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from socs_mj.config import Scenario
-from socs_mj.control.controller import FlockOutcome
+from socs_mj.control.state import FlockOutcome
 from socs_mj.core.events import Event
 from socs_mj.env.metrics import EpisodeMetrics, summary
 from socs_mj.env.rollout import RunResult, run_episode

@@ -32,10 +32,12 @@ from sklearn.cluster import KMeans
 from threadpoolctl import threadpool_limits
 
 from socs_mj.config import Scenario
-from socs_mj.control.exploration import Explorer, TemporaryGoal
-from socs_mj.control.geometry import arc as formation
-from socs_mj.control.navigation.grid import Navigator
+from socs_mj.control.exploration import Explorer
+from socs_mj.control.geometry import arc
+from socs_mj.control.navigation.grid import GridNavigator
 from socs_mj.control.perception import ParticleMemory, SharedMap
+from socs_mj.control.planning import Planner
+from socs_mj.control.state import TemporaryGoal
 from socs_mj.core.geometry import signed_distance_to_polygon
 from socs_mj.env.task import initial_particles
 
@@ -80,7 +82,7 @@ def visit_radius(scenario: Scenario) -> float:
     """R_F of the flock leaving the depot at its nominal spacing: a site's visit radius."""
     span = math.radians(scenario.flock.arc_span_deg)
     robots, flock = scenario.robots, scenario.flock
-    n = robots.initial or formation.initial_flock_size(
+    n = robots.initial or arc.initial_flock_size(
         robots.count,
         scenario.supervisor.q_min,
         flock.d_rmax,
@@ -88,7 +90,7 @@ def visit_radius(scenario: Scenario) -> float:
         robots.radius,
         span,
     )
-    return formation.arc_radius(n, 0.5 * (flock.d_rmin + flock.d_rmax), span)
+    return arc.arc_radius(n, 0.5 * (flock.d_rmin + flock.d_rmax), span)
 
 
 def sites_visited(centre_path: np.ndarray, sites: Sites, radius: float) -> int:
@@ -164,7 +166,7 @@ def known_map(scenario: Scenario, shared_map: SharedMap | None = None) -> Shared
     return grid
 
 
-def city_distances(navigator: Navigator, cities: np.ndarray, inflation: float) -> np.ndarray:
+def city_distances(navigator: GridNavigator, cities: np.ndarray, inflation: float) -> np.ndarray:
     """Geodesic travel cost between every pair of cities.
 
     Straight-line where the flock's centre can go straight, else around the
@@ -181,7 +183,7 @@ class Tour:
 
 def plan_tour(scenario: Scenario, sites: Sites, start: np.ndarray, inflation: float) -> Tour:
     """The exact shortest open tour start -> every site -> goal, around known obstacles."""
-    navigator = Navigator(known_map(scenario))
+    navigator = GridNavigator(known_map(scenario))
     goal = np.asarray(scenario.goal.center[:2], dtype=float)
     cities = np.vstack([start, sites.centres, goal])
     cities = np.array([navigator.open_point(city, inflation) for city in cities])
@@ -210,15 +212,14 @@ class TspExplorer(Explorer):
         self,
         scenario: Scenario,
         rng: np.random.Generator,
-        shared_map: SharedMap,
-        navigator: Navigator,
+        planner: Planner,
         memory: ParticleMemory,
         sites: Sites,
         start_xy: np.ndarray,
     ):
-        super().__init__(scenario, rng, shared_map, navigator, memory)
+        super().__init__(scenario, rng, planner, memory)
         self.sites = sites
-        known_map(scenario, shared_map)
+        known_map(scenario, planner.map)
         memory.position[:] = start_xy[:, :2]
         memory.known[:] = True
         self.tour: Tour | None = None
@@ -246,7 +247,7 @@ class TspExplorer(Explorer):
 
 
 def tsp_explorer_factory(scenario: Scenario, seed: int, k: int):
-    """An explorer factory (socs_mj.control.controller.FlockController) running the offline tour."""
+    """An explorer factory (control.controller.FlockController) running the offline tour."""
     return functools.partial(
         TspExplorer,
         sites=offline_sites(scenario, seed, k),

@@ -30,8 +30,19 @@ import math
 
 import numpy as np
 
-PACKING = 0.6
-MIN_FLOCK = 3
+from socs_mj.control.geometry.base import (
+    MIN_FLOCK,
+    PACKING,
+    FormationGeometry,
+    cage_count,
+    smallest_flock,
+    within_spacing,
+)
+from socs_mj.control.state import Formation
+from socs_mj.core.geometry import point_in_polygon
+from socs_mj.core.vec import clamp
+
+SPACING_SLACK = 0.05  # m the widest arc's slots stay under D_Rmax: robots lag their slots
 
 
 def arc_step(n: int, span: float) -> float:
@@ -71,7 +82,7 @@ def capacity(n: int, d_rmax: float, safety_radius: float, robot_radius: float, s
 def cage_holds(radius: float, safety_radius: float, robot_radius: float, span: float) -> int:
     """Particles an arc of `radius` cages (C(n) is this at the widest arc)."""
     r_in = inner_radius(radius, robot_radius, safety_radius)
-    return int(PACKING * region_area(r_in, span) / (math.pi * safety_radius**2))
+    return cage_count(region_area(r_in, span), math.pi * safety_radius**2)
 
 
 def initial_flock_size(
@@ -81,15 +92,6 @@ def initial_flock_size(
     return smallest_flock(
         count, q_min, lambda n: capacity(n, d_rmax, safety_radius, robot_radius, span)
     )
-
-
-def smallest_flock(count: int, q_min: int, capacity_of) -> int:
-    """The least n >= 3 whose `capacity_of(n)` reaches Q_min (an arc's C(n), or a
-    net's), capped at the robots available."""
-    for n in range(MIN_FLOCK, count + 1):
-        if capacity_of(n) >= q_min:
-            return n
-    return count
 
 
 def radius_for_load(
@@ -104,8 +106,7 @@ def radius_for_load(
     """Smallest arc radius whose cage holds `load` particles, within the spacing limits."""
     needed_area = load * math.pi * safety_radius**2 / PACKING
     r_in = math.sqrt(2.0 * needed_area / (span + math.sin(2.0 * math.pi - span)))
-    radius = r_in + robot_radius + safety_radius
-    return min(max(radius, arc_radius(n, d_rmin, span)), arc_radius(n, d_rmax, span))
+    return within_spacing(r_in + robot_radius + safety_radius, n, d_rmin, d_rmax, span, arc_radius)
 
 
 def slot_angles(n: int, heading: float, span: float) -> np.ndarray:
@@ -247,3 +248,48 @@ def narrowest_across(
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if stretched_along(load, args[0], mid, *args[1:])[1] else (mid, hi)
     return hi
+
+
+class ArcGeometry(FormationGeometry):
+    """The planar flock: an arc, mouth forward, caging the polygon of its robots.
+
+    It can deform through passages (Figure 5) and split into two sub-flocks.
+    """
+
+    dims = 2
+    supports_deformation = True
+    supports_split = True
+    spacing_slack = SPACING_SLACK
+
+    def capacity_of(self, n: int) -> int:
+        return capacity(n, self.flock.d_rmax, self.safety_radius, self.robot_radius, self.span)
+
+    def spacing_radius(self, n: int, spacing: float) -> float:
+        return arc_radius(n, spacing, self.span)
+
+    def load_radius(self, load: int, n: int) -> float:
+        f = self.flock
+        return radius_for_load(
+            load, n, f.d_rmin, f.d_rmax, self.safety_radius, self.robot_radius, self.span
+        )
+
+    def new_formation(self, centre, facing: np.ndarray, radius: float, members) -> Formation:
+        heading = math.atan2(facing[1], facing[0])
+        return Formation(centre, heading, radius, radius, self.span, members)
+
+    def layout(self, flock: Formation, size: int) -> np.ndarray:
+        """Slots at equal arc length on the (possibly deformed) arc."""
+        return shape_slots(flock.centre, flock.heading, flock.along, flock.radius, size, flock.span)
+
+    def cages(self, points: np.ndarray, robots: np.ndarray) -> np.ndarray:
+        """Inside the polygon of the arc's robots."""
+        return point_in_polygon(points, robots)
+
+    def turn(self, flock: Formation, velocity: np.ndarray, max_angle: float) -> None:
+        wanted = math.atan2(velocity[1], velocity[0])
+        turn = (wanted - flock.heading + math.pi) % (2 * math.pi) - math.pi
+        flock.heading += clamp(turn, -max_angle, max_angle)
+
+    def neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
+        """Along the arc, robot to robot in slot order."""
+        return np.linalg.norm(np.diff(xy, axis=0), axis=1)

@@ -16,7 +16,7 @@ layout so that it equals d.
 Capacity. The caged region is the ball of radius R_F minus the cap cut off by the
 mouth's plane, whose height is ``R (1 + cos theta)``. A fish needs a ball of its
 safety radius S_p, and loose fish fill the region with the packing density
-formation.PACKING; as in 2D the usable radius is R_F minus a robot radius and S_p::
+base.PACKING; as in 2D the usable radius is R_F minus a robot radius and S_p::
 
     C(n) = floor(PACKING * V(R(n, D_Rmax) - r_robot - S_p) / (4/3 pi S_p^3))
 """
@@ -29,7 +29,14 @@ import math
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from socs_mj.control.geometry.arc import MIN_FLOCK, PACKING
+from socs_mj.control.geometry.base import (
+    MIN_FLOCK,
+    PACKING,
+    FormationGeometry,
+    cage_count,
+    within_spacing,
+)
+from socs_mj.control.state import Formation
 
 
 def rim_angle(span: float) -> float:
@@ -105,7 +112,7 @@ def capacity(n: int, d_rmax: float, safety_radius: float, robot_radius: float, s
     if n < MIN_FLOCK:
         return 0
     inner = max(net_radius(n, d_rmax, span) - robot_radius - safety_radius, 0.0)
-    return int(PACKING * region_volume(inner, span) / fish_volume(safety_radius))
+    return cage_count(region_volume(inner, span), fish_volume(safety_radius))
 
 
 def radius_for_load(
@@ -121,7 +128,7 @@ def radius_for_load(
     needed = load * fish_volume(safety_radius) / PACKING
     unit = region_volume(1.0, span)
     radius = (needed / unit) ** (1.0 / 3.0) + robot_radius + safety_radius
-    return min(max(radius, net_radius(n, d_rmin, span)), net_radius(n, d_rmax, span))
+    return within_spacing(radius, n, d_rmin, d_rmax, span, net_radius)
 
 
 def frame(forward: np.ndarray) -> np.ndarray:
@@ -177,3 +184,56 @@ def turn_toward(current: np.ndarray, wanted: np.ndarray, max_angle: float) -> np
         norm = 1.0
     across = across / norm
     return math.cos(max_angle) * current + math.sin(max_angle) * across
+
+
+class NetGeometry(FormationGeometry):
+    """The 3D fishing net: slots on a spherical cap, mouth forward, caging the convex hull
+    of its robots.
+
+    It neither deforms nor splits. Deformation narrows an arc across a planar
+    passage; a net passes between rocks by shrinking its cap to D_Rmin spacing, and a
+    gap in a 3D wall has two widths, not one. Split and Merge weigh detours and meet
+    on the planar map; in open water the voxel planner sends the whole net round a
+    rock at little cost.
+    """
+
+    dims = 3
+    supports_deformation = False
+    supports_split = False
+    spacing_slack = 0.0  # the cap's spacing is read nearest-neighbour (neighbour_gaps)
+
+    def capacity_of(self, n: int) -> int:
+        return capacity(n, self.flock.d_rmax, self.safety_radius, self.robot_radius, self.span)
+
+    def spacing_radius(self, n: int, spacing: float) -> float:
+        return net_radius(n, spacing, self.span)
+
+    def load_radius(self, load: int, n: int) -> float:
+        f = self.flock
+        return radius_for_load(
+            load, n, f.d_rmin, f.d_rmax, self.safety_radius, self.robot_radius, self.span
+        )
+
+    def new_formation(self, centre, facing: np.ndarray, radius: float, members) -> Formation:
+        forward = facing / np.linalg.norm(facing)
+        heading = math.atan2(forward[1], forward[0])
+        return Formation(centre, heading, radius, radius, self.span, members, forward=forward)
+
+    def layout(self, flock: Formation, size: int) -> np.ndarray:
+        return cap_slots(flock.centre, flock.forward, flock.radius, size, flock.span)
+
+    def cages(self, points: np.ndarray, robots: np.ndarray) -> np.ndarray:
+        return inside_net(points, robots)
+
+    def turn(self, flock: Formation, velocity: np.ndarray, max_angle: float) -> None:
+        """Turn the 3D heading; `heading` keeps its yaw (for logs and cameras)."""
+        flock.forward = turn_toward(flock.forward, velocity, max_angle)
+        flock.heading = math.atan2(flock.forward[1], flock.forward[0])
+
+    def neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
+        """A cap has no single neighbour order: each robot to its nearest fellow."""
+        if len(xy) < 2:
+            return np.zeros(0)
+        apart = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=2)
+        np.fill_diagonal(apart, np.inf)
+        return apart.min(axis=1)

@@ -14,10 +14,11 @@ therefore aims its attraction at a waypoint rather than at the goal itself:
    with no local minima. The waypoint is the farthest point along its descent that
    the flock still sees in a straight line.
 
-Squeezing. With a `least` clearance (what a single robot needs), cells closer to an
-obstacle than the flock's half-width but farther than `least` are not blocked but
-costly: up to 1 + SQUEEZE_COST times their length. A narrow gap then costs less
-than a long detour, and the robots' obstacle repulsion bends the arc through it.
+Squeezing. With a `least` clearance (the Clearance's `least`: what a single robot
+needs), cells closer to an obstacle than the flock's half-width but farther than
+`least` are not blocked but costly: up to 1 + SQUEEZE_COST times their length. A
+narrow gap then costs less than a long detour, and the robots' obstacle repulsion
+bends the arc through it.
 
 Wavefronts are cached per goal cell and map state, so they run again only when the
 flock meets new obstacles on its way.
@@ -30,7 +31,8 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from socs_mj.control.perception import SharedMap, grid_index
+from socs_mj.control.navigation.protocol import CellGrid, Clearance, remember
+from socs_mj.control.perception import SharedMap
 
 COARSE = 0.3
 SQUEEZE_COST = 3.0  # extra cost per metre through the tightest allowed clearance
@@ -38,14 +40,15 @@ LOOKAHEAD = 40  # cells followed down the wavefront when picking a waypoint
 SIGHT_EVERY = 3  # cells between line-of-sight checks along the descent
 
 
-class Navigator:
-    """Waypoints toward a goal around the obstacles the flock has mapped."""
+class GridNavigator(CellGrid):
+    """Waypoints toward a goal around the obstacles the flock has mapped, in the plane.
 
-    def __init__(self, shared_map: SharedMap, cell: float = COARSE, least: float | None = None):
-        """`least`: the clearance below which a cell is blocked whatever the flock's
-        width; None plans with the flock's full clearance only (no squeezing)."""
+    Every query takes a Clearance (or a bare inflation in metres: no squeezing, no
+    keep-out).
+    """
+
+    def __init__(self, shared_map: SharedMap, cell: float = COARSE):
         self.map = shared_map
-        self.least = least
         self.factor = max(int(round(cell / shared_map.cell)), 1)
         self.cell = shared_map.cell * self.factor
         self.shape = tuple(int(np.ceil(s / self.factor)) for s in shared_map.shape)
@@ -55,7 +58,7 @@ class Navigator:
         graph.sort_indices()
         self._graph = (graph, graph.data.copy())
         self._edge_ends = (np.repeat(np.arange(size), np.diff(graph.indptr)), graph.indices)
-        self._keep_out: tuple = ()
+        self._keep_out: tuple = ()  # the discs `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._clearance_key = -1  # map version last looked at
         self._clearance_version = 0  # changes with the coarse obstacle grid
@@ -65,40 +68,34 @@ class Navigator:
         self._nearest: dict = {}  # grid version -> nearest open cell indices
         self._distances: dict = {}  # wavefront key -> travel costs
 
-    def set_keep_out(self, discs: tuple[tuple[tuple[float, float], float], ...]) -> None:
-        """Discs (centre, radius) the flock's centre must not enter, on top of obstacles.
+    def blocked(self, clearance) -> np.ndarray:
+        """Coarse cells within the inflation of a mapped obstacle, or in a keep-out disc."""
+        return self.blocked_grid(Clearance.of(clearance))[0]
 
-        The flock uses it to stay out of the goal region while exploring: entering
-        it ends the run.
-        """
-        if discs != self._keep_out:
-            self._keep_out = discs
-            self._keep_out_cells = self._keep_out_mask()
+    def blocked_grid(self, clearance: Clearance) -> tuple[np.ndarray, int]:
+        return self._grid(clearance.inflation, clearance.keep_out)
 
-    def blocked(self, inflation: float) -> np.ndarray:
-        """Coarse cells within `inflation` of a mapped obstacle, or in a keep-out disc."""
-        return self._grid(inflation)[0]
-
-    def visible(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> bool:
+    def visible(self, start: np.ndarray, goal: np.ndarray, clearance) -> bool:
         """True when the flock's centre can go straight from start to goal."""
-        blocked = self.blocked(inflation)
-        return not blocked[self._cell(start)] and self._visible(start, goal, blocked)
+        blocked = self.blocked(clearance)
+        return not blocked[self.cell_of(start)] and self._visible(start, goal, blocked)
 
-    def waypoint(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> np.ndarray:
+    def waypoint(self, start: np.ndarray, goal: np.ndarray, clearance) -> np.ndarray:
         """Where the flock's attraction should point to reach `goal` from `start`.
 
         A start inside the blocked margin first heads for the nearest open cell; a
         goal inside it is planned to its nearest open cell. Inside a squeeze the line
         of sight is judged with the least clearance.
         """
-        full, _ = self._grid(inflation)
-        hard, hard_version = self._grid(self._hard(inflation))
-        start_cell = self._cell(start)
+        c = Clearance.of(clearance)
+        full, _ = self._grid(c.inflation, c.keep_out)
+        hard, hard_version = self._grid(c.hard, c.keep_out)
+        start_cell = self.cell_of(start)
         if hard[start_cell]:
-            return self._centre(self._nearest_open(start_cell, hard, hard_version))
+            return self.centre_of(self.nearest_open(start_cell, hard, hard_version))
         if not full[start_cell] and self._visible(start, goal, full):
             return np.asarray(goal, dtype=float)
-        distance = self._wavefront(goal, inflation)
+        distance = self._wavefront(goal, c)
         if not np.isfinite(distance[start_cell]):
             return np.asarray(goal, dtype=float)
         sight = hard if full[start_cell] else full
@@ -110,53 +107,48 @@ class Navigator:
                 break
             if step % SIGHT_EVERY:
                 continue  # line-of-sight checks are the costly part: test every few cells
-            centre = self._centre(cell)
+            centre = self.centre_of(cell)
             if not self._visible(start, centre, sight):
                 break
             best = centre
         return best
 
-    def can_reach(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> bool:
+    def can_reach(self, start: np.ndarray, goal: np.ndarray, clearance) -> bool:
         """Whether a path to `goal` exists (the wavefront `waypoint` plans on)."""
-        if self.visible(start, goal, inflation):
+        c = Clearance.of(clearance)
+        if self.visible(start, goal, c):
             return True
-        hard, version = self._grid(self._hard(inflation))
-        start_cell = self._nearest_open(self._cell(start), hard, version)
-        return bool(np.isfinite(self._wavefront(goal, inflation)[start_cell]))
+        hard, version = self._grid(c.hard, c.keep_out)
+        start_cell = self.nearest_open(self.cell_of(start), hard, version)
+        return bool(np.isfinite(self._wavefront(goal, c)[start_cell]))
 
-    def path_length(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> float:
+    def path_length(self, start: np.ndarray, goal: np.ndarray, clearance) -> float:
         """Travel cost from start to goal around mapped obstacles (inf if cut off)."""
-        if self.visible(start, goal, inflation):
+        if self.visible(start, goal, clearance):
             return float(np.linalg.norm(np.asarray(goal) - start))
-        return float(self.travel(start, np.asarray(goal, dtype=float)[None], inflation)[0])
+        return float(self.travel(start, np.asarray(goal, dtype=float)[None], clearance)[0])
 
-    def travel(self, start: np.ndarray, points: np.ndarray, inflation: float) -> np.ndarray:
+    def travel(self, start: np.ndarray, points: np.ndarray, clearance) -> np.ndarray:
         """Travel cost from `start` to each of `points` around mapped obstacles.
 
         Points cut off from the start get inf. One wavefront serves them all.
         """
-        hard, version = self._grid(self._hard(inflation))
-        open_start = self._nearest_open(self._cell(start), hard, version)
-        field = self._wavefront(start, inflation)
-        ix, iy = self._cells(np.asarray(points, dtype=float))
-        return field[ix, iy] + np.linalg.norm(self._centre(open_start) - start)
+        c = Clearance.of(clearance)
+        hard, version = self._grid(c.hard, c.keep_out)
+        open_start = self.nearest_open(self.cell_of(start), hard, version)
+        field = self._wavefront(start, c)
+        ix, iy = self.cells_of(np.asarray(points, dtype=float))
+        return field[ix, iy] + np.linalg.norm(self.centre_of(open_start) - start)
 
-    def reachable(self, start: np.ndarray, inflation: float) -> np.ndarray:
-        """Cells open at `inflation` that the flock's centre can reach from `start`."""
-        hard, version = self._grid(self._hard(inflation))
+    def reachable(self, start: np.ndarray, clearance) -> np.ndarray:
+        """Cells open at the inflation that the flock's centre can reach from `start`."""
+        c = Clearance.of(clearance)
+        hard, version = self._grid(c.hard, c.keep_out)
         labels, _ = ndimage.label(~hard)
-        label = labels[self._nearest_open(self._cell(start), hard, version)]
+        label = labels[self.nearest_open(self.cell_of(start), hard, version)]
         if not label:
             return np.zeros(self.shape, dtype=bool)
-        return (labels == label) & ~self.blocked(inflation)
-
-    def open_point(self, point: np.ndarray, inflation: float) -> np.ndarray:
-        """`point` itself if the flock's centre may stand there, else the nearest open cell."""
-        blocked, version = self._grid(inflation)
-        cell = self._cell(point)
-        if not blocked[cell]:
-            return np.asarray(point, dtype=float)
-        return self._centre(self._nearest_open(cell, blocked, version))
+        return (labels == label) & ~self.blocked(c)
 
     def clearance_at(self, point: np.ndarray) -> float:
         """Distance from `point` to the nearest mapped obstacle (cell resolution).
@@ -166,26 +158,37 @@ class Navigator:
         """
         if self._coarse_clearance is None:
             self._clearance()
-        return float(self._coarse_clearance[1][self._cell(point)])
+        return float(self._coarse_clearance[1][self.cell_of(point)])
 
     def clearance_of(self, points: np.ndarray) -> np.ndarray:
         """`clearance_at` for many points; 0 inside mapped obstacle cells."""
         if self._coarse_clearance is None:
             self._clearance()
-        return self._coarse_clearance[1][self._cells(points)]
+        return self._coarse_clearance[1][self.cells_of(points)]
 
-    def _hard(self, inflation: float) -> float:
-        return inflation if self.least is None else min(self.least, inflation)
+    def explored_cells(self) -> np.ndarray:
+        """The planner's cells that count as explored: half their map cells are."""
+        return coarsen(self.map.explored, self.factor, self.shape, fraction=0.5)
 
-    def _grid(self, inflation: float) -> tuple[np.ndarray, int]:
-        """Blocked grid at `inflation` and its version (new only when its cells change)."""
+    def uncovered(self, unexplored: np.ndarray, footprint_cells: float) -> np.ndarray:
+        """Unexplored cells a flock standing on each cell would uncover (its disc)."""
+        return ndimage.convolve(
+            unexplored.astype(float), _disc_kernel(footprint_cells), mode="constant"
+        )
+
+    def _grid(self, inflation: float, keep_out: tuple) -> tuple[np.ndarray, int]:
+        """Blocked grid at `inflation` and its version (new only when its cells change).
+
+        One entry per inflation, holding the keep-out it was last asked with: the
+        planner moves its keep-out rarely, and a cache hit must mean the same cells.
+        """
         key = round(inflation, 2)
         entry = self._grids.get(key)
         self._clearance()
-        state = (self._clearance_version, self._keep_out)
+        state = (self._clearance_version, keep_out)
         if entry is None or entry[0] != state:
             coarse, clearance = self._coarse_clearance
-            blocked = coarse | (clearance < inflation) | self._keep_out_cells
+            blocked = coarse | (clearance < inflation) | self._keep_out_mask(keep_out)
             if entry is None or not np.array_equal(blocked, entry[1]):
                 self._versions += 1
                 entry = (state, blocked, self._versions)
@@ -213,15 +216,19 @@ class Navigator:
                 self._clearance_version += 1
         return self._coarse_clearance
 
-    def _keep_out_mask(self) -> np.ndarray:
-        mask = np.zeros(self.shape, dtype=bool)
-        if self._keep_out:
-            centres = self._centre(np.indices(self.shape).transpose(1, 2, 0))
-            for centre, radius in self._keep_out:
-                mask |= np.linalg.norm(centres - np.asarray(centre), axis=-1) < radius
-        return mask
+    def _keep_out_mask(self, keep_out: tuple) -> np.ndarray:
+        """Cells inside the keep-out discs (recomputed only when the discs change)."""
+        if keep_out != self._keep_out:
+            self._keep_out = keep_out
+            mask = np.zeros(self.shape, dtype=bool)
+            if keep_out:
+                centres = self.centre_of(np.indices(self.shape).transpose(1, 2, 0))
+                for centre, radius in keep_out:
+                    mask |= np.linalg.norm(centres - np.asarray(centre), axis=-1) < radius
+            self._keep_out_cells = mask
+        return self._keep_out_cells
 
-    def _nearest_open(self, cell, blocked: np.ndarray, version: int) -> tuple[int, int]:
+    def nearest_open(self, cell, blocked: np.ndarray, version: int) -> tuple[int, int]:
         """The open cell of `blocked` nearest to `cell` (itself when open)."""
         if not blocked[cell]:
             return cell
@@ -230,14 +237,14 @@ class Navigator:
             nearest = ndimage.distance_transform_edt(
                 blocked, return_distances=False, return_indices=True
             )
-            _remember(self._nearest, version, nearest)
+            remember(self._nearest, version, nearest)
         return int(nearest[0][cell]), int(nearest[1][cell])
 
-    def _wavefront(self, goal, inflation: float) -> np.ndarray:
+    def _wavefront(self, goal, clearance: Clearance) -> np.ndarray:
         """Travel cost of every coarse cell to the goal's (nearest open) cell, cached."""
-        hard_clearance = self._hard(inflation)
-        hard, version = self._grid(hard_clearance)
-        goal_cell = self._nearest_open(self._cell(goal), hard, version)
+        inflation, hard_clearance = clearance.inflation, clearance.hard
+        hard, version = self._grid(hard_clearance, clearance.keep_out)
+        goal_cell = self.nearest_open(self.cell_of(goal), hard, version)
         key = (goal_cell, version, self._clearance_version, round(inflation, 2))
         distance = self._distances.get(key)
         if distance is None:
@@ -252,7 +259,7 @@ class Navigator:
             )
             source = np.ravel_multi_index(goal_cell, self.shape)
             distance = dijkstra(graph, indices=source).reshape(self.shape)
-            _remember(self._distances, key, distance)
+            remember(self._distances, key, distance)
         return distance
 
     def _squeeze_cost(self, inflation: float, least: float) -> np.ndarray:
@@ -275,10 +282,10 @@ class Navigator:
             and distance[nx, ny] < distance[cell]
         )
         for _, neighbour in downhill:
-            centre = self._centre(neighbour)
+            centre = self.centre_of(neighbour)
             if self._visible(start, centre, blocked):
                 return centre
-        return self._centre(cell)
+        return self.centre_of(cell)
 
     def _descend(self, cell, distance):
         x, y = cell
@@ -303,22 +310,12 @@ class Navigator:
         """
         steps = int(np.ceil(np.linalg.norm(np.asarray(b) - a) / (0.5 * self.cell))) + 1
         t = np.linspace(0.0, 1.0, steps)
-        ix, iy = self._cells(a[None, :] + t[:, None] * (np.asarray(b) - a)[None, :])
+        ix, iy = self.cells_of(a[None, :] + t[:, None] * (np.asarray(b) - a)[None, :])
         return not (
             blocked[ix[1:], iy[1:]].any()
             or blocked[ix[1:], iy[:-1]].any()
             or blocked[ix[:-1], iy[1:]].any()
         )
-
-    def _cells(self, points: np.ndarray):
-        return grid_index(points, self.cell, self.shape)
-
-    def _cell(self, point) -> tuple[int, int]:
-        ix, iy = self._cells(np.asarray(point, dtype=float)[None, :])
-        return int(ix[0]), int(iy[0])
-
-    def _centre(self, cell) -> np.ndarray:
-        return (np.asarray(cell, dtype=float) + 0.5) * self.cell
 
 
 def coarsen(
@@ -350,8 +347,7 @@ def _grid_edges(shape: tuple[int, int], cell: float):
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
 
 
-def _remember(cache: dict, key, value, size: int = 4) -> None:
-    """Keep `value` under `key`, dropping the oldest entries beyond `size`."""
-    cache[key] = value
-    while len(cache) > size:
-        del cache[next(iter(cache))]
+def _disc_kernel(radius_cells: float) -> np.ndarray:
+    r = int(np.ceil(radius_cells))
+    x, y = np.mgrid[-r : r + 1, -r : r + 1]
+    return (x * x + y * y <= radius_cells * radius_cells).astype(float)

@@ -1,7 +1,8 @@
 """Waypoints for the 3D net on the voxel map: the planar grid planner lifted to 3D.
 
-It offers the planar Navigator's interface (waypoint, travel, reachable,
-open_point, clearance_at, set_keep_out, blocked) on a coarse copy of the voxel map:
+It implements the Navigator Protocol (control.navigation.protocol) on a coarse copy
+of the voxel map; a Clearance's `least` has no use here, as the squeeze cost below
+plays its part:
 
 1. A coarse voxel is an obstacle if any fine voxel in it is; its clearance is the
    Euclidean distance transform to the nearest one. The arena's box (seabed,
@@ -26,16 +27,18 @@ not make a new grid every tick.
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from socs_mj.control.navigation.grid import _remember
+from socs_mj.control.navigation.protocol import CellGrid, Clearance, remember
 from socs_mj.control.perception import SharedMap
 
-COARSE = 0.6
+VOXEL = 0.2  # m: fine voxel of the shared 3D map
+COARSE = 0.6  # m: the planner's voxel
 HARD_CLEARANCE = 0.5  # m: a robot and a margin; closer voxels are impassable
 SQUEEZE_COST = 4.0  # extra cost per metre through blocked (too narrow) voxels
 IMPASSABLE_COST = 1e6  # cost factor of impassable voxels: the graph keeps its shape
@@ -64,13 +67,11 @@ class VoxelMap(SharedMap):
         self.explored_volume.mark_explored(centres, radius)
 
 
-class VoxelNavigator:
+class VoxelNavigator(CellGrid):
     """Waypoints toward a goal around the rocks the net has mapped, in 3D."""
 
-    def __init__(self, voxel_map: SharedMap, cell: float = COARSE, least: float | None = None):
-        """`least` is kept for the controller's interface; the squeeze cost replaces it."""
+    def __init__(self, voxel_map: SharedMap, cell: float = COARSE):
         self.map = voxel_map
-        self.least = least
         self.factor = max(int(round(cell / voxel_map.cell)), 1)
         self.cell = voxel_map.cell * self.factor
         self.shape = tuple(int(np.ceil(s / self.factor)) for s in voxel_map.shape)
@@ -82,10 +83,10 @@ class VoxelNavigator:
             np.repeat(np.arange(size), np.diff(self._base.indptr)),
             self._base.indices,
         )
-        self._keep_out: tuple = ()
+        self._keep_out: tuple = ()  # the balls `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._map_version = -1
-        centres = self._centres(np.indices(self.shape).transpose(1, 2, 3, 0))
+        centres = self.centre_of(np.indices(self.shape).transpose(1, 2, 3, 0))
         self._face_clearance = np.minimum(centres, voxel_map.size - centres).min(axis=-1)
         self._clearance = self._face_clearance
         self._grids: dict = {}  # inflation -> (map version, keep-out, blocked, grid key)
@@ -94,66 +95,52 @@ class VoxelNavigator:
         self._nearest: dict = {}  # grid key -> nearest open voxel of each voxel
 
     # ------------------------------------------------------------ interface
-    def set_keep_out(self, balls: tuple[tuple[tuple[float, ...], float], ...]) -> None:
-        """Balls (centre, radius) the net's centre must not enter, on top of obstacles."""
-        if balls != self._keep_out:
-            self._keep_out = balls
-            centres = self._centres(np.indices(self.shape).reshape(3, -1).T)
-            mask = np.zeros(len(centres), dtype=bool)
-            for centre, radius in balls:
-                mask |= np.linalg.norm(centres - np.asarray(centre), axis=1) < radius
-            self._keep_out_cells = mask.reshape(self.shape)
+    def blocked(self, clearance) -> np.ndarray:
+        """Coarse voxels within the inflation of a mapped obstacle, or in a keep-out ball."""
+        return self.blocked_grid(Clearance.of(clearance))[0]
 
-    def blocked(self, inflation: float) -> np.ndarray:
-        """Coarse voxels within `inflation` of a mapped obstacle, or in a keep-out ball."""
-        return self._grid(inflation)[0]
+    def blocked_grid(self, clearance: Clearance) -> tuple[np.ndarray, bytes]:
+        return self._grid(clearance.inflation, clearance.keep_out)
 
-    def waypoint(self, start: np.ndarray, goal: np.ndarray, inflation: float) -> np.ndarray:
+    def waypoint(self, start: np.ndarray, goal: np.ndarray, clearance) -> np.ndarray:
         """Where the net's attraction should point to reach `goal` from `start`."""
-        blocked, key = self._grid(inflation)
-        goal = self.open_point(goal, inflation)
-        start_cell = self._cell(start)
+        c = Clearance.of(clearance)
+        blocked, key = self.blocked_grid(c)
+        goal = self.open_point(goal, c)
+        start_cell = self.cell_of(start)
         if not blocked[start_cell] and self._visible(start, goal, blocked):
             return goal
         field = self._field(goal, blocked, key)
         cell = self._descend(start_cell, field) if np.isfinite(field[start_cell]) else None
         if cell is None:
             return goal
-        best = self._centre(cell)  # one step down the wavefront, in sight or not
+        best = self.centre_of(cell)  # one step down the wavefront, in sight or not
         for step in range(2, LOOKAHEAD + 1):
             cell = self._descend(cell, field)
             if cell is None:
                 break
             if step % SIGHT_EVERY:
                 continue
-            centre = self._centre(cell)
+            centre = self.centre_of(cell)
             if not self._visible(start, centre, blocked):
                 break
             best = centre
         return best
 
-    def travel(self, start: np.ndarray, points: np.ndarray, inflation: float) -> np.ndarray:
+    def travel(self, start: np.ndarray, points: np.ndarray, clearance) -> np.ndarray:
         """Travel cost from `start` to each of `points` around mapped obstacles (inf: cut off)."""
-        blocked, key = self._grid(inflation)
+        blocked, key = self.blocked_grid(Clearance.of(clearance))
         field = self._field(start, blocked, key)
-        return field[self._cells(np.asarray(points, dtype=float))]
+        return field[self.cells_of(np.asarray(points, dtype=float))]
 
-    def reachable(self, start: np.ndarray, inflation: float) -> np.ndarray:
-        """Voxels open at `inflation` that the net's centre can reach from `start`."""
-        blocked, _ = self._grid(inflation)
+    def reachable(self, start: np.ndarray, clearance) -> np.ndarray:
+        """Voxels open at the inflation that the net's centre can reach from `start`."""
+        blocked, _ = self.blocked_grid(Clearance.of(clearance))
         labels, _ = ndimage.label(~self._impassable(), structure=np.ones((3, 3, 3)))
-        label = labels[self._cell(start)]
+        label = labels[self.cell_of(start)]
         if not label:
             return np.zeros(self.shape, dtype=bool)
         return (labels == label) & ~blocked
-
-    def open_point(self, point: np.ndarray, inflation: float) -> np.ndarray:
-        """`point` itself if the net's centre may stand there, else the nearest open voxel."""
-        blocked, key = self._grid(inflation)
-        cell = self._cell(point)
-        if not blocked[cell]:
-            return np.asarray(point, dtype=float)
-        return self._centre(self._nearest_open(cell, blocked, key))
 
     def clearance_at(self, point: np.ndarray) -> float:
         """Distance from `point` to the nearest mapped obstacle or arena face (voxel resolution).
@@ -161,7 +148,17 @@ class VoxelNavigator:
         It reads the clearance of the last plan, without recomputing it for voxels
         mapped since: cheap enough for every control tick.
         """
-        return float(self._clearance[self._cell(point)])
+        return float(self._clearance[self.cell_of(point)])
+
+    def explored_cells(self) -> np.ndarray:
+        """The explored volume, kept on the planner's coarse voxels (VoxelMap)."""
+        return self.map.explored
+
+    def uncovered(self, unexplored: np.ndarray, footprint_cells: float) -> np.ndarray:
+        """Unexplored voxels a net standing on each voxel would uncover (a box footprint:
+        a ball convolution costs too much on voxels)."""
+        size = 2 * int(math.ceil(footprint_cells)) + 1
+        return ndimage.uniform_filter(unexplored.astype(float), size=size, mode="constant")
 
     # ------------------------------------------------------------ internals
     def _impassable(self) -> np.ndarray:
@@ -184,17 +181,28 @@ class VoxelNavigator:
             clearance = np.minimum(clearance, np.maximum(edt - 0.5, 0.0) * self.cell)
         self._clearance = clearance
 
-    def _grid(self, inflation: float) -> tuple[np.ndarray, bytes]:
+    def _keep_out_mask(self, balls: tuple) -> np.ndarray:
+        """Voxels inside the keep-out balls (recomputed only when the balls change)."""
+        if balls != self._keep_out:
+            self._keep_out = balls
+            centres = self.centre_of(np.indices(self.shape).reshape(3, -1).T)
+            mask = np.zeros(len(centres), dtype=bool)
+            for centre, radius in balls:
+                mask |= np.linalg.norm(centres - np.asarray(centre), axis=1) < radius
+            self._keep_out_cells = mask.reshape(self.shape)
+        return self._keep_out_cells
+
+    def _grid(self, inflation: float, keep_out: tuple) -> tuple[np.ndarray, bytes]:
         """Blocked voxels at `inflation` and a key that changes only with them."""
         self._refresh_clearance()
         step = round(max(inflation, 0.0) / INFLATION_STEP)
         entry = self._grids.get(step)
-        state = (self._map_version, self._keep_out)
+        state = (self._map_version, keep_out)
         if entry is not None and entry[0] == state:
             return entry[1], entry[2]
-        blocked = (self._clearance < step * INFLATION_STEP) | self._keep_out_cells
+        blocked = (self._clearance < step * INFLATION_STEP) | self._keep_out_mask(keep_out)
         key = np.packbits(blocked).tobytes() + np.packbits(self._impassable()).tobytes()
-        _remember(self._grids, step, (state, blocked, key), size=8)
+        remember(self._grids, step, (state, blocked, key), size=8)
         return blocked, key
 
     def _graph(self, blocked: np.ndarray, key: bytes):
@@ -211,21 +219,21 @@ class VoxelNavigator:
             )
             graph = self._base.copy()
             graph.data = self._base.data * factor
-            _remember(self._graphs, key, graph, size=2)
+            remember(self._graphs, key, graph, size=2)
         return graph
 
     def _field(self, source: np.ndarray, blocked: np.ndarray, key: bytes) -> np.ndarray:
         """Travel costs from the voxel of `source` to every voxel (cached)."""
-        cell = self._cell(source)
+        cell = self.cell_of(source)
         field = self._fields.get((key, cell))
         if field is None:
             index = np.ravel_multi_index(cell, self.shape)
             field = dijkstra(self._graph(blocked, key), indices=index).reshape(self.shape)
             field[field > UNREACHABLE] = np.inf
-            _remember(self._fields, (key, cell), field, size=8)
+            remember(self._fields, (key, cell), field, size=8)
         return field
 
-    def _nearest_open(self, cell: tuple, blocked: np.ndarray, key: bytes) -> tuple:
+    def nearest_open(self, cell: tuple, blocked: np.ndarray, key: bytes) -> tuple:
         if not blocked[cell]:
             return cell
         nearest = self._nearest.get(key)
@@ -235,7 +243,7 @@ class VoxelNavigator:
             nearest = ndimage.distance_transform_edt(
                 blocked, return_distances=False, return_indices=True
             )
-            _remember(self._nearest, key, nearest, size=4)
+            remember(self._nearest, key, nearest, size=4)
         return tuple(int(nearest[a][cell]) for a in range(3))
 
     def _descend(self, cell: tuple, field: np.ndarray) -> tuple | None:
@@ -251,20 +259,7 @@ class VoxelNavigator:
         """True when samples half a voxel apart along a-b touch no blocked voxel."""
         steps = int(np.ceil(np.linalg.norm(np.asarray(b) - a) / (0.5 * self.cell))) + 1
         t = np.linspace(0.0, 1.0, steps)
-        return not blocked[self._cells(a[None, :] + t[:, None] * (np.asarray(b) - a))].any()
-
-    def _cells(self, points: np.ndarray) -> tuple[np.ndarray, ...]:
-        idx = (np.maximum(points, 0.0) / self.cell).astype(int)
-        return tuple(np.minimum(idx[..., a], n - 1) for a, n in enumerate(self.shape))
-
-    def _cell(self, point) -> tuple[int, int, int]:
-        return tuple(int(i[0]) for i in self._cells(np.asarray(point, dtype=float)[None, :]))
-
-    def _centre(self, cell) -> np.ndarray:
-        return (np.asarray(cell, dtype=float) + 0.5) * self.cell
-
-    def _centres(self, cells: np.ndarray) -> np.ndarray:
-        return (cells + 0.5) * self.cell
+        return not blocked[self.cells_of(a[None, :] + t[:, None] * (np.asarray(b) - a))].any()
 
 
 def _grid_edges(shape: tuple[int, int, int], cell: float):

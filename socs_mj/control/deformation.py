@@ -1,0 +1,177 @@
+"""Deformation (paper 4.3.1, Figure 5): the arc narrows onto an ellipse through passages
+narrower than the flock, keeping its cage's area, and comes back round once through.
+
+The shared map is probed across the line to the next waypoint, from the arc's back
+to LOOKAHEAD_EXTRA past its front; only where obstacles close in from both sides is
+the way a passage. Where even the circle squeezed to D_Rmin spacing does not fit,
+the arc is laid on an ellipse narrowed across to the passage, less DEFORM_MARGIN,
+and stretched along the heading to keep the cage's area (within [D_Rmin, D_Rmax]),
+and its centre slides onto the passage's midline. The planner meanwhile plans with
+the clearance of the narrowest deformed arc that holds the load
+(`narrowest_clearance`).
+
+The passage is measured at the supervisor's rate, with the plans; the shape follows
+it at the control rate, because the arc must react to where its centre is now (in
+the passage, or near the goal, where it opens to deliver instead).
+
+Deformation is planar: only a geometry that supports it (the arc) gets one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from socs_mj.config import Scenario
+from socs_mj.control.geometry import arc
+from socs_mj.control.geometry.base import FormationGeometry
+from socs_mj.control.navigation.grid import GridNavigator
+from socs_mj.control.planning import PLANNING_MARGIN, clearance_for
+from socs_mj.control.state import Formation, Passage
+from socs_mj.core.events import EventLog
+from socs_mj.core.vec import clamp
+
+DEFORM_RATE = 0.1  # m/s: fastest change of a semi-axis while deforming
+LOOKAHEAD_STEP = 0.5  # m between clearance samples ahead of a formation
+LOOKAHEAD_EXTRA = 2.5  # m looked ahead beyond the formation's front for passages
+DEFORM_MARGIN = 0.15  # m a deformed arc keeps inside the passage, for its robots to pass
+CENTRING_RATE = 0.5  # 1/s: how fast a deformed arc closes its offset from the midline
+CENTRING_SPEED = 0.1  # m/s: at most
+DEAD_END = 2.0  # m short of an obstacle straight ahead where looking for passages stops
+
+
+class Deformation:
+    """Measures the passages ahead of the formations and lays arcs through them."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        geometry: FormationGeometry,
+        navigator: GridNavigator,
+        events: EventLog,
+    ):
+        self.geometry = geometry
+        self.navigator = navigator
+        self.events = events
+        self.flock = scenario.flock
+        self.robot_radius = scenario.robots.radius
+        self.safety_radius = scenario.particles.safety_radius
+        self.arena = np.asarray(scenario.arena.size[:2])
+        self.dt = 1.0 / scenario.sim.control_hz
+
+    # --------------------------------------------------------------- sensing
+    def measure(self, flock: Formation) -> None:
+        """The narrowest passage on the way to the waypoint (None where there is none).
+
+        The probe reaches from the arc's back, so the flock stays deformed until all
+        of it is through; an obstacle on one side only is passed by shrinking the
+        circle, as in the open.
+        """
+        flock.passage = None
+        if flock.waypoint is None:
+            return
+        offset = flock.waypoint - flock.centre
+        dist = math.hypot(*offset)
+        if dist < 1e-6:
+            return
+        unit = offset / dist
+        points = np.concatenate(
+            [
+                self._free_line(flock.centre, -unit, flock.along)[::-1],
+                self._free_line(flock.centre, unit, flock.along + LOOKAHEAD_EXTRA),
+            ]
+        )
+        clear = self.robot_radius + PLANNING_MARGIN
+        widest = self.geometry.radius_range(flock.size)[1] + clear
+        normal = np.array([-unit[1], unit[0]])
+        shared_map = self.navigator.map
+        sides = shared_map.free_sides(points, np.broadcast_to(normal, points.shape), 2.0 * widest)
+        width = sides.sum(axis=1)
+        narrow = width < 2.0 * widest
+        if not narrow.any():
+            return
+        tightest = int(np.flatnonzero(narrow)[np.argmin(width[narrow])])
+        shift = 0.5 * (sides[tightest, 0] - sides[tightest, 1])
+        middle = points[tightest] + shift * normal
+        flock.passage = Passage(float(width[tightest]) / 2.0 - clear, middle, normal)
+
+    def _free_line(self, start: np.ndarray, unit: np.ndarray, length: float) -> np.ndarray:
+        """Points every LOOKAHEAD_STEP from `start` along `unit` that the line passes
+        through: it ends DEAD_END short of the first mapped obstacle or the arena's
+        edge, since a corner the line runs into is no passage (and beyond lies an
+        obstacle's unmapped inside, or nothing)."""
+        steps = np.arange(0.0, length + DEAD_END + 1e-9, LOOKAHEAD_STEP)
+        points = start[None, :] + steps[:, None] * unit[None, :]
+        outside = ((points < 0.0) | (points >= self.arena)).any(axis=1)
+        nav = self.navigator
+        blocked = (nav.clearance_of(points) < nav.cell) | outside
+        end = steps[int(blocked.argmax())] - DEAD_END if blocked.any() else length
+        return points[steps <= end]
+
+    # --------------------------------------------------------------- shaping
+    def narrowest_clearance(self, flock: Formation) -> float:
+        """Clearance of the narrowest deformed arc that still holds the formation's load:
+        the planner's hard limit when no path fits its circle."""
+        f = self.flock
+        across = arc.narrowest_across(
+            flock.collected,
+            flock.size,
+            f.d_rmin,
+            f.d_rmax,
+            self.safety_radius,
+            self.robot_radius,
+            self.geometry.span,
+        )
+        return clearance_for(across, self.robot_radius)
+
+    def reshape(
+        self, flock: Formation, wanted_radius: float, delivering: bool, caged: int, time_s: float
+    ) -> bool:
+        """Narrow the arc into the passage, or bring it back round; False where the
+        circle fits and the arc is round, so the caller sizes the circle itself."""
+        lo, hi = self.geometry.radius_range(flock.size)
+        axes = None if delivering else self._axes(flock, lo)
+        was_deformed = flock.deformed
+        if axes is None and not was_deformed:
+            return False
+        across, along = axes or (wanted_radius, None)
+        step = DEFORM_RATE * self.dt
+        floor = self.robot_radius + 2 * self.safety_radius
+        flock.radius = max(clamp(across, flock.radius - step, flock.radius + step), floor)
+        target = flock.radius if along is None else along
+        flock.along = max(clamp(target, flock.along - step, flock.along + step), flock.radius)
+        if along is None and flock.along - flock.radius < 1e-3:
+            flock.radius = flock.along = clamp(flock.radius, lo, hi)
+        if flock.deformed != was_deformed:
+            kind = "deformation_start" if flock.deformed else "deformation_end"
+            self.events.emit(
+                time_s,
+                kind,
+                across=round(flock.radius, 3),
+                along=round(flock.along, 3),
+                caged=caged,
+            )
+        return True
+
+    def _axes(self, flock: Formation, circle_floor: float) -> tuple[float, float] | None:
+        """(across, along) of the ellipse for the passage, or None where the circle fits."""
+        passage = flock.passage
+        if passage is None or passage.half_width >= circle_floor:
+            return None
+        f, r, s = self.flock, self.robot_radius, self.safety_radius
+        across = max(passage.half_width - DEFORM_MARGIN, r + 2 * s)
+        along, _ = arc.stretched_along(
+            flock.collected, flock.size, across, f.d_rmin, f.d_rmax, s, r, self.geometry.span
+        )
+        return across, along
+
+    def centring(self, flock: Formation) -> np.ndarray:
+        """A deformed arc slides across onto the passage's midline: planned on coarse
+        cells, its centre may pass off-centre, and its tips then catch the walls."""
+        passage = flock.passage
+        if not flock.deformed or passage is None:
+            return np.zeros_like(flock.centre)
+        across = float((passage.middle - flock.centre) @ passage.normal)
+        speed = clamp(CENTRING_RATE * across, -CENTRING_SPEED, CENTRING_SPEED)
+        return speed * passage.normal

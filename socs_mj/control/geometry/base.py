@@ -1,0 +1,127 @@
+"""What every formation geometry shares: packing, capacity, sizing and slot assignment.
+
+A geometry (the planar arc, or the 3D net) answers the controller's shape questions:
+how many particles n robots cage (C(n)), how wide the formation must open for a load,
+where its slots lie, what it cages, how it turns. It also declares which flock
+actions it supports, so the controller builds only those.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from socs_mj.config import Scenario
+from socs_mj.control.state import Formation
+
+PACKING = 0.6  # loose particles fill a cage between random loose and hexagonal packing
+MIN_FLOCK = 3
+
+
+def cage_count(region: float, particle_room: float) -> int:
+    """Particles a cage region holds, each needing `particle_room` at PACKING density."""
+    return int(PACKING * region / particle_room)
+
+
+def within_spacing(
+    radius: float, n: int, d_rmin: float, d_rmax: float, span: float, radius_of: Callable
+) -> float:
+    """`radius` kept between the radii at which neighbours are D_Rmin and D_Rmax apart."""
+    return min(max(radius, radius_of(n, d_rmin, span)), radius_of(n, d_rmax, span))
+
+
+def smallest_flock(count: int, q_min: int, capacity_of: Callable[[int], int]) -> int:
+    """The least n >= 3 whose `capacity_of(n)` reaches Q_min, capped at the robots available."""
+    for n in range(MIN_FLOCK, count + 1):
+        if capacity_of(n) >= q_min:
+            return n
+    return count
+
+
+def assign_slots(robots: np.ndarray, slots: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """`robots` in the order of the `slots` that cost them least travel to take."""
+    _, order = linear_sum_assignment(
+        np.linalg.norm(positions[:, None, :] - slots[None, :, :], axis=2)
+    )
+    return robots[np.argsort(order)]
+
+
+class FormationGeometry(ABC):
+    """The shape strategy of a flock: the arc in 2D, the spherical cap in 3D."""
+
+    dims: int
+    supports_deformation: bool  # can lay itself on an ellipse through a passage
+    supports_split: bool  # can split into two sub-flocks and merge again
+    spacing_slack: float  # m the widest formation's slots stay under D_Rmax
+
+    def __init__(self, scenario: Scenario):
+        self.flock = scenario.flock
+        self.robot_radius = scenario.robots.radius
+        self.safety_radius = scenario.particles.safety_radius
+        self.span = math.radians(scenario.flock.arc_span_deg)
+        # One geometry per episode and a few flock sizes: cache per instance.
+        self.capacity = functools.cache(self.capacity_of)
+        self.radius_range = functools.cache(self._radius_range)
+        self.nominal_radius = functools.cache(self._nominal_radius)
+
+    # ------------------------------------------------------------ sizing
+    @abstractmethod
+    def capacity_of(self, n: int) -> int:
+        """C(n): particles n robots cage at their widest (`capacity` caches it)."""
+
+    @abstractmethod
+    def spacing_radius(self, n: int, spacing: float) -> float:
+        """Radius at which the formation's n robots stand `spacing` apart."""
+
+    @abstractmethod
+    def load_radius(self, load: int, n: int) -> float:
+        """Smallest radius whose cage holds `load`, within the spacing limits."""
+
+    def _radius_range(self, n: int) -> tuple[float, float]:
+        """Radii with neighbours D_Rmin apart and `spacing_slack` short of D_Rmax."""
+        f = self.flock
+        return self.spacing_radius(n, f.d_rmin), self.spacing_radius(
+            n, f.d_rmax - self.spacing_slack
+        )
+
+    def _nominal_radius(self, n: int) -> float:
+        """The radius halfway between the spacing limits: how a new formation starts."""
+        f = self.flock
+        return self.spacing_radius(n, 0.5 * (f.d_rmin + f.d_rmax))
+
+    def initial_size(self, count: int, q_min: int) -> int:
+        """n0 = min{n >= 3 : C(n) >= Q_min}, capped at the robots available."""
+        return smallest_flock(count, q_min, self.capacity)
+
+    # ------------------------------------------------------------- shape
+    @abstractmethod
+    def new_formation(self, centre, facing: np.ndarray, radius: float, members) -> Formation:
+        """An undeformed formation at `centre`, its mouth toward `facing`."""
+
+    @abstractmethod
+    def layout(self, flock: Formation, size: int) -> np.ndarray:
+        """All `size` slot positions of the formation, gaps included."""
+
+    def slots(self, flock: Formation) -> np.ndarray:
+        """Where the formation's members should be: its layout without the gaps."""
+        slots = self.layout(flock, flock.size)
+        if flock.gaps:
+            slots = np.delete(slots, list(flock.gaps), axis=0)
+        return slots
+
+    @abstractmethod
+    def cages(self, points: np.ndarray, robots: np.ndarray) -> np.ndarray:
+        """Which points the formation's robots (in slot order) enclose."""
+
+    @abstractmethod
+    def turn(self, flock: Formation, velocity: np.ndarray, max_angle: float) -> None:
+        """Turn the heading toward the motion by at most `max_angle` rad."""
+
+    @abstractmethod
+    def neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
+        """Distances between neighbouring robots of a formation, for the spacing rule."""

@@ -1,0 +1,113 @@
+"""The planners' common interface: a `Clearance` to plan with and the `Navigator` Protocol.
+
+A navigator holds no planning state of its own beyond caches: every query says
+how far the flock's centre keeps from obstacles (`inflation`), the least clearance
+it may squeeze down to (`least`), and the regions it must keep out of. The planner
+(control.planning) owns those choices.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from socs_mj.control.perception import SharedMap
+
+KeepOut = tuple[tuple[tuple[float, ...], float], ...]  # (centre, radius) discs or balls
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """How a query plans: the centre's full clearance, the least it may squeeze down to
+    (None: no squeezing), and the discs it must not enter."""
+
+    inflation: float
+    least: float | None = None
+    keep_out: KeepOut = ()
+
+    @property
+    def hard(self) -> float:
+        """The clearance below which a cell is blocked whatever the flock's width."""
+        return self.inflation if self.least is None else min(self.least, self.inflation)
+
+    @classmethod
+    def of(cls, clearance: Clearance | float) -> Clearance:
+        """A bare number is a full clearance with no squeezing and no keep-out."""
+        return clearance if isinstance(clearance, Clearance) else cls(float(clearance))
+
+
+class Navigator(Protocol):
+    """What the controller, the explorer and the actions ask of a planner on the map."""
+
+    map: SharedMap
+    cell: float  # m: the planner's cell (or voxel)
+    shape: tuple[int, ...]
+
+    def waypoint(self, start: np.ndarray, goal: np.ndarray, clearance) -> np.ndarray:
+        """Where the flock's attraction should point to reach `goal` from `start`."""
+
+    def travel(self, start: np.ndarray, points: np.ndarray, clearance) -> np.ndarray:
+        """Travel cost from `start` to each of `points` (inf: cut off)."""
+
+    def reachable(self, start: np.ndarray, clearance) -> np.ndarray:
+        """Cells open at the clearance that the flock's centre can reach from `start`."""
+
+    def open_point(self, point: np.ndarray, clearance) -> np.ndarray:
+        """`point` if the flock's centre may stand there, else the nearest open cell."""
+
+    def blocked(self, clearance) -> np.ndarray:
+        """Cells the flock's centre may not enter at the clearance."""
+
+    def clearance_at(self, point: np.ndarray) -> float:
+        """Distance from `point` to the nearest mapped obstacle, as of the last plan."""
+
+    def explored_cells(self) -> np.ndarray:
+        """The planner's cells that count as explored."""
+
+    def uncovered(self, unexplored: np.ndarray, footprint_cells: float) -> np.ndarray:
+        """Unexplored cells a flock standing on each cell would uncover."""
+
+
+class CellGrid(ABC):
+    """Cell arithmetic shared by the planar grid and the voxels (`cell`, `shape` set by
+    the subclass), and the open-point rule both use."""
+
+    cell: float
+    shape: tuple[int, ...]
+
+    def cells_of(self, points: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Cell indices of points, one array per axis, clipped to the grid."""
+        idx = (np.maximum(points, 0.0) / self.cell).astype(int)
+        return tuple(np.minimum(idx[..., a], n - 1) for a, n in enumerate(self.shape))
+
+    def cell_of(self, point) -> tuple[int, ...]:
+        return tuple(int(i[0]) for i in self.cells_of(np.asarray(point, dtype=float)[None, :]))
+
+    def centre_of(self, cell) -> np.ndarray:
+        return (np.asarray(cell, dtype=float) + 0.5) * self.cell
+
+    def open_point(self, point: np.ndarray, clearance) -> np.ndarray:
+        """`point` itself if the flock's centre may stand there, else the nearest open cell."""
+        blocked, version = self.blocked_grid(Clearance.of(clearance))
+        cell = self.cell_of(point)
+        if not blocked[cell]:
+            return np.asarray(point, dtype=float)
+        return self.centre_of(self.nearest_open(cell, blocked, version))
+
+    @abstractmethod
+    def blocked_grid(self, clearance: Clearance) -> tuple[np.ndarray, object]:
+        """Blocked cells at the full clearance and a key that changes only with them."""
+
+    @abstractmethod
+    def nearest_open(self, cell: tuple, blocked: np.ndarray, key) -> tuple:
+        """The open cell of `blocked` nearest to `cell` (itself when open)."""
+
+
+def remember(cache: dict, key, value, size: int = 4) -> None:
+    """Keep `value` under `key`, dropping the oldest entries beyond `size`."""
+    cache[key] = value
+    while len(cache) > size:
+        del cache[next(iter(cache))]

@@ -1,0 +1,117 @@
+"""Planning: waypoints for the formations and the recruits on the shared map, and the
+clearances they plan with.
+
+A formation's centre keeps its own radius, a robot's radius and PLANNING_MARGIN from
+mapped obstacles. Where no path fits that, it may squeeze down to the clearance of
+its tightest circle (neighbours D_Rmin apart), and a flock that can deform further
+down to its narrowest deformed arc that still holds its load (`squeeze`). While
+exploring, the goal region is a keep-out zone: entering it would end the run.
+
+The Planner owns that state: the least clearance and the keep-out of its last plan.
+Route queries between plans (the explorer weighing goals, the split rule weighing
+clusters) are answered under the same clearance, so they see the flock's way as it
+last planned it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from socs_mj.config import Scenario
+from socs_mj.control.geometry.base import FormationGeometry
+from socs_mj.control.navigation.protocol import Clearance, KeepOut, Navigator
+from socs_mj.control.state import Formation
+
+PLANNING_MARGIN = 0.15  # m: clearance the planner keeps beyond the formation's robots
+RECRUIT_MARGIN = 0.15  # m: clearance a travelling recruit keeps from mapped obstacles
+
+
+def clearance_for(radius: float, robot_radius: float) -> float:
+    """Clearance from obstacles the centre of a formation of `radius` plans with."""
+    return radius + robot_radius + PLANNING_MARGIN
+
+
+class Planner:
+    """Waypoints and route queries on the flock's navigator, under one clearance state."""
+
+    def __init__(
+        self,
+        navigator: Navigator,
+        geometry: FormationGeometry,
+        scenario: Scenario,
+        squeeze: Callable[[Formation], float] | None = None,
+    ):
+        """`squeeze(flock)`: the clearance of the narrowest shape the formation can take
+        through a passage (control.deformation), or None for a flock that cannot deform."""
+        self.navigator = navigator
+        self.geometry = geometry
+        self.robot_radius = scenario.robots.radius
+        self.goal = np.asarray(scenario.goal.center, dtype=float)
+        self.goal_radius = scenario.goal.radius
+        self.squeeze = squeeze
+        self.least: float | None = None  # the hard clearance of the last plan
+        self.keep_out: KeepOut = ()  # the regions the last plan kept out of
+
+    @property
+    def map(self):
+        """The shared map the navigator plans on."""
+        return self.navigator.map
+
+    # ------------------------------------------------------------ clearances
+    def clearance_for(self, radius: float) -> float:
+        return clearance_for(radius, self.robot_radius)
+
+    def inflation(self, flock: Formation) -> float:
+        """Clearance a formation's centre needs from obstacles: the arc and its robots."""
+        return self.clearance_for(flock.radius)
+
+    def least_clearance(self, flock: Formation) -> float:
+        """Clearance of the formation squeezed to its tightest circle (neighbours D_Rmin
+        apart): the planner's hard limit."""
+        return self.clearance_for(self.geometry.radius_range(flock.size)[0])
+
+    def clearance(self, inflation: float) -> Clearance:
+        """A query's clearance: `inflation`, under the last plan's squeeze and keep-out."""
+        return Clearance(inflation, self.least, self.keep_out)
+
+    # ----------------------------------------------------- route queries
+    def travel(self, start: np.ndarray, points: np.ndarray, inflation: float) -> np.ndarray:
+        return self.navigator.travel(start, points, self.clearance(inflation))
+
+    def reachable(self, start: np.ndarray, inflation: float) -> np.ndarray:
+        return self.navigator.reachable(start, self.clearance(inflation))
+
+    def open_point(self, point: np.ndarray, inflation: float) -> np.ndarray:
+        return self.navigator.open_point(point, self.clearance(inflation))
+
+    def blocked(self, inflation: float) -> np.ndarray:
+        return self.navigator.blocked(self.clearance(inflation))
+
+    # ----------------------------------------------------------------- plans
+    def begin(self, flock: Formation) -> None:
+        """The state before the first plan: the starting formation's hard limit."""
+        self.least = self.least_clearance(flock)
+
+    def avoid_goal(self, flock: Formation, exploring: bool) -> None:
+        """While exploring, the formation's centre keeps out of the goal region."""
+        reach = self.goal_radius + flock.radius
+        self.keep_out = ((tuple(self.goal), reach),) if exploring else ()
+
+    def waypoint(self, flock: Formation, target: np.ndarray) -> np.ndarray:
+        """Plan for the formation's circle; if no path fits it and the flock may
+        deform, plan for its narrowest deformed arc instead."""
+        inflation = self.inflation(flock)
+        self.least = self.least_clearance(flock)
+        if self.squeeze is not None and not self.navigator.can_reach(
+            flock.centre, target, self.clearance(inflation)
+        ):
+            self.least = min(self.least, round(self.squeeze(flock), 1))
+        return self.navigator.waypoint(flock.centre, target, self.clearance(inflation))
+
+    def route(self, start: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """A lone robot's waypoint (a recruit's): its own clearance, no keep-out."""
+        self.least, self.keep_out = None, ()
+        clearance = Clearance(self.robot_radius + RECRUIT_MARGIN)
+        return self.navigator.waypoint(start, target, clearance)

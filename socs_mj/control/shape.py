@@ -1,0 +1,131 @@
+"""The formations' shape dynamics, each control tick: where the virtual centre goes,
+how the heading turns, how wide the formation opens and how far its span.
+
+* Motion: the centre cruises toward its waypoint, slowed while robots lag their
+  slots (and, merging, while close to the meeting point); a formation whose robots
+  lag far behind re-centres on them.
+* Heading: it turns toward the motion at TURN_RATE at most, so the cage does not
+  spill.
+* Size: the formation opens as far as its load needs and shrinks to the room the
+  map leaves around its centre, within its spacing limits; Deformation takes over
+  where even the tightest circle does not fit a passage.
+* Span: near the goal in Exploitation the arc opens into a pushing line
+  (DELIVERY_SPAN): the run ends when the robots' mean enters the goal, and a half
+  circle keeps that mean well behind the particles it pushes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from socs_mj.config import Scenario
+from socs_mj.control.deformation import Deformation
+from socs_mj.control.geometry.base import FormationGeometry
+from socs_mj.control.navigation.protocol import Navigator
+from socs_mj.control.planning import PLANNING_MARGIN
+from socs_mj.control.state import Formation
+from socs_mj.core.vec import clamp
+
+LAG_SCALE = 0.3  # m: slot error that halves the flock's speed
+LAG_RESET = 0.6  # m: slot error at which the formation re-centres on its robots
+TURN_RATE = 0.25  # rad/s: fastest rotation of the formation
+RADIUS_RATE = 0.05  # m/s: fastest opening or closing of the formation
+DELIVERY_SPAN = math.pi  # rad: arc span while pushing the load into the goal
+SPAN_RATE = 0.2  # rad/s: fastest opening or closing of the arc's span
+
+
+def expected_load(flock: Formation, split: bool) -> int:
+    """The load to open the formation for: what it cages, or for a sub-flock the cluster
+    it is after, since its small arc would otherwise push the cluster ahead."""
+    goal = flock.temporary_goal
+    if split and goal is not None and goal.kind == "cluster":
+        return max(flock.collected, goal.count)
+    return flock.collected
+
+
+class ShapeDynamics:
+    """Moves, turns and sizes a formation at the control rate."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        geometry: FormationGeometry,
+        navigator: Navigator,
+        deformation: Deformation | None,
+    ):
+        self.geometry = geometry
+        self.navigator = navigator
+        self.deformation = deformation
+        self.dt = 1.0 / scenario.sim.control_hz
+        self.cruise_speed = scenario.flock.cruise_speed
+        self.robot_radius = scenario.robots.radius
+        self.goal = np.asarray(scenario.goal.center, dtype=float)
+        self.goal_radius = scenario.goal.radius
+
+    def lag(self, flock: Formation, xy: np.ndarray, formed: bool) -> float:
+        """The largest slot error of the formation's robots; a formed formation whose
+        robots lag too far behind re-centres on them."""
+        slots = flock.slots
+        if slots is None or len(slots) != len(flock.members):
+            slots = self.geometry.slots(flock)
+        lag = float(np.sqrt(((slots - xy) ** 2).sum(axis=1).max()))
+        if formed and lag > LAG_RESET:
+            flock.centre = flock.centre + (xy - slots).mean(axis=0)
+        return lag
+
+    def velocity(self, flock: Formation, lag: float) -> np.ndarray:
+        """Cruise toward the waypoint, slowing while robots lag their slots."""
+        if flock.waypoint is None:
+            return np.zeros_like(flock.centre)
+        offset = flock.waypoint - flock.centre
+        dist = math.hypot(*offset)
+        speed = self.cruise_speed / (1.0 + lag / LAG_SCALE)
+        if flock.merging:
+            speed *= min(1.0, dist / max(flock.radius, 1e-9))
+        velocity = speed * offset / max(dist, 1e-9)
+        if self.deformation is not None:
+            velocity = velocity + self.deformation.centring(flock)
+        return velocity
+
+    def advance(
+        self,
+        flock: Formation,
+        velocity: np.ndarray,
+        exploiting: bool,
+        load: int,
+        caged: int,
+        time_s: float,
+    ) -> float:
+        """Move the virtual centre, turn the heading, size the formation and its span;
+        returns the speed moved (for the odometer)."""
+        flock.centre = flock.centre + velocity * self.dt
+        speed = math.hypot(*velocity)
+        if speed > 1e-3:
+            self.geometry.turn(flock, velocity, TURN_RATE * self.dt)
+        self._size(flock, load, exploiting, caged, time_s)
+        wanted_span = DELIVERY_SPAN if self.delivering(flock, exploiting) else self.geometry.span
+        turn = SPAN_RATE * self.dt
+        flock.span = clamp(wanted_span, flock.span - turn, flock.span + turn)
+        return speed
+
+    def _size(self, flock: Formation, load: int, exploiting: bool, caged: int, time_s) -> None:
+        """Open with the load, shrink to the room there is (or deform, where it must)."""
+        geometry, n = self.geometry, flock.size
+        holding = geometry.load_radius(load, n)
+        room = self.navigator.clearance_at(flock.centre) - self.robot_radius - PLANNING_MARGIN
+        wanted_radius = min(max(holding, geometry.nominal_radius(n)), room)
+        if self.deformation is not None and self.deformation.reshape(
+            flock, wanted_radius, self.delivering(flock, exploiting), caged, time_s
+        ):
+            return
+        lo, hi = geometry.radius_range(n)
+        step = RADIUS_RATE * self.dt
+        radius = clamp(wanted_radius, flock.radius - step, flock.radius + step)
+        flock.radius = flock.along = clamp(radius, lo, hi)
+
+    def delivering(self, flock: Formation, exploiting: bool) -> bool:
+        """Near the goal in Exploitation: the arc opens into a pushing line."""
+        reach = self.goal_radius + 2 * flock.radius
+        return exploiting and bool(np.linalg.norm(flock.centre - self.goal) < reach)
