@@ -62,7 +62,8 @@ def test_a_lone_far_particle_is_left_for_exploring():
     explorer, state = make_explorer(group((16, 16), 1))
     goal = explorer.update(state, 0.0, 1.0, capacity=50)
     assert goal.kind == "random"
-    assert not explorer.planner.map.explored[explorer.planner.map.cells_of(goal.position[None])].any()
+    shared = explorer.planner.map
+    assert not shared.explored[shared.cells_of(goal.position[None])].any()
 
 
 def test_clusters_the_flock_could_not_visit_in_time_are_skipped():
