@@ -16,11 +16,12 @@ from socs_mj.control.actions import expansion, split_merge
 from socs_mj.control.controller import FlockController
 from socs_mj.control.exploration import TemporaryGoal
 from socs_mj.control.geometry import arc as formation
+from socs_mj.control.geometry.base import Sizing
 from socs_mj.control.perception import SharedMap
 from socs_mj.env.rollout import run_episode
 
 SPAN = math.radians(240.0)
-LIMITS = {"d_rmin": 0.4, "d_rmax": 0.9, "safety_radius": 0.15, "robot_radius": 0.15}
+SIZING = Sizing(d_rmin=0.4, d_rmax=0.9, safety_radius=0.15, robot_radius=0.15, span=SPAN)
 
 
 # ------------------------------------------------------------------ geometry
@@ -57,30 +58,30 @@ def test_deformed_slots_lie_on_the_ellipse_at_equal_arc_length(heading):
 
 @pytest.mark.parametrize(("load", "n", "across"), [(20, 10, 0.8), (30, 12, 1.0), (6, 6, 0.6)])
 def test_stretched_arc_holds_its_load_within_the_spacing_limits(load, n, across):
-    along, holds = formation.stretched_along(load, n, across, span=SPAN, **LIMITS)
+    along, holds = formation.stretched_along(load, n, across, SIZING)
     assert holds
     assert along >= across
     needed = load * math.pi * 0.15**2 / formation.PACKING
     assert formation.shape_area(along, across, 0.15, 0.15, SPAN) >= needed * (1 - 1e-9)
     spacing = formation.ellipse_arc_length(along, across, SPAN) / (n - 1)
-    assert LIMITS["d_rmin"] - 1e-6 <= spacing <= LIMITS["d_rmax"] + 1e-6
+    assert SIZING.d_rmin - 1e-6 <= spacing <= SIZING.d_rmax + 1e-6
 
 
 def test_too_heavy_a_load_cannot_be_stretched_through():
-    along, holds = formation.stretched_along(60, 8, 0.6, span=SPAN, **LIMITS)
+    along, holds = formation.stretched_along(60, 8, 0.6, SIZING)
     assert not holds
     spacing = formation.ellipse_arc_length(along, 0.6, SPAN) / 7
-    assert spacing == pytest.approx(LIMITS["d_rmax"], rel=1e-3)  # capped at D_Rmax
+    assert spacing == pytest.approx(SIZING.d_rmax, rel=1e-3)  # capped at D_Rmax
 
 
 def test_narrowest_across_is_the_feasibility_edge():
-    widths = [formation.narrowest_across(q, 10, span=SPAN, **LIMITS) for q in (5, 15, 25, 35)]
+    widths = [formation.narrowest_across(q, 10, SIZING) for q in (5, 15, 25, 35)]
     assert widths == sorted(widths)
     for load in (15, 25, 35):
-        edge = formation.narrowest_across(load, 10, span=SPAN, **LIMITS)
-        assert edge < formation.radius_for_load(load, 10, span=SPAN, **LIMITS)
-        assert formation.stretched_along(load, 10, edge + 1e-3, span=SPAN, **LIMITS)[1]
-        assert not formation.stretched_along(load, 10, edge - 0.02, span=SPAN, **LIMITS)[1]
+        edge = formation.narrowest_across(load, 10, SIZING)
+        assert edge < formation.radius_for_load(load, 10, SIZING)
+        assert formation.stretched_along(load, 10, edge + 1e-3, SIZING)[1]
+        assert not formation.stretched_along(load, 10, edge - 0.02, SIZING)[1]
 
 
 def test_free_sides_measure_passages_not_single_walls():

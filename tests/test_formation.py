@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from socs_mj.control.geometry import arc as formation
+from socs_mj.control.geometry.base import Sizing
 
 SPAN_240 = math.radians(240.0)
 # paper_fig8: D_Rmax 1.2, S_p 0.15, robot radius 0.15, arc span 240 degrees.
@@ -98,7 +99,7 @@ def test_radius_for_load_is_clipped_and_monotone():
     lo = formation.arc_radius(n, d_rmin, SPAN_240)
     hi = formation.arc_radius(n, d_rmax, SPAN_240)
     radii = [
-        formation.radius_for_load(load, n, d_rmin, d_rmax, 0.15, 0.15, SPAN_240)
+        formation.radius_for_load(load, n, Sizing(d_rmin, d_rmax, 0.15, 0.15, SPAN_240))
         for load in range(0, 200)
     ]
     assert radii[0] == pytest.approx(lo)
@@ -108,7 +109,7 @@ def test_radius_for_load_is_clipped_and_monotone():
     assert len({round(r, 9) for r in radii}) > 10  # it really opens between the limits
     # In between the limits, the cage of that radius holds the load.
     load = 12
-    radius = formation.radius_for_load(load, n, d_rmin, d_rmax, 0.15, 0.15, SPAN_240)
+    radius = formation.radius_for_load(load, n, Sizing(d_rmin, d_rmax, 0.15, 0.15, SPAN_240))
     assert lo < radius < hi
     inner = formation.inner_radius(radius, 0.15, 0.15)
     held = formation.PACKING * formation.region_area(inner, SPAN_240) / (math.pi * 0.15**2)

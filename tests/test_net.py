@@ -87,7 +87,10 @@ def test_capacity_grows_with_the_net_and_is_zero_below_three():
 def test_radius_for_load_is_clipped_and_monotone():
     span = math.radians(240)
     lo, hi = net.net_radius(12, 0.8, span), net.net_radius(12, 1.4, span)
-    radii = [net.radius_for_load(q, 12, 0.8, 1.4, 0.15, 0.15, span) for q in range(0, 400, 20)]
+    radii = [
+        net.radius_for_load(q, 12, base.Sizing(0.8, 1.4, 0.15, 0.15, span))
+        for q in range(0, 400, 20)
+    ]
     assert radii[0] == pytest.approx(lo) and radii[-1] == pytest.approx(hi)
     assert all(a <= b for a, b in zip(radii, radii[1:], strict=False))
 

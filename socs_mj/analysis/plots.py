@@ -107,15 +107,7 @@ def _draw_view(ax, picture: RunPicture, axes: tuple[int, int]) -> None:
         label = "flock centre path" if index == 0 else None
         ax.plot(*track[:, a].T, color="navy", lw=1.6, label=label, zorder=4)
     _draw_particles(ax, picture, a)
-    ax.scatter(
-        *picture.robots_end[:, a].T,
-        s=28,
-        color="royalblue",
-        edgecolor="k",
-        lw=0.5,
-        label="robots (end)",
-        zorder=6,
-    )
+    _outlined(ax, picture.robots_end[:, a], 28, "royalblue", 0.5, "robots (end)", 6)
     for index, goal in enumerate(picture.temporary_goals[:, a], start=1):
         ax.annotate(
             str(index),
@@ -193,15 +185,12 @@ def _draw_particles(ax, picture: RunPicture, a: list[int]) -> None:
     start, end = picture.particles_start[:, a], picture.particles_end[:, a]
     ax.scatter(*start.T, s=6, color="0.7", label="particles (start)", zorder=2)
     ax.scatter(*end[left].T, s=12, color="darkorange", label="left behind", zorder=5)
-    ax.scatter(
-        *end[picture.delivered].T,
-        s=14,
-        color="forestgreen",
-        edgecolor="k",
-        lw=0.3,
-        label="delivered",
-        zorder=5,
-    )
+    _outlined(ax, end[picture.delivered], 14, "forestgreen", 0.3, "delivered", 5)
+
+
+def _outlined(ax, points: np.ndarray, size: float, color: str, edge: float, label, z) -> None:
+    """Dots with a thin black outline, which keeps them visible on any background."""
+    ax.scatter(*points.T, s=size, color=color, edgecolor="k", lw=edge, label=label, zorder=z)
 
 
 def draw_timeseries(log: RunLog, path: str | Path) -> None:

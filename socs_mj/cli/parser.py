@@ -112,17 +112,10 @@ def add_compare(sub) -> None:
     parser.add_argument(
         "scenarios", nargs="+", metavar="SCENARIO", help="bundled scenario names or TOML paths"
     )
-    parser.add_argument(
-        "--sites",
-        type=int,
-        nargs="+",
-        default=[],
-        metavar="K",
-        help="TSP sites: one count for all scenarios or one per scenario, in order "
-        "(default: each scenario's number of particle clusters)",
-    )
-    _add_batch_options(parser)
-    parser.set_defaults(handler=cmd_compare)
+    sites = "TSP sites: one count for all scenarios or one per scenario, in order "
+    sites += "(default: each scenario's number of particle clusters)"
+    parser.add_argument("--sites", type=int, nargs="+", default=[], metavar="K", help=sites)
+    _add_batch_options(parser, cmd_compare)
 
 
 def add_sweep(sub) -> None:
@@ -137,17 +130,12 @@ def add_sweep(sub) -> None:
     parser.add_argument(
         "scenario", metavar="SCENARIO", help="bundled scenario name or path to a TOML file"
     )
+    axis = "values to sweep for a scenario key, e.g. --set supervisor.alpha=0.3,0.5 "
+    axis += "(repeatable: the grid is every combination)"
     parser.add_argument(
-        "--set",
-        dest="grid",
-        action="append",
-        default=[],
-        metavar="KEY=V1,V2",
-        help="values to sweep for a scenario key, e.g. --set supervisor.alpha=0.3,0.5 "
-        "(repeatable: the grid is every combination)",
+        "--set", dest="grid", action="append", default=[], metavar="KEY=V1,V2", help=axis
     )
-    _add_batch_options(parser)
-    parser.set_defaults(handler=cmd_sweep)
+    _add_batch_options(parser, cmd_sweep)
 
 
 def add_list(sub) -> None:
@@ -177,8 +165,8 @@ def _add_overrides(parser: argparse.ArgumentParser, help_text: str) -> None:
     )
 
 
-def _add_batch_options(parser: argparse.ArgumentParser) -> None:
-    """Seeds and execution options that `compare` and `sweep` share."""
+def _add_batch_options(parser: argparse.ArgumentParser, handler) -> None:
+    """Seeds and execution options that `compare` and `sweep` share, and the handler."""
     parser.add_argument(
         "--seeds", default="0-9", help="seeds: a range 0-9, a list 0,3,5 or both (default 0-9)"
     )
@@ -196,3 +184,4 @@ def _add_batch_options(parser: argparse.ArgumentParser) -> None:
         "--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786"
     )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    parser.set_defaults(handler=handler)

@@ -36,7 +36,6 @@ from socs_mj.control.actions.split_merge import SplitMerge
 from socs_mj.control.deformation import Deformation
 from socs_mj.control.exploration import Explorer, ExplorerView, announce_goal
 from socs_mj.control.geometry import FormationGeometry, geometry_for
-from socs_mj.control.geometry.base import assign_slots
 from socs_mj.control.navigation import Navigator, navigator_for
 from socs_mj.control.odometer import Odometer
 from socs_mj.control.perception import ParticleMemory
@@ -128,24 +127,10 @@ class FlockController:
         return self.geometry.initial_size(robots.count, self.scenario.supervisor.q_min)
 
     def _initial_state(self) -> FlockState:
-        """The flock just outside the depot, its mouth toward the workspace's middle
-        (level in 3D: the net starts at the depot's depth)."""
-        s, geometry = self.scenario, self.geometry
         n = self.initial_flock_size()
-        members = np.arange(n)
-        radius = geometry.nominal_radius(n)
-        arena = np.asarray(s.arena.size, dtype=float)
-        depot = np.asarray(s.depot.center, dtype=float)
-        outward = arena / 2 - depot
-        outward[2:] = 0.0
-        unit = outward / np.linalg.norm(outward)
-        half_extent = float(np.abs(unit) @ np.asarray(s.depot.size)) / 2
-        margin = radius + 2 * s.robots.radius
-        centre = np.clip(depot + (half_extent + margin) * unit, margin, arena - margin)
-        flock = geometry.new_formation(centre, outward, radius, members)
-        flock.members = assign_slots(members, geometry.layout(flock, n), self.parking[members])
-        flock.caged = np.zeros(s.particles_total, dtype=bool)
-        return FlockState([flock], caged=flock.caged, capacity=geometry.capacity(n))
+        flock = self.geometry.leaving_depot(self.scenario, n, self.parking)
+        flock.caged = np.zeros(self.scenario.particles_total, dtype=bool)
+        return FlockState([flock], caged=flock.caged, capacity=self.geometry.capacity(n))
 
     # ------------------------------------------------------------------ tick
     def tick(self, time_s: float, robot_xy, ranges, particle_xy) -> np.ndarray:

@@ -54,7 +54,6 @@ class Deformation:
         self.geometry = geometry
         self.navigator = navigator
         self.events = events
-        self.flock = scenario.flock
         self.robot_radius = scenario.robots.radius
         self.safety_radius = scenario.particles.safety_radius
         self.arena = np.asarray(scenario.arena.size[:2])
@@ -113,16 +112,7 @@ class Deformation:
     def narrowest_clearance(self, flock: Formation) -> float:
         """Clearance of the narrowest deformed arc that still holds the formation's load:
         the planner's hard limit when no path fits its circle."""
-        f = self.flock
-        across = arc.narrowest_across(
-            flock.collected,
-            flock.size,
-            f.d_rmin,
-            f.d_rmax,
-            self.safety_radius,
-            self.robot_radius,
-            self.geometry.span,
-        )
+        across = arc.narrowest_across(flock.collected, flock.size, self.geometry.sizing)
         return clearance_for(across, self.robot_radius)
 
     def reshape(
@@ -159,11 +149,8 @@ class Deformation:
         passage = flock.passage
         if passage is None or passage.half_width >= circle_floor:
             return None
-        f, r, s = self.flock, self.robot_radius, self.safety_radius
-        across = max(passage.half_width - DEFORM_MARGIN, r + 2 * s)
-        along, _ = arc.stretched_along(
-            flock.collected, flock.size, across, f.d_rmin, f.d_rmax, s, r, self.geometry.span
-        )
+        across = max(passage.half_width - DEFORM_MARGIN, self.robot_radius + 2 * self.safety_radius)
+        along, _ = arc.stretched_along(flock.collected, flock.size, across, self.geometry.sizing)
         return across, along
 
     def centring(self, flock: Formation) -> np.ndarray:

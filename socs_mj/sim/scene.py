@@ -30,6 +30,8 @@ ROBOT_SPEED_GAIN = 15.0  # actuator kv per kg of robot: ~70 ms velocity time con
 PARTICLE_TIME_CONSTANT = 0.1  # s; joint damping = mass / tau
 WATER_DRAG = 1.0  # N s/m per kg of robot, in 3D: linear drag on each slide joint
 SURFACE_RGBA = (0.35, 0.6, 0.85, 0.12)
+GOAL_RGB = (0.2, 0.75, 0.3)
+DEPOT_RGB = (0.3, 0.45, 0.85)
 
 
 AXES = "xyz"
@@ -130,58 +132,43 @@ def _add_markers(root: mjcf.RootElement, scenario: Scenario) -> None:
         _add_volume_markers(root, scenario)
         return
     gx, gy = scenario.goal.center[:2]
-    root.worldbody.add(
-        "geom",
-        name="goal",
-        dclass="marker",
-        type="cylinder",
-        pos=[gx, gy, MARKER_HEIGHT],
-        size=[scenario.goal.radius, MARKER_HEIGHT],
-        rgba=[0.2, 0.75, 0.3, 0.45],
-    )
+    goal_size = [scenario.goal.radius, MARKER_HEIGHT]
+    _marker(root, "goal", "cylinder", [gx, gy, MARKER_HEIGHT], goal_size, GOAL_RGB + (0.45,))
     dx, dy = scenario.depot.center[:2]
     sx, sy = scenario.depot.size[:2]
-    root.worldbody.add(
-        "geom",
-        name="depot",
-        dclass="marker",
-        type="box",
-        pos=[dx, dy, MARKER_HEIGHT],
-        size=[sx / 2, sy / 2, MARKER_HEIGHT],
-        rgba=[0.3, 0.45, 0.85, 0.35],
-    )
+    depot_size = [sx / 2, sy / 2, MARKER_HEIGHT]
+    _marker(root, "depot", "box", [dx, dy, MARKER_HEIGHT], depot_size, DEPOT_RGB + (0.35,))
 
 
 def _add_volume_markers(root: mjcf.RootElement, scenario: Scenario) -> None:
     """The ship's ball and the depot's box, in the water: alpha 0 keeps them out of
     the rangefinders (socs_mj.io.render makes them visible)."""
+    goal, depot = scenario.goal, scenario.depot
+    _marker(root, "goal", "sphere", list(goal.center), [goal.radius], GOAL_RGB + (0,))
+    depot_size = [s / 2 for s in depot.size]
+    _marker(root, "depot", "box", list(depot.center), depot_size, DEPOT_RGB + (0,))
+
+
+def _marker(root: mjcf.RootElement, name: str, kind: str, pos, size, rgba) -> None:
+    """A non-colliding marker geom (the goal or the depot)."""
     root.worldbody.add(
-        "geom",
-        name="goal",
-        dclass="marker",
-        type="sphere",
-        pos=list(scenario.goal.center),
-        size=[scenario.goal.radius],
-        rgba=[0.2, 0.75, 0.3, 0],
+        "geom", name=name, dclass="marker", type=kind, pos=pos, size=size, rgba=list(rgba)
     )
-    root.worldbody.add(
-        "geom",
-        name="depot",
-        dclass="marker",
-        type="box",
-        pos=list(scenario.depot.center),
-        size=[s / 2 for s in scenario.depot.size],
-        rgba=[0.3, 0.45, 0.85, 0],
-    )
+
+
+def _body(file: str, name: str, radius: float, mass: float) -> mjcf.RootElement:
+    """A robot or particle model from models/, its spherical shell sized."""
+    model = mjcf.from_path(str(models_dir() / file))
+    model.model = name
+    shell = model.find("geom", "shell")
+    shell.size = [radius]
+    shell.mass = mass
+    return model
 
 
 def _attach_robot(root: mjcf.RootElement, scenario: Scenario, index: int) -> None:
     robots = scenario.robots
-    model = mjcf.from_path(str(models_dir() / "robot.xml"))
-    model.model = f"robot{index}"
-    shell = model.find("geom", "shell")
-    shell.size = [robots.radius]
-    shell.mass = robots.mass
+    model = _body("robot.xml", f"robot{index}", robots.radius, robots.mass)
     base = model.find("body", "base")
     if scenario.dims == 3:
         _add_depth_axis(model, base, robots.mass)
@@ -221,11 +208,7 @@ def _make_fish(model: mjcf.RootElement, scenario: Scenario) -> None:
 
 def _attach_particle(root: mjcf.RootElement, scenario: Scenario, index: int) -> None:
     particles = scenario.particles
-    model = mjcf.from_path(str(models_dir() / "particle.xml"))
-    model.model = f"particle{index}"
-    shell = model.find("geom", "shell")
-    shell.size = [particles.radius]
-    shell.mass = particles.mass
+    model = _body("particle.xml", f"particle{index}", particles.radius, particles.mass)
     if scenario.dims == 3:
         _make_fish(model, scenario)
     for name in AXES[: scenario.dims]:

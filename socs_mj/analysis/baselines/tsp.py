@@ -207,23 +207,17 @@ class TspExplorer(Explorer):
     """
 
     splits = False
+    sites: Sites
+    tour: Tour | None = None  # planned at the first update
+    pending: list[int]  # sites of the tour still to visit
 
-    def __init__(
-        self,
-        scenario: Scenario,
-        rng: np.random.Generator,
-        planner: Planner,
-        memory: ParticleMemory,
-        sites: Sites,
-        start_xy: np.ndarray,
-    ):
-        super().__init__(scenario, rng, planner, memory)
+    def know_everything(self, sites: Sites, start_xy: np.ndarray) -> None:
+        """The offline flock's knowledge: the sites, every obstacle and every particle."""
         self.sites = sites
-        known_map(scenario, planner.map)
-        memory.position[:] = start_xy[:, :2]
-        memory.known[:] = True
-        self.tour: Tour | None = None
-        self.pending: list[int] = []
+        known_map(self.scenario, self.planner.map)
+        self.memory.position[:] = start_xy[:, :2]
+        self.memory.known[:] = True
+        self.pending = []
 
     def update(self, state, time_s: float, inflation: float, capacity: int) -> TemporaryGoal | None:
         """The current site while it lasts, else the next one in tour order; None: done."""
@@ -231,8 +225,7 @@ class TspExplorer(Explorer):
             self.tour = plan_tour(self.scenario, self.sites, state.centre, inflation)
             self.pending = list(self.tour.order)
         current = state.temporary_goal
-        if current is not None and not self._done(current, state, time_s, inflation):
-            self._follow(current, state)
+        if current is not None and self.keep(current, state, time_s, inflation):
             return current
         while self.pending:
             site = self.pending.pop(0)
@@ -240,8 +233,7 @@ class TspExplorer(Explorer):
             goal = TemporaryGoal(
                 self.sites.centres[site].copy(), "cluster", members, time_s, len(members)
             )
-            if not self._done(goal, state, time_s, inflation):
-                self._follow(goal, state)
+            if self.keep(goal, state, time_s, inflation):
                 return goal
         return None
 
@@ -249,7 +241,13 @@ class TspExplorer(Explorer):
 def tsp_explorer_factory(scenario: Scenario, seed: int, k: int):
     """An explorer factory (control.controller.FlockController) running the offline tour."""
     return functools.partial(
-        TspExplorer,
+        _tour_explorer,
         sites=offline_sites(scenario, seed, k),
         start_xy=initial_particles(scenario, seed),
     )
+
+
+def _tour_explorer(scenario, rng, planner: Planner, memory: ParticleMemory, sites, start_xy):
+    explorer = TspExplorer(scenario, rng, planner, memory)
+    explorer.know_everything(sites, start_xy)
+    return explorer

@@ -34,6 +34,7 @@ from socs_mj.control.geometry.base import (
     MIN_FLOCK,
     PACKING,
     FormationGeometry,
+    Sizing,
     cage_count,
     smallest_flock,
     within_spacing,
@@ -94,19 +95,12 @@ def initial_flock_size(
     )
 
 
-def radius_for_load(
-    load: int,
-    n: int,
-    d_rmin: float,
-    d_rmax: float,
-    safety_radius: float,
-    robot_radius: float,
-    span: float,
-) -> float:
+def radius_for_load(load: int, n: int, sizing: Sizing) -> float:
     """Smallest arc radius whose cage holds `load` particles, within the spacing limits."""
-    needed_area = load * math.pi * safety_radius**2 / PACKING
+    s, span = sizing.safety_radius, sizing.span
+    needed_area = load * math.pi * s**2 / PACKING
     r_in = math.sqrt(2.0 * needed_area / (span + math.sin(2.0 * math.pi - span)))
-    return within_spacing(r_in + robot_radius + safety_radius, n, d_rmin, d_rmax, span, arc_radius)
+    return within_spacing(r_in + sizing.robot_radius + s, n, sizing, arc_radius)
 
 
 def slot_angles(n: int, heading: float, span: float) -> np.ndarray:
@@ -182,29 +176,21 @@ def shape_area(along: float, across: float, robot_radius: float, safety_radius: 
     return 0.5 * a * b * (span + math.sin(2.0 * math.pi - span))
 
 
-def stretched_along(
-    load: int,
-    n: int,
-    across: float,
-    d_rmin: float,
-    d_rmax: float,
-    safety_radius: float,
-    robot_radius: float,
-    span: float,
-) -> tuple[float, bool]:
+def stretched_along(load: int, n: int, across: float, sizing: Sizing) -> tuple[float, bool]:
     """The `along` semi-axis that holds `load` in an arc `across` wide, and whether it can.
 
     It is the shortest ellipse whose cage holds the load, no shorter than keeps
     neighbours D_Rmin apart; neighbours may not be farther than D_Rmax, which caps
     it. The flag is False when that cap leaves the load too little room.
     """
-    inset = robot_radius + safety_radius
-    needed = load * math.pi * safety_radius**2 / PACKING
+    span = sizing.span
+    inset = sizing.robot_radius + sizing.safety_radius
+    needed = load * math.pi * sizing.safety_radius**2 / PACKING
     inner_across = max(across - inset, 1e-6)
     along = needed / (0.5 * inner_across * (span + math.sin(2.0 * math.pi - span))) + inset
     key = round(across, 2)
-    shortest = _along_for_spacing(n, key, d_rmin, span)
-    longest = _along_for_spacing(n, key, d_rmax, span)
+    shortest = _along_for_spacing(n, key, sizing.d_rmin, span)
+    longest = _along_for_spacing(n, key, sizing.d_rmax, span)
     along = max(along, shortest, across)
     return min(along, longest), along <= longest
 
@@ -224,29 +210,20 @@ def _along_for_spacing(n: int, across: float, spacing: float, span: float) -> fl
 
 
 @functools.lru_cache(maxsize=1024)
-def narrowest_across(
-    load: int,
-    n: int,
-    d_rmin: float,
-    d_rmax: float,
-    safety_radius: float,
-    robot_radius: float,
-    span: float,
-) -> float:
+def narrowest_across(load: int, n: int, sizing: Sizing) -> float:
     """Smallest half-width (`across`) of a deformed arc that still holds `load`.
 
     The planner lets a flock that can deform through gaps this wide (plus its
     robots' radius and margin); the lower bound leaves one particle's width inside.
     """
-    floor = robot_radius + 2.0 * safety_radius
-    widest = radius_for_load(load, n, d_rmin, d_rmax, safety_radius, robot_radius, span)
+    floor = sizing.robot_radius + 2.0 * sizing.safety_radius
+    widest = radius_for_load(load, n, sizing)
     lo, hi = floor, max(widest, floor)
-    args = (n, d_rmin, d_rmax, safety_radius, robot_radius, span)
-    if stretched_along(load, args[0], lo, *args[1:])[1]:
+    if stretched_along(load, n, lo, sizing)[1]:
         return lo
     for _ in range(14):
         mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if stretched_along(load, args[0], mid, *args[1:])[1] else (mid, hi)
+        lo, hi = (lo, mid) if stretched_along(load, n, mid, sizing)[1] else (mid, hi)
     return hi
 
 
@@ -260,18 +237,9 @@ class ArcGeometry(FormationGeometry):
     supports_deformation = True
     supports_split = True
     spacing_slack = SPACING_SLACK
-
-    def capacity_of(self, n: int) -> int:
-        return capacity(n, self.flock.d_rmax, self.safety_radius, self.robot_radius, self.span)
-
-    def spacing_radius(self, n: int, spacing: float) -> float:
-        return arc_radius(n, spacing, self.span)
-
-    def load_radius(self, load: int, n: int) -> float:
-        f = self.flock
-        return radius_for_load(
-            load, n, f.d_rmin, f.d_rmax, self.safety_radius, self.robot_radius, self.span
-        )
+    capacity_rule = staticmethod(capacity)
+    radius_rule = staticmethod(arc_radius)
+    load_rule = staticmethod(radius_for_load)
 
     def new_formation(self, centre, facing: np.ndarray, radius: float, members) -> Formation:
         heading = math.atan2(facing[1], facing[0])

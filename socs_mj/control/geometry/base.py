@@ -12,6 +12,7 @@ import functools
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -28,11 +29,22 @@ def cage_count(region: float, particle_room: float) -> int:
     return int(PACKING * region / particle_room)
 
 
-def within_spacing(
-    radius: float, n: int, d_rmin: float, d_rmax: float, span: float, radius_of: Callable
-) -> float:
+@dataclass(frozen=True)
+class Sizing:
+    """What bounds a formation's size: neighbours D_Rmin to D_Rmax apart, the room a robot
+    and a particle (its safety radius) take, and the span of the arc or cap (rad)."""
+
+    d_rmin: float
+    d_rmax: float
+    safety_radius: float
+    robot_radius: float
+    span: float
+
+
+def within_spacing(radius: float, n: int, sizing: Sizing, radius_of: Callable) -> float:
     """`radius` kept between the radii at which neighbours are D_Rmin and D_Rmax apart."""
-    return min(max(radius, radius_of(n, d_rmin, span)), radius_of(n, d_rmax, span))
+    span = sizing.span
+    return min(max(radius, radius_of(n, sizing.d_rmin, span)), radius_of(n, sizing.d_rmax, span))
 
 
 def smallest_flock(count: int, q_min: int, capacity_of: Callable[[int], int]) -> int:
@@ -52,35 +64,45 @@ def assign_slots(robots: np.ndarray, slots: np.ndarray, positions: np.ndarray) -
 
 
 class FormationGeometry(ABC):
-    """The shape strategy of a flock: the arc in 2D, the spherical cap in 3D."""
+    """The shape strategy of a flock: the arc in 2D, the spherical cap in 3D.
+
+    A subclass names its pure sizing rules (its module's functions) and implements
+    the shape methods; the sizing methods here apply the rules to the scenario.
+    """
 
     dims: int
     supports_deformation: bool  # can lay itself on an ellipse through a passage
     supports_split: bool  # can split into two sub-flocks and merge again
     spacing_slack: float  # m the widest formation's slots stay under D_Rmax
+    capacity_rule: Callable  # (n, d_rmax, safety_radius, robot_radius, span) -> C(n)
+    radius_rule: Callable  # (n, spacing, span) -> R(n, spacing)
+    load_rule: Callable  # (load, n, sizing) -> R
 
     def __init__(self, scenario: Scenario):
         self.flock = scenario.flock
         self.robot_radius = scenario.robots.radius
         self.safety_radius = scenario.particles.safety_radius
         self.span = math.radians(scenario.flock.arc_span_deg)
+        f = scenario.flock
+        self.sizing = Sizing(f.d_rmin, f.d_rmax, self.safety_radius, self.robot_radius, self.span)
         # One geometry per episode and a few flock sizes: cache per instance.
         self.capacity = functools.cache(self.capacity_of)
         self.radius_range = functools.cache(self._radius_range)
         self.nominal_radius = functools.cache(self._nominal_radius)
 
     # ------------------------------------------------------------ sizing
-    @abstractmethod
     def capacity_of(self, n: int) -> int:
         """C(n): particles n robots cage at their widest (`capacity` caches it)."""
+        f = self.flock
+        return self.capacity_rule(n, f.d_rmax, self.safety_radius, self.robot_radius, self.span)
 
-    @abstractmethod
     def spacing_radius(self, n: int, spacing: float) -> float:
         """Radius at which the formation's n robots stand `spacing` apart."""
+        return self.radius_rule(n, spacing, self.span)
 
-    @abstractmethod
     def load_radius(self, load: int, n: int) -> float:
         """Smallest radius whose cage holds `load`, within the spacing limits."""
+        return self.load_rule(load, n, self.sizing)
 
     def _radius_range(self, n: int) -> tuple[float, float]:
         """Radii with neighbours D_Rmin apart and `spacing_slack` short of D_Rmax."""
@@ -93,6 +115,24 @@ class FormationGeometry(ABC):
         """The radius halfway between the spacing limits: how a new formation starts."""
         f = self.flock
         return self.spacing_radius(n, 0.5 * (f.d_rmin + f.d_rmax))
+
+    def leaving_depot(self, scenario: Scenario, n: int, parking: np.ndarray) -> Formation:
+        """The first formation of n robots just outside the depot, its mouth toward the
+        workspace's middle (level in 3D: the net starts at the depot's depth), the
+        robots nearest each slot taking it."""
+        members = np.arange(n)
+        radius = self.nominal_radius(n)
+        arena = np.asarray(scenario.arena.size, dtype=float)
+        depot = np.asarray(scenario.depot.center, dtype=float)
+        outward = arena / 2 - depot
+        outward[2:] = 0.0
+        unit = outward / np.linalg.norm(outward)
+        half_extent = float(np.abs(unit) @ np.asarray(scenario.depot.size)) / 2
+        margin = radius + 2 * self.robot_radius
+        centre = np.clip(depot + (half_extent + margin) * unit, margin, arena - margin)
+        flock = self.new_formation(centre, outward, radius, members)
+        flock.members = assign_slots(members, self.layout(flock, n), parking[members])
+        return flock
 
     def initial_size(self, count: int, q_min: int) -> int:
         """n0 = min{n >= 3 : C(n) >= Q_min}, capped at the robots available."""

@@ -33,6 +33,7 @@ from socs_mj.control.geometry.base import (
     MIN_FLOCK,
     PACKING,
     FormationGeometry,
+    Sizing,
     cage_count,
     within_spacing,
 )
@@ -115,20 +116,12 @@ def capacity(n: int, d_rmax: float, safety_radius: float, robot_radius: float, s
     return cage_count(region_volume(inner, span), fish_volume(safety_radius))
 
 
-def radius_for_load(
-    load: int,
-    n: int,
-    d_rmin: float,
-    d_rmax: float,
-    safety_radius: float,
-    robot_radius: float,
-    span: float,
-) -> float:
+def radius_for_load(load: int, n: int, sizing: Sizing) -> float:
     """Smallest cap radius whose region holds `load` fish, within the spacing limits."""
-    needed = load * fish_volume(safety_radius) / PACKING
-    unit = region_volume(1.0, span)
-    radius = (needed / unit) ** (1.0 / 3.0) + robot_radius + safety_radius
-    return within_spacing(radius, n, d_rmin, d_rmax, span, net_radius)
+    needed = load * fish_volume(sizing.safety_radius) / PACKING
+    unit = region_volume(1.0, sizing.span)
+    radius = (needed / unit) ** (1.0 / 3.0) + sizing.robot_radius + sizing.safety_radius
+    return within_spacing(radius, n, sizing, net_radius)
 
 
 def frame(forward: np.ndarray) -> np.ndarray:
@@ -201,18 +194,9 @@ class NetGeometry(FormationGeometry):
     supports_deformation = False
     supports_split = False
     spacing_slack = 0.0  # the cap's spacing is read nearest-neighbour (neighbour_gaps)
-
-    def capacity_of(self, n: int) -> int:
-        return capacity(n, self.flock.d_rmax, self.safety_radius, self.robot_radius, self.span)
-
-    def spacing_radius(self, n: int, spacing: float) -> float:
-        return net_radius(n, spacing, self.span)
-
-    def load_radius(self, load: int, n: int) -> float:
-        f = self.flock
-        return radius_for_load(
-            load, n, f.d_rmin, f.d_rmax, self.safety_radius, self.robot_radius, self.span
-        )
+    capacity_rule = staticmethod(capacity)
+    radius_rule = staticmethod(net_radius)
+    load_rule = staticmethod(radius_for_load)
 
     def new_formation(self, centre, facing: np.ndarray, radius: float, members) -> Formation:
         forward = facing / np.linalg.norm(facing)
