@@ -16,6 +16,7 @@ from pathlib import Path
 
 GOLDEN_DIR = Path(__file__).parent / "golden"
 SEEDS = (0, 1, 2)
+TOUR_CASES = (("table2_7", 0), ("split_merge", 0))  # the offline TSP baseline, too
 
 
 class TrajectoryDigest:
@@ -41,35 +42,52 @@ def golden_tasks() -> list[str]:
     return scenario_names()
 
 
-def golden_path(task: str, seed: int) -> Path:
-    return GOLDEN_DIR / f"{task}-{seed}.json"
+def golden_cases() -> list[tuple[str, int, str]]:
+    """(task, seed, model): every bundled task online at SEEDS, and the tour cases."""
+    online = [(task, seed, "online") for task in golden_tasks() for seed in SEEDS]
+    return online + [(task, seed, "tsp") for task, seed in TOUR_CASES]
 
 
-def golden_run(task: str, seed: int) -> dict:
-    """The record of one run: its summary and the digest of its trajectory."""
+def golden_path(task: str, seed: int, model: str = "online") -> Path:
+    name = f"{task}-{seed}" if model == "online" else f"{task}-{model}-{seed}"
+    return GOLDEN_DIR / f"{name}.json"
+
+
+def golden_run(task: str, seed: int, model: str = "online") -> dict:
+    """The record of one run: its summary and the digest of its trajectory.
+
+    The TSP baseline tours as many sites as the task has particle clusters.
+    """
+    from socs_mj.analysis.baselines.tsp import tsp_explorer_factory
     from socs_mj.config import load_scenario
     from socs_mj.env.rollout import run_episode
 
+    scenario = load_scenario(task)
+    explorer = None
+    if model == "tsp":
+        explorer = tsp_explorer_factory(scenario, seed, len(scenario.particles.clusters))
     digest = TrajectoryDigest()
-    result = run_episode(load_scenario(task), seed, observer=digest)
+    result = run_episode(scenario, seed, observer=digest, explorer_factory=explorer)
     return {
         "task": task,
         "seed": seed,
+        "model": model,
         "ticks": digest.ticks,
         "trajectory_sha256": digest.hash.hexdigest(),
         "summary": result.summary,
     }
 
 
-def record(tasks=None) -> None:
-    """Write every golden record (all bundled tasks at SEEDS)."""
+def record(cases=None) -> None:
+    """Write the golden records of `cases` (default: every golden case)."""
     GOLDEN_DIR.mkdir(exist_ok=True)
-    for task in tasks or golden_tasks():
-        for seed in SEEDS:
-            run = golden_run(task, seed)
-            golden_path(task, seed).write_text(json.dumps(run, indent=1, sort_keys=True) + "\n")
-            print(task, seed, run["ticks"], run["summary"]["particles_delivered"], flush=True)
+    for task, seed, model in cases or golden_cases():
+        run = golden_run(task, seed, model)
+        text = json.dumps(run, indent=1, sort_keys=True) + "\n"
+        golden_path(task, seed, model).write_text(text)
+        print(task, seed, model, run["ticks"], run["summary"]["particles_delivered"], flush=True)
 
 
 if __name__ == "__main__":
-    record(sys.argv[1:] or None)
+    chosen = [case for case in golden_cases() if not sys.argv[1:] or case[0] in sys.argv[1:]]
+    record(chosen)

@@ -13,13 +13,13 @@ import shutil
 import cloudpickle
 import golden_runs
 import pytest
-from golden_runs import SEEDS, golden_path, golden_run, golden_tasks
+from golden_runs import golden_cases, golden_path, golden_run
 from joblib import Parallel, delayed, parallel_config
 
 from socs_mj.cli import main
 
 LOGS = sorted((golden_runs.GOLDEN_DIR / "logs").glob("*.mcap"))
-CASES = [(task, seed) for task in golden_tasks() for seed in SEEDS]
+CASES = golden_cases()
 
 
 @pytest.fixture(scope="module")
@@ -28,17 +28,17 @@ def fresh_runs() -> dict:
     cloudpickle.register_pickle_by_value(golden_runs)
     try:
         with parallel_config(backend="loky"):
-            runs = Parallel(n_jobs=2)(delayed(golden_run)(task, seed) for task, seed in CASES)
+            runs = Parallel(n_jobs=2)(delayed(golden_run)(*case) for case in CASES)
     finally:
         cloudpickle.unregister_pickle_by_value(golden_runs)
-    return {(run["task"], run["seed"]): run for run in runs}
+    return {(run["task"], run["seed"], run["model"]): run for run in runs}
 
 
 def test_every_bundled_task_has_its_golden_records():
-    assert all(golden_path(task, seed).is_file() for task, seed in CASES)
+    assert all(golden_path(*case).is_file() for case in CASES)
 
 
-@pytest.mark.parametrize("case", CASES, ids=lambda case: f"{case[0]}-{case[1]}")
+@pytest.mark.parametrize("case", CASES, ids=lambda case: "-".join(map(str, case)))
 def test_the_run_is_bit_identical_to_its_golden_record(case, fresh_runs):
     recorded = json.loads(golden_path(*case).read_text())
     fresh = json.loads(json.dumps(fresh_runs[case]))  # the same JSON round trip

@@ -193,7 +193,7 @@ def environment(
         physics,
         task,
         time_limit=2 * scenario.supervisor.t_max,
-        n_sub_steps=int(round(1.0 / (scenario.sim.control_hz * scenario.sim.timestep))),
+        n_sub_steps=scenario.sim.steps_per_control,
     )
 
 
