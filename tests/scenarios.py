@@ -14,7 +14,11 @@ def tiny(
     goal_radius: float = 1.0,
     obstacles=(),
 ) -> str:
-    """8 x 8 m, 3 robots, static particles at `points`, the goal near the middle."""
+    """8 x 8 m, 3 robots, static particles at `points`, the goal near the middle.
+
+    The controller keys are written out as the defaults were when these small cases
+    were made, so what the tests built on them check stays what it was.
+    """
     particles = "".join(f"[[particles.points]]\nposition = [{x}, {y}]\n" for x, y in points)
     walls = "".join(f"[[obstacles]]\npolygon = {[list(v) for v in poly]}\n" for poly in obstacles)
     return f"""
@@ -36,4 +40,11 @@ motion = "static"
 t_min = {t_min}
 t_max = {t_max}
 q_min = {q_min}
+alpha = 0.5
+[sim]
+control_hz = 10.0
+supervisor_hz = 2.0
+[flock]
+d_rmin = 0.6
+d_rmax = 1.2
 {walls}"""

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from socs_mj.control.geometry import arc as formation
-from socs_mj.control.geometry.base import Sizing
+from socs_mj.control.geometry.base import Sizing, smallest_flock
 
 SPAN_240 = math.radians(240.0)
 # paper_fig8: D_Rmax 1.2, S_p 0.15, robot radius 0.15, arc span 240 degrees.
@@ -86,12 +86,16 @@ def test_capacity_is_monotone_and_zero_below_three():
     assert all(b > a for a, b in zip(values[2:], values[3:], strict=False))
 
 
+def initial_flock_size(count: int, q_min: int) -> int:
+    return smallest_flock(count, q_min, lambda n: formation.capacity(n, **FIG8))
+
+
 def test_initial_flock_size():
-    assert formation.initial_flock_size(11, 20, **FIG8) == 6
+    assert initial_flock_size(11, 20) == 6
     assert formation.capacity(5, **FIG8) < 20 <= formation.capacity(6, **FIG8)
-    assert formation.initial_flock_size(11, 0, **FIG8) == formation.MIN_FLOCK
-    assert formation.initial_flock_size(11, 10_000, **FIG8) == 11
-    assert formation.initial_flock_size(4, 144, **FIG8) == 4
+    assert initial_flock_size(11, 0) == formation.MIN_FLOCK
+    assert initial_flock_size(11, 10_000) == 11
+    assert initial_flock_size(4, 144) == 4
 
 
 def test_radius_for_load_is_clipped_and_monotone():

@@ -14,7 +14,7 @@ from scenarios import tiny as tiny_toml
 
 import socs_mj
 from socs_mj.config import ScenarioError, parse_scenario
-from socs_mj.control.geometry import arc as formation
+from socs_mj.control.geometry import ArcGeometry
 from socs_mj.env.task import environment
 
 OBSERVATION_KEYS = [
@@ -98,13 +98,8 @@ def test_observation_names_shapes_and_spec(fig8):
     np.testing.assert_array_equal(observation["robot_position"], fig8.physics.robot_xy())
     assert set(np.unique(observation["in_flock"])) <= {0.0, 1.0}
     scenario = fig8.task.scenario
-    n0 = scenario.robots.initial or formation.initial_flock_size(
-        n,
-        scenario.supervisor.q_min,
-        scenario.flock.d_rmax,
-        scenario.particles.safety_radius,
-        scenario.robots.radius,
-        np.radians(scenario.flock.arc_span_deg),
+    n0 = scenario.robots.initial or ArcGeometry(scenario).initial_size(
+        n, scenario.supervisor.q_min, scenario.particles_total
     )
     assert observation["in_flock"].sum() == n0
     assert float(observation["time"]) == pytest.approx(fig8.physics.time())

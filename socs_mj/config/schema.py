@@ -33,8 +33,8 @@ class Arena:
 @dataclass(frozen=True)
 class Sim:
     timestep: float = 0.01
-    control_hz: float = 10.0
-    supervisor_hz: float = 2.0
+    control_hz: float = 5.0
+    supervisor_hz: float = 1.0
 
     @property
     def steps_per_control(self) -> int:
@@ -74,8 +74,8 @@ class Goal:
 
 @dataclass(frozen=True)
 class Flock:
-    d_rmin: float = 0.6
-    d_rmax: float = 1.2
+    d_rmin: float = 0.4  # derived from the robots when a file leaves it out
+    d_rmax: float = 0.9  # ... and from the particles (config.defaults)
     arc_span_deg: float = 240.0
     cruise_speed: float = 0.25
     expansion: bool = True
@@ -113,10 +113,11 @@ class Obstacle:
 @dataclass(frozen=True)
 class Supervisor:
     kind: str = "fuzzy"
-    alpha: float = 0.5
-    t_min: float = 100.0
+    alpha: float = 0.3
+    t_min: float = 169.0  # derived from the arena when a file leaves it out (config.defaults)
     t_max: float = 400.0
-    q_min: int = 20
+    q_min: int | None = None
+    """None means "auto": derived from C(N) and the particles (config.defaults)."""
     d_ratio: tuple[float, float] = (0.5, 1.0)
     q_ratio: tuple[float, float] = (0.5, 1.0)
 

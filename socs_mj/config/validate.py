@@ -4,9 +4,21 @@ sections placed in the arena are checked in placement)."""
 
 from __future__ import annotations
 
+from socs_mj.config import defaults
 from socs_mj.config.placement import read_depot, read_goal, read_obstacle, read_particles
 from socs_mj.config.reader import Table, type_name
-from socs_mj.config.schema import Arena, Flock, Robots, Scenario, Scoring, Sensors, Sim, Supervisor
+from socs_mj.config.schema import (
+    Arena,
+    Flock,
+    Goal,
+    Particles,
+    Robots,
+    Scenario,
+    Scoring,
+    Sensors,
+    Sim,
+    Supervisor,
+)
 
 
 def _arena(t: Table, dims: int) -> Arena:
@@ -75,16 +87,17 @@ def _robots(t: Table) -> Robots:
     return robots
 
 
-def _flock(t: Table, robots: Robots) -> Flock:
-    """[flock]: neighbour spacing wide enough for two robots, a feasible cruise speed."""
-    d_rmin = t.number("d_rmin", Flock.d_rmin, gt=0)
+def _flock(t: Table, robots: Robots, particles: Particles) -> Flock:
+    """[flock]: neighbour spacing wide enough for two robots, a feasible cruise speed;
+    the spacing limits default to rules on the robots and particles (config.defaults)."""
+    d_rmin = t.number("d_rmin", defaults.d_rmin(robots), gt=0)
     if d_rmin <= 2 * robots.radius:
         t.fail(
             "d_rmin",
             f"must be > 2 * [robots] radius = {2 * robots.radius:g} or "
             f"neighbouring robots collide, got {d_rmin:g}",
         )
-    d_rmax = t.number("d_rmax", Flock.d_rmax, gt=0)
+    d_rmax = t.number("d_rmax", defaults.d_rmax(robots, particles), gt=0)
     if d_rmax <= d_rmin:
         t.fail("d_rmax", f"must be > [flock] d_rmin ({d_rmin:g}), got {d_rmax:g}")
     arc_span_deg = t.number("arc_span_deg", Flock.arc_span_deg, ge=180, le=270)
@@ -115,12 +128,13 @@ def _ratio(t: Table, key: str, default: tuple[float, float]) -> tuple[float, flo
     return a, b
 
 
-def _supervisor(t: Table) -> Supervisor:
-    """[supervisor]: T_min <= T_max and the fuzzy parameters in range."""
+def _supervisor(t: Table, arena: Arena, goal: Goal, flock: Flock) -> Supervisor:
+    """[supervisor]: T_min <= T_max and the fuzzy parameters in range; T_min defaults to
+    a rule on the arena and Q_min to "auto" (config.defaults)."""
     kind = t.string("kind", Supervisor.kind, choices=("fuzzy", "rules", "crisp"))
     alpha = t.number("alpha", Supervisor.alpha, ge=0, le=1)
-    t_min = t.number("t_min", Supervisor.t_min, ge=0)
     t_max = t.number("t_max", Supervisor.t_max, gt=0)
+    t_min = t.number("t_min", defaults.t_min(t_max, arena, goal, flock.cruise_speed), ge=0)
     if t_min > t_max:
         t.fail("t_min", f"must be <= [supervisor] t_max ({t_max:g}), got {t_min:g}")
     supervisor = Supervisor(
@@ -128,12 +142,19 @@ def _supervisor(t: Table) -> Supervisor:
         alpha=alpha,
         t_min=t_min,
         t_max=t_max,
-        q_min=t.integer("q_min", Supervisor.q_min, ge=0),
+        q_min=_q_min(t),
         d_ratio=_ratio(t, "d_ratio", Supervisor.d_ratio),
         q_ratio=_ratio(t, "q_ratio", Supervisor.q_ratio),
     )
     t.finish()
     return supervisor
+
+
+def _q_min(t: Table) -> int | None:
+    """An integer >= 0 or "auto" (None)."""
+    if t.value("q_min", "auto") == "auto":
+        return None
+    return t.integer("q_min", ge=0)
 
 
 def _scoring(t: Table) -> Scoring:
@@ -158,6 +179,10 @@ def build(raw: dict, source: str, text: str, overridden: frozenset[str]) -> Scen
     sim = _sim(top.table("sim"))
     robots = _robots(top.table("robots"))
     obstacles = tuple(read_obstacle(t, dims, arena) for t in top.tables("obstacles"))
+    depot = read_depot(top.table("depot"), dims, arena, robots, obstacles)
+    goal = read_goal(top.table("goal"), dims, arena, obstacles)
+    particles = read_particles(top.table("particles"), dims, arena, obstacles)
+    flock = _flock(top.table("flock"), robots, particles)
     scenario = Scenario(
         name=name,
         description=description,
@@ -166,12 +191,12 @@ def build(raw: dict, source: str, text: str, overridden: frozenset[str]) -> Scen
         arena=arena,
         sim=sim,
         robots=robots,
-        depot=read_depot(top.table("depot"), dims, arena, robots, obstacles),
-        goal=read_goal(top.table("goal"), dims, arena, obstacles),
-        flock=_flock(top.table("flock"), robots),
-        particles=read_particles(top.table("particles"), dims, arena, obstacles),
+        depot=depot,
+        goal=goal,
+        flock=flock,
+        particles=particles,
         obstacles=obstacles,
-        supervisor=_supervisor(top.table("supervisor")),
+        supervisor=_supervisor(top.table("supervisor"), arena, goal, flock),
         scoring=_scoring(top.table("scoring")),
         source=source,
         text=text,

@@ -124,7 +124,8 @@ class FlockController:
         robots = self.scenario.robots
         if robots.initial is not None:
             return robots.initial
-        return self.geometry.initial_size(robots.count, self.scenario.supervisor.q_min)
+        s = self.scenario
+        return self.geometry.initial_size(robots.count, s.supervisor.q_min, s.particles_total)
 
     def _initial_state(self) -> FlockState:
         n = self.initial_flock_size()

@@ -33,7 +33,7 @@ from threadpoolctl import threadpool_limits
 
 from socs_mj.config import Scenario
 from socs_mj.control.exploration import Explorer
-from socs_mj.control.geometry import arc
+from socs_mj.control.geometry import ArcGeometry
 from socs_mj.control.navigation.grid import GridNavigator
 from socs_mj.control.perception import ParticleMemory, SharedMap
 from socs_mj.control.planning import Planner
@@ -80,17 +80,11 @@ def check_site_count(scenario: Scenario, k: int) -> None:
 
 def visit_radius(scenario: Scenario) -> float:
     """R_F of the flock leaving the depot at its nominal spacing: a site's visit radius."""
-    span = math.radians(scenario.flock.arc_span_deg)
-    robots, flock = scenario.robots, scenario.flock
-    n = robots.initial or arc.initial_flock_size(
-        robots.count,
-        scenario.supervisor.q_min,
-        flock.d_rmax,
-        scenario.particles.safety_radius,
-        robots.radius,
-        span,
+    geometry, robots = ArcGeometry(scenario), scenario.robots
+    n = robots.initial or geometry.initial_size(
+        robots.count, scenario.supervisor.q_min, scenario.particles_total
     )
-    return arc.arc_radius(n, 0.5 * (flock.d_rmin + flock.d_rmax), span)
+    return geometry.nominal_radius(n)
 
 
 def sites_visited(centre_path: np.ndarray, sites: Sites, radius: float) -> int:

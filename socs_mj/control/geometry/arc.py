@@ -36,7 +36,6 @@ from socs_mj.control.geometry.base import (
     FormationGeometry,
     Sizing,
     cage_count,
-    smallest_flock,
     within_spacing,
 )
 from socs_mj.control.state import Formation
@@ -84,15 +83,6 @@ def cage_holds(radius: float, safety_radius: float, robot_radius: float, span: f
     """Particles an arc of `radius` cages (C(n) is this at the widest arc)."""
     r_in = inner_radius(radius, robot_radius, safety_radius)
     return cage_count(region_area(r_in, span), math.pi * safety_radius**2)
-
-
-def initial_flock_size(
-    count: int, q_min: int, d_rmax: float, safety_radius: float, robot_radius: float, span: float
-) -> int:
-    """n0 = min{n >= 3 : C(n) >= Q_min}, capped at the robots available."""
-    return smallest_flock(
-        count, q_min, lambda n: capacity(n, d_rmax, safety_radius, robot_radius, span)
-    )
 
 
 def radius_for_load(load: int, n: int, sizing: Sizing) -> float:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from socs_mj.config import Scenario
+from socs_mj.config import Scenario, defaults
 from socs_mj.control.state import Formation
 
 PACKING = 0.6  # loose particles fill a cage between random loose and hexagonal packing
@@ -134,8 +134,11 @@ class FormationGeometry(ABC):
         flock.members = assign_slots(members, self.layout(flock, n), parking[members])
         return flock
 
-    def initial_size(self, count: int, q_min: int) -> int:
-        """n0 = min{n >= 3 : C(n) >= Q_min}, capped at the robots available."""
+    def initial_size(self, count: int, q_min: int | None, particles: int) -> int:
+        """n0 = min{n >= 3 : C(n) >= Q_min}, capped at the robots available; Q_min None
+        is "auto" (config.defaults)."""
+        if q_min is None:
+            q_min = defaults.auto_q_min(self.capacity(count), particles)
         return smallest_flock(count, q_min, self.capacity)
 
     # ------------------------------------------------------------- shape
