@@ -34,24 +34,23 @@ from socs_mj.config import Scenario
 from socs_mj.control.actions.expansion import Expansion
 from socs_mj.control.actions.split_merge import SplitMerge
 from socs_mj.control.deformation import Deformation
-from socs_mj.control.exploration import Explorer, ExplorerView, announce_goal
+from socs_mj.control.exploration import Explorer, ExplorerView, aim_point, announce_goal
 from socs_mj.control.geometry import FormationGeometry, geometry_for
 from socs_mj.control.navigation import Navigator, navigator_for
 from socs_mj.control.odometer import Odometer
 from socs_mj.control.perception import ParticleMemory
 from socs_mj.control.planning import Planner
-from socs_mj.control.potential import FieldGains, neighbour_repulsion, obstacle_repulsion
+from socs_mj.control.potential import Commands, FieldGains
+from socs_mj.control.pushing import Pushing
 from socs_mj.control.shape import ShapeDynamics, expected_load
 from socs_mj.control.state import FlockState, Formation
 from socs_mj.control.supervisor import Behaviour, SupervisorInput, make_supervisor
 from socs_mj.core.events import EventLog
 from socs_mj.core.rays import ray_directions
-from socs_mj.core.vec import clip_speed
 from socs_mj.sim.layout import depot_slots
 
 FORMED_ERROR = 0.25  # m: slot error under which a formation counts as formed (settled)
-AIM_THROUGH = 0.5  # of R_F: how far beyond a cluster's centroid the flock aims
-PARK_STEP = 0.3  # m: largest slot error a parked robot corrects at full gain
+FORM_PATIENCE = 30.0  # s after which a flock that has not formed moves off as it stands
 
 
 class FlockController:
@@ -80,10 +79,11 @@ class FlockController:
         self.events = EventLog() if events is None else events
         self.supervisor_every = max(int(round(s.sim.control_hz / s.sim.supervisor_hz)), 1)
         self.ray_directions = ray_directions(s.robots.sensors.rays, s.dims)
+        self.commands = Commands(s, self.gains, self.ray_directions)
         self.parking = depot_slots(s)
         self.goal = np.asarray(s.goal.center, dtype=float)
         self.supervisor = make_supervisor(s.supervisor)
-        self.memory = ParticleMemory(s.particles_total, s.robots.sensors.particle_range, s.dims)
+        self.memory = ParticleMemory.for_scenario(s)
         self._build_actions(explorer_factory)
         self.ticks = 0
         self.state = self._initial_state()
@@ -101,7 +101,8 @@ class FlockController:
         self.planner = Planner(self.navigator, geometry, s, squeeze)
         self.explorer = explorer_factory(s, self.rng, self.planner, self.memory)
         self.odometer = Odometer(s.flock.cruise_speed, 1.0 / s.sim.control_hz)
-        self.shape = ShapeDynamics(s, geometry, self.navigator, self.deformation)
+        self.pushing = Pushing(s, geometry, self.memory) if geometry.supports_pushing else None
+        self.shape = ShapeDynamics(s, geometry, self.navigator, self.deformation, self.pushing)
         self.expansion = (
             Expansion(
                 s,
@@ -146,6 +147,8 @@ class FlockController:
         if slow:
             self._update_cage(robot_xy, sensed)
             self.map.mark_explored(xy, self.scenario.robots.sensors.particle_range)
+            if not state.formed:
+                self._form(time_s)
             self._supervise(time_s, robot_xy)
             if state.formed:
                 self._act(time_s, robot_xy)
@@ -171,6 +174,16 @@ class FlockController:
         state.caged = np.logical_or.reduce([f.caged for f in state.formations])
         state.collected = int(state.caged.sum())
 
+    def _form(self, time_s: float) -> None:
+        """The first formation leaves room for itself: its centre moves out of what the
+        map shows crowding its circle; a slot the robots still cannot reach after
+        FORM_PATIENCE does not hold the flock back any longer."""
+        flock = self.state.first
+        flock.centre = self.planner.fit(flock)
+        if time_s >= FORM_PATIENCE:
+            self.state.formed = True
+            self.events.emit(time_s, "formed", robots=int(len(flock.members)), late=True)
+
     def _supervise(self, time_s: float, robot_xy: np.ndarray) -> None:
         """Q, D and D_C (eq. 2-4) into the supervisor; it may start Exploitation."""
         state, s = self.state, self.scenario
@@ -179,20 +192,7 @@ class FlockController:
         )
         state.critical_distance = self.odometer.mean_speed() * (s.supervisor.t_max - time_s)
         state.capacity = self.geometry.capacity(state.flock_size())
-        goal = state.temporary_goal
-        decision = self.supervisor.decide(
-            SupervisorInput(
-                time_s=time_s,
-                distance_to_goal=state.distance_to_goal,
-                critical_distance=state.critical_distance,
-                collected=state.collected,
-                capacity_max=state.capacity,
-                distance_to_temporary_goal=None
-                if goal is None
-                else float(np.linalg.norm(goal.position - state.centre)),
-                arena_diagonal=float(np.hypot(*s.arena.size[:2])),
-            )
-        )
+        decision = self.supervisor.decide(supervisor_input(state, time_s, s.arena.size))
         state.fd = decision.fd
         if decision.behaviour == Behaviour.EXPLOITATION and state.exploring:
             self._start_exploitation(time_s, decision.reason)
@@ -250,23 +250,14 @@ class FlockController:
                 self.deformation.measure(flock)
 
     def _target(self, flock: Formation) -> np.ndarray | None:
-        """The merge point, the final goal, or the temporary goal; a cluster is aimed
-        through, not at: particles flee the arc's back, so aiming the centre at a
-        cluster's centroid stalls the flock behind it, while aiming half a radius
-        beyond lets the cage pass over it."""
+        """The merge point, the final goal, or the temporary goal (control.exploration's
+        aim_point); a pushing blade aims its robots' mean at the goal (control.pushing)."""
         if flock.merging:
             return self.split_merge.merge_point(self.state.formations)
         if not self.state.exploring:
-            return self.goal
+            return self.pushing.aim(flock, self.goal) if self.shape.pushes(flock) else self.goal
         goal = flock.temporary_goal
-        if goal is None:
-            return None
-        if goal.kind != "cluster":
-            return goal.position
-        offset = goal.position - flock.centre
-        return goal.position + AIM_THROUGH * flock.radius * offset / max(
-            np.linalg.norm(offset), 1e-9
-        )
+        return None if goal is None else aim_point(goal, flock.centre, flock.radius)
 
     def _shape(self, flock: Formation, time_s: float, robot_xy: np.ndarray) -> np.ndarray:
         """Move, turn and size one formation; its common velocity for the commands."""
@@ -277,7 +268,11 @@ class FlockController:
             self.events.emit(time_s, "formed", robots=int(len(flock.members)))
         if not flock.settled and lag < FORMED_ERROR:
             flock.settled = True
-        velocity = self.shape.velocity(flock, lag) if state.formed else np.zeros_like(flock.centre)
+        velocity = (
+            self.shape.velocity(flock, lag, not state.exploring)
+            if state.formed
+            else np.zeros_like(flock.centre)
+        )
         load = expected_load(flock, len(state.formations) > 1)
         speed = self.shape.advance(
             flock, velocity, not state.exploring, load, state.collected, time_s
@@ -288,19 +283,36 @@ class FlockController:
         return velocity
 
     def _commands(self, robot_xy, ranges, velocities) -> np.ndarray:
-        """Potential fields for the formations' robots; parked robots hold their slots."""
-        command = self.gains.slot * np.clip(self.parking - robot_xy, -PARK_STEP, PARK_STEP)
-        s, gains = self.scenario, self.gains
-        radius = s.robots.radius
+        """Potential fields for the formations' robots; parked robots hold their slots.
+        A pushing formation holds its tight slots against its load instead of dodging."""
+        command = self.commands.parked(self.parking, robot_xy)
         for flock, velocity in zip(self.state.formations, velocities, strict=True):
-            members = flock.members
-            xy = robot_xy[members]
-            caged_xy = self.memory.position[flock.caged]
-            formation = (
-                velocity
-                + gains.slot * (flock.slots - xy)
-                + neighbour_repulsion(xy, robot_xy, caged_xy, radius, s.particles.radius, gains)
-                + obstacle_repulsion(ranges[members], self.ray_directions, radius, gains)
+            members, pushing = flock.members, self.shape.pushes(flock)
+            caged_xy = self.memory.position[flock.caged][: 0 if pushing else None]
+            command[members] = self.commands.formation(
+                velocity,
+                flock.slots,
+                robot_xy[members],
+                robot_xy,
+                ranges[members],
+                caged_xy,
+                self.pushing.gains(self.gains) if pushing else None,
             )
-            command[members] = clip_speed(formation, s.robots.max_speed)
         return command
+
+
+def supervisor_input(state: FlockState, time_s: float, arena_size) -> SupervisorInput:
+    """What the supervisor decides from: the flock's Q, D and D_C (eq. 2-4), its
+    capacity, and how far its temporary goal is."""
+    goal = state.temporary_goal
+    return SupervisorInput(
+        time_s=time_s,
+        distance_to_goal=state.distance_to_goal,
+        critical_distance=state.critical_distance,
+        collected=state.collected,
+        capacity_max=state.capacity,
+        distance_to_temporary_goal=None
+        if goal is None
+        else float(np.linalg.norm(goal.position - state.centre)),
+        arena_diagonal=float(np.hypot(*arena_size[:2])),
+    )

@@ -26,6 +26,7 @@ GOAL_PATIENCE = 60.0  # s: a temporary goal not reached by then is given up
 IGNORE_LEFTOVERS = 60.0  # s: particles a finished goal left uncaged are not chased again
 RANDOM_GOAL_SCALE = 4.0  # m: travel that halves a random temporary goal's appeal
 RANDOM_CANDIDATES = 32  # random cells weighed when choosing a random temporary goal
+AIM_THROUGH = 0.5  # of R_F: how far beyond a cluster's centroid the flock aims
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,19 @@ class ExplorerView:
             flock.critical_distance,
             caged,
         )
+
+
+def aim_point(goal: TemporaryGoal, centre: np.ndarray, radius: float) -> np.ndarray:
+    """Where a formation at `centre` aims for `goal`: a cluster is aimed through, not at.
+
+    Particles flee the arc's back, so aiming the centre at a cluster's centroid stalls
+    the flock behind it, while aiming AIM_THROUGH of a radius beyond lets the cage pass
+    over it.
+    """
+    if goal.kind != "cluster":
+        return goal.position
+    offset = goal.position - centre
+    return goal.position + AIM_THROUGH * radius * offset / max(np.linalg.norm(offset), 1e-9)
 
 
 def announce_goal(goal: TemporaryGoal, state: FlockState, events: EventLog, time_s: float):

@@ -17,11 +17,14 @@ from dataclasses import dataclass
 import numpy as np
 from sklearn.cluster import DBSCAN
 
+from socs_mj.config import Scenario
 from socs_mj.core.geometry import distances
 
 CELL = 0.1
 CLUSTER_EPS = 1.0
 FREE_STEP = 1.0  # ray sample spacing in cells, for marking free cells
+REACT_RANGE = 1.0  # m from a robot within which a particle that moves at all reacts to it
+CONTACT_MARGIN = 0.1  # m beyond touching within which a robot may be pushing a particle
 
 
 def grid_index(points: np.ndarray, cell: float, shape) -> tuple[np.ndarray, np.ndarray]:
@@ -132,12 +135,46 @@ class ParticleCluster:
 
 
 class ParticleMemory:
-    """Last sensed position of every particle the flock has seen."""
+    """Last sensed position of every particle the flock has seen, and how fast particles
+    move on their own.
 
-    def __init__(self, count: int, sensing_range: float, dims: int = 2):
+    `top_speed` is the fastest that particles near a robot, yet untouched, have been
+    seen to move (the 90th percentile of one tick's speeds, at its highest so far):
+    particles that cannot outrun the flock do not follow it, and must be pushed.
+    `watched` counts the ticks it rests on.
+    """
+
+    def __init__(
+        self,
+        count: int,
+        sensing_range: float,
+        dims: int = 2,
+        dt: float = 0.2,
+        contact: float = 0.0,
+    ):
+        """`dt`: the time between two `sense` calls; `contact`: the centre distance
+        within which a robot touches a particle (its speed then is not its own)."""
         self.position = np.zeros((count, dims))
         self.known = np.zeros(count, dtype=bool)
         self.range = sensing_range
+        self.dt = dt
+        self.contact = contact
+        self.top_speed = 0.0
+        self.watched = 0
+        self._last_sensed = np.zeros(count, dtype=bool)
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario) -> ParticleMemory:
+        """The memory of a scenario's flock: its sensing range and control period, and
+        the contact distance of its robots and particles."""
+        s = scenario
+        return cls(
+            s.particles_total,
+            s.robots.sensors.particle_range,
+            s.dims,
+            dt=1.0 / s.sim.control_hz,
+            contact=s.robots.radius + s.particles.radius + CONTACT_MARGIN,
+        )
 
     def sense(self, robot_xy: np.ndarray, particle_xy: np.ndarray) -> np.ndarray:
         """Update from the particles within R_part of any robot; returns the sensed mask.
@@ -145,7 +182,9 @@ class ParticleMemory:
         A remembered particle whose last position is in range but which is no
         longer seen there has moved away; it is forgotten until sensed again.
         """
-        sensed = (distances(particle_xy, robot_xy) < self.range).any(axis=1)
+        gaps = distances(particle_xy, robot_xy)
+        sensed = (gaps < self.range).any(axis=1)
+        self._measure_speed(sensed, particle_xy, gaps)
         self.position[sensed] = particle_xy[sensed]
         remembered = self.known & ~sensed
         if remembered.any():
@@ -154,6 +193,19 @@ class ParticleMemory:
             self.known[np.flatnonzero(remembered)[gone]] = False
         self.known |= sensed
         return sensed
+
+    def _measure_speed(self, sensed: np.ndarray, particle_xy: np.ndarray, gaps) -> None:
+        """Fold this tick's speeds of the particles sensed twice in a row that a robot
+        is near enough to stir (REACT_RANGE) but does not touch."""
+        nearest = gaps.min(axis=1)
+        watched = sensed & self._last_sensed & (nearest > self.contact)
+        watched &= nearest < REACT_RANGE
+        self._last_sensed = sensed
+        if watched.sum() < 3:
+            return
+        self.watched += 1
+        step = np.linalg.norm(particle_xy[watched] - self.position[watched], axis=1)
+        self.top_speed = max(self.top_speed, float(np.percentile(step, 90)) / self.dt)
 
     def clusters(self, exclude: np.ndarray) -> list[ParticleCluster]:
         """Clusters of known particles outside `exclude` (e.g. those already caged)."""

@@ -110,6 +110,15 @@ class Planner:
             self.least = min(self.least, round(self.squeeze(flock), 1))
         return self.navigator.waypoint(flock.centre, target, self.clearance(inflation))
 
+    def fit(self, flock: Formation) -> np.ndarray:
+        """Where a formation's centre fits its tightest circle on the map: where it is,
+        or the nearest open cell (a depot exit an obstacle crowds, say)."""
+        least = self.least_clearance(flock)
+        cells = self.map.obstacle_points()
+        if not len(cells) or np.linalg.norm(cells - flock.centre, axis=1).min() >= least:
+            return flock.centre
+        return self.navigator.open_point(flock.centre, self.clearance(least))
+
     def route(self, start: np.ndarray, target: np.ndarray) -> np.ndarray:
         """A lone robot's waypoint (a recruit's): its own clearance, no keep-out."""
         self.least, self.keep_out = None, ()

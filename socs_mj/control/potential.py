@@ -19,7 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from socs_mj.config import Scenario
 from socs_mj.core.geometry import distances
+from socs_mj.core.vec import clip_speed
 
 
 @dataclass(frozen=True)
@@ -80,3 +82,34 @@ def obstacle_repulsion(
         np.isfinite(dist), khatib(dist - radius, gains.obstacle_influence, gains.obstacle_gain), 0.0
     )
     return -magnitude[:, None] * directions[nearest]
+
+
+PARK_STEP = 0.3  # m: largest slot error a parked robot corrects at full gain
+
+
+class Commands:
+    """Velocity commands from the fields for one scenario's robots and particles."""
+
+    def __init__(self, scenario: Scenario, gains: FieldGains, directions: np.ndarray):
+        self.gains = gains
+        self.directions = directions
+        self.robot_radius = scenario.robots.radius
+        self.particle_radius = scenario.particles.radius
+        self.max_speed = scenario.robots.max_speed
+
+    def formation(self, velocity, slots, xy, robot_xy, ranges, caged_xy, gains=None):
+        """A formation's robots at `xy`: the common velocity, their slots, and the
+        push from other robots, the caged particles and the obstacles they see."""
+        gains = gains or self.gains
+        r = self.robot_radius
+        command = (
+            velocity
+            + gains.slot * (slots - xy)
+            + neighbour_repulsion(xy, robot_xy, caged_xy, r, self.particle_radius, gains)
+            + obstacle_repulsion(ranges, self.directions, r, gains)
+        )
+        return clip_speed(command, self.max_speed)
+
+    def parked(self, parking: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
+        """Robots in the depot hold their slots."""
+        return self.gains.slot * np.clip(parking - robot_xy, -PARK_STEP, PARK_STEP)

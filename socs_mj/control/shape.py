@@ -9,6 +9,8 @@ how the heading turns, how wide the formation opens and how far its span.
 * Size: the formation opens as far as its load needs and shrinks to the room the
   map leaves around its centre, within its spacing limits; Deformation takes over
   where even the tightest circle does not fit a passage.
+* Pushing: a formation carrying particles that do not follow it is shaped by
+  control.pushing instead.
 * Span: near the goal in Exploitation the arc opens into a pushing line
   (DELIVERY_SPAN): the run ends when the robots' mean enters the goal, and a half
   circle keeps that mean well behind the particles it pushes.
@@ -25,6 +27,7 @@ from socs_mj.control.deformation import Deformation
 from socs_mj.control.geometry.base import FormationGeometry
 from socs_mj.control.navigation.protocol import Navigator
 from socs_mj.control.planning import PLANNING_MARGIN
+from socs_mj.control.pushing import Pushing
 from socs_mj.control.state import Formation
 from socs_mj.core.vec import clamp
 
@@ -54,10 +57,12 @@ class ShapeDynamics:
         geometry: FormationGeometry,
         navigator: Navigator,
         deformation: Deformation | None,
+        pushing: Pushing | None,
     ):
         self.geometry = geometry
         self.navigator = navigator
         self.deformation = deformation
+        self.pushing = pushing
         self.dt = 1.0 / scenario.sim.control_hz
         self.cruise_speed = scenario.flock.cruise_speed
         self.robot_radius = scenario.robots.radius
@@ -75,13 +80,15 @@ class ShapeDynamics:
             flock.centre = flock.centre + (xy - slots).mean(axis=0)
         return lag
 
-    def velocity(self, flock: Formation, lag: float) -> np.ndarray:
+    def velocity(self, flock: Formation, lag: float, exploiting: bool) -> np.ndarray:
         """Cruise toward the waypoint, slowing while robots lag their slots."""
         if flock.waypoint is None:
             return np.zeros_like(flock.centre)
         offset = flock.waypoint - flock.centre
         dist = math.hypot(*offset)
         speed = self.cruise_speed / (1.0 + lag / LAG_SCALE)
+        if self.pushes(flock):
+            speed *= self.pushing.speed_share(flock, self.delivering(flock, exploiting))
         if flock.merging:
             speed *= min(1.0, dist / max(flock.radius, 1e-9))
         velocity = speed * offset / max(dist, 1e-9)
@@ -104,6 +111,9 @@ class ShapeDynamics:
         speed = math.hypot(*velocity)
         if speed > 1e-3:
             self.geometry.turn(flock, velocity, TURN_RATE * self.dt)
+        if self.pushes(flock):
+            self.pushing.reshape(flock, self.delivering(flock, exploiting), self.dt)
+            return speed
         self._size(flock, load, exploiting, caged, time_s)
         wanted_span = DELIVERY_SPAN if self.delivering(flock, exploiting) else self.geometry.span
         turn = SPAN_RATE * self.dt
@@ -124,6 +134,9 @@ class ShapeDynamics:
         step = RADIUS_RATE * self.dt
         radius = clamp(wanted_radius, flock.radius - step, flock.radius + step)
         flock.radius = flock.along = clamp(radius, lo, hi)
+
+    def pushes(self, flock: Formation) -> bool:
+        return self.pushing is not None and self.pushing.pushes(flock)
 
     def delivering(self, flock: Formation, exploiting: bool) -> bool:
         """Near the goal in Exploitation: the arc opens into a pushing line."""

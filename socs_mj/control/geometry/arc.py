@@ -200,6 +200,18 @@ def _along_for_spacing(n: int, across: float, spacing: float, span: float) -> fl
 
 
 @functools.lru_cache(maxsize=1024)
+def across_for_spacing(n: int, along: float, spacing: float, span: float) -> float:
+    """`across` at which n robots on an elliptic arc of semi-axis `along` are `spacing`
+    apart (bisection; cached: a pushing blade asks for the same shapes tick after tick)."""
+    target = spacing * (n - 1)
+    lo, hi = 0.0, target
+    for _ in range(24):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ellipse_arc_length(along, mid, span) < target else (lo, mid)
+    return hi
+
+
+@functools.lru_cache(maxsize=1024)
 def narrowest_across(load: int, n: int, sizing: Sizing) -> float:
     """Smallest half-width (`across`) of a deformed arc that still holds `load`.
 
@@ -226,6 +238,7 @@ class ArcGeometry(FormationGeometry):
     dims = 2
     supports_deformation = True
     supports_split = True
+    supports_pushing = True
     spacing_slack = SPACING_SLACK
     capacity_rule = staticmethod(capacity)
     radius_rule = staticmethod(arc_radius)

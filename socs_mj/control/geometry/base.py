@@ -73,6 +73,7 @@ class FormationGeometry(ABC):
     dims: int
     supports_deformation: bool  # can lay itself on an ellipse through a passage
     supports_split: bool  # can split into two sub-flocks and merge again
+    supports_pushing: bool  # its robots touch particles, so it can push those that lag
     spacing_slack: float  # m the widest formation's slots stay under D_Rmax
     capacity_rule: Callable  # (n, d_rmax, safety_radius, robot_radius, span) -> C(n)
     radius_rule: Callable  # (n, spacing, span) -> R(n, spacing)

@@ -183,16 +183,17 @@ class NetGeometry(FormationGeometry):
     """The 3D fishing net: slots on a spherical cap, mouth forward, caging the convex hull
     of its robots.
 
-    It neither deforms nor splits. Deformation narrows an arc across a planar
-    passage; a net passes between rocks by shrinking its cap to D_Rmin spacing, and a
-    gap in a 3D wall has two widths, not one. Split and Merge weigh detours and meet
-    on the planar map; in open water the voxel planner sends the whole net round a
-    rock at little cost.
+    It neither deforms, splits nor pushes (fish have no contacts with robots).
+    Deformation narrows an arc across a planar passage; a net passes between rocks by
+    shrinking its cap to D_Rmin spacing, and a gap in a 3D wall has two widths, not
+    one. Split and Merge weigh detours and meet on the planar map; in open water the
+    voxel planner sends the whole net round a rock at little cost.
     """
 
     dims = 3
     supports_deformation = False
     supports_split = False
+    supports_pushing = False  # fish have no contacts with the robots
     spacing_slack = 0.0  # the cap's spacing is read nearest-neighbour (neighbour_gaps)
     capacity_rule = staticmethod(capacity)
     radius_rule = staticmethod(net_radius)
