@@ -4,7 +4,10 @@ A refactor must leave them bit-identical (tests/test_golden.py). Each record hol
 the run's summary.json and a SHA-256 digest of the exact state (robot and particle
 positions and velocities, and the commands) at every control tick, so a change that
 the summary's rounding would hide still shows. A change of behaviour made on purpose
-re-records them (`python tests/golden_runs.py`) in its own commit and says why.
+re-records them (`python tests/golden_runs.py [TASK ...]`, which also re-records the
+small logs in golden/logs/) in its own commit and says why. The logs in
+golden/logs/pre_redesign/ were written before the layered redesign and stay as they
+are: they must still read.
 """
 
 from __future__ import annotations
@@ -40,6 +43,33 @@ def golden_tasks() -> list[str]:
     from socs_mj.config import scenario_names
 
     return scenario_names()
+
+
+LOG_CASES = {  # small logs of the current behaviour that must re-simulate exactly
+    "narrow_passage-0": ("narrow_passage", 0, {}),
+    "fishnet_3d-short-0": (
+        "fishnet_3d",
+        0,
+        {
+            "supervisor.t_max": 12.0,
+            "supervisor.t_min": 6.0,
+            "particles.clusters": [{"center": [6.0, 8.0, 5.0], "count": 20, "spread": 0.7}],
+        },
+    ),
+}
+
+
+def record_logs() -> None:
+    """Write the LOG_CASES logs with the current code (tests/golden/logs/)."""
+    from socs_mj.config import load_scenario
+    from socs_mj.env.rollout import run_episode
+    from socs_mj.io.log import LogWriter
+
+    for name, (task, seed, overrides) in LOG_CASES.items():
+        scenario = load_scenario(task, overrides or None)
+        path = GOLDEN_DIR / "logs" / f"{name}.mcap"
+        run_episode(scenario, seed, observer=LogWriter(path, scenario, seed, overrides))
+        print("log", path.name, flush=True)
 
 
 def golden_cases() -> list[tuple[str, int, str]]:
@@ -91,3 +121,4 @@ def record(cases=None) -> None:
 if __name__ == "__main__":
     chosen = [case for case in golden_cases() if not sys.argv[1:] or case[0] in sys.argv[1:]]
     record(chosen)
+    record_logs()

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial import Delaunay
 
 from socs_mj.control.geometry import base, net
 from socs_mj.core.rays import sphere_directions
@@ -69,11 +70,25 @@ def test_region_volume_limits():
 
 
 def test_capacity_by_hand():
+    """C(n) is the room of the hull of the net's robots, shrunk by a robot and a fish
+    radius: checked here by Monte Carlo volume (Delaunay), not by the hull's formula."""
     span, n = math.radians(240), 16
     inner = net.net_radius(n, 1.4, span) - 0.15 - 0.15
-    expected = int(0.6 * net.region_volume(inner, span) / (4 / 3 * math.pi * 0.15**3))
-    assert net.capacity(n, 1.4, 0.15, 0.15, span) == expected
+    slots = net.cap_slots(np.zeros(3), np.array([0.0, 0.0, 1.0]), inner, n, span)
+    rng = np.random.default_rng(0)
+    box = rng.uniform(slots.min(axis=0), slots.max(axis=0), size=(400_000, 3))
+    inside = Delaunay(slots).find_simplex(box) >= 0
+    volume = inside.mean() * np.prod(slots.max(axis=0) - slots.min(axis=0))
+    expected = 0.6 * volume / (4 / 3 * math.pi * 0.15**3)
+    assert net.capacity(n, 1.4, 0.15, 0.15, span) == pytest.approx(expected, rel=0.02)
     assert expected > 100
+
+
+def test_a_few_robots_hold_far_less_than_their_ball():
+    span = math.radians(240)
+    ball = net.region_volume(net.net_radius(6, 1.4, span) - 0.3, span)
+    held = net.capacity(6, 1.4, 0.15, 0.15, span) * (4 / 3 * math.pi * 0.15**3) / 0.6
+    assert held < 0.5 * ball  # six robots span a hull far inside the cap's ball
 
 
 def test_capacity_grows_with_the_net_and_is_zero_below_three():

@@ -8,6 +8,11 @@ to by hand, and carry them over to other robots, particles and arenas:
   their surfaces (0.4 m for r = 0.15 m).
 * `[flock] d_rmax` = 2 r + 4 S_p: the widest gap between neighbours is four
   particle safety radii S_p (0.9 m for the defaults), and at least d_rmin + 2 r.
+* In 3D a net holds fish by their fleeing alone (they have no contacts), so its
+  mesh follows the flee radius F: `d_rmin` = F and `d_rmax` = 7/4 F, which keeps
+  every hole narrower than the 2 F a fish can slip through unchased (0.8 m and
+  1.4 m for the defaults, the values fishnet_3d was tuned to); never tighter than
+  the planar rules.
 * `[supervisor] t_min` = T_max - TIME_MIN_CROSSINGS L / v, at least 0: the clock
   starts to weigh when TIME_MIN_CROSSINGS trips home remain, L being the longest
   straight way home (the farthest arena corner from the goal) and v the cruise
@@ -31,19 +36,25 @@ from socs_mj.config.schema import Arena, Goal, Particles, Robots
 MIN_SPACING_PER_RADIUS = 8.0 / 3.0  # d_rmin over the robot radius
 MAX_GAP_PER_SAFETY_RADIUS = 4.0  # (d_rmax - 2 r) over the particle safety radius
 TIME_MIN_CROSSINGS = 2.75  # trips home left when the clock starts to weigh
+NET_MESH_PER_FLEE_RADIUS = 1.75  # d_rmax of a 3D net over the fish's flee radius
 AUTO_Q_MIN_SHARE = 0.75  # of min(C(N), particles): Q_min when it is "auto"
 
 
 DIGITS = 9  # derived lengths are rounded, so 8/3 * 0.15 reads 0.4
 
 
-def d_rmin(robots: Robots) -> float:
-    return round(MIN_SPACING_PER_RADIUS * robots.radius, DIGITS)
+def d_rmin(robots: Robots, particles: Particles, dims: int) -> float:
+    spacing = MIN_SPACING_PER_RADIUS * robots.radius
+    if dims == 3:
+        spacing = max(spacing, particles.flee_radius)
+    return round(spacing, DIGITS)
 
 
-def d_rmax(robots: Robots, particles: Particles) -> float:
+def d_rmax(robots: Robots, particles: Particles, dims: int) -> float:
     spacing = 2.0 * robots.radius + MAX_GAP_PER_SAFETY_RADIUS * particles.safety_radius
-    return round(max(spacing, d_rmin(robots) + 2.0 * robots.radius), DIGITS)
+    if dims == 3:
+        spacing = max(spacing, NET_MESH_PER_FLEE_RADIUS * particles.flee_radius)
+    return round(max(spacing, d_rmin(robots, particles, dims) + 2.0 * robots.radius), DIGITS)
 
 
 def longest_way_home(arena: Arena, goal: Goal) -> float:

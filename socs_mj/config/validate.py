@@ -87,17 +87,17 @@ def _robots(t: Table) -> Robots:
     return robots
 
 
-def _flock(t: Table, robots: Robots, particles: Particles) -> Flock:
+def _flock(t: Table, robots: Robots, particles: Particles, dims: int) -> Flock:
     """[flock]: neighbour spacing wide enough for two robots, a feasible cruise speed;
     the spacing limits default to rules on the robots and particles (config.defaults)."""
-    d_rmin = t.number("d_rmin", defaults.d_rmin(robots), gt=0)
+    d_rmin = t.number("d_rmin", defaults.d_rmin(robots, particles, dims), gt=0)
     if d_rmin <= 2 * robots.radius:
         t.fail(
             "d_rmin",
             f"must be > 2 * [robots] radius = {2 * robots.radius:g} or "
             f"neighbouring robots collide, got {d_rmin:g}",
         )
-    d_rmax = t.number("d_rmax", defaults.d_rmax(robots, particles), gt=0)
+    d_rmax = t.number("d_rmax", defaults.d_rmax(robots, particles, dims), gt=0)
     if d_rmax <= d_rmin:
         t.fail("d_rmax", f"must be > [flock] d_rmin ({d_rmin:g}), got {d_rmax:g}")
     arc_span_deg = t.number("arc_span_deg", Flock.arc_span_deg, ge=180, le=270)
@@ -182,7 +182,7 @@ def build(raw: dict, source: str, text: str, overridden: frozenset[str]) -> Scen
     depot = read_depot(top.table("depot"), dims, arena, robots, obstacles)
     goal = read_goal(top.table("goal"), dims, arena, obstacles)
     particles = read_particles(top.table("particles"), dims, arena, obstacles)
-    flock = _flock(top.table("flock"), robots, particles)
+    flock = _flock(top.table("flock"), robots, particles, dims)
     scenario = Scenario(
         name=name,
         description=description,

@@ -146,8 +146,12 @@ class Explorer:
             goal.position = self.memory.position[alive].mean(axis=0)
 
     def _done(self, goal: TemporaryGoal, state, time_s: float, inflation: float) -> bool:
-        """Reached, emptied, given up on, or drifted next to the final goal."""
+        """Reached, emptied, given up on, drifted next to the final goal, or found to lie
+        inside an obstacle (a random goal picked in what was not yet mapped as rock)."""
         if time_s - goal.chosen_at > GOAL_PATIENCE:
+            return True
+        shared_map = self.planner.map
+        if shared_map.obstacle[shared_map.cells_of(goal.position[None])][0]:
             return True
         reachable_point = self.planner.open_point(goal.position, inflation)
         if np.linalg.norm(reachable_point - state.centre) < REACHED_FRACTION * state.radius:

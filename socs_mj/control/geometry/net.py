@@ -13,12 +13,16 @@ mouth's edge, as the arc's two tips do in 2D. The neighbour spacing at unit radi
 the largest distance from a slot to its nearest neighbour; R(n, d) scales the unit
 layout so that it equals d.
 
-Capacity. The caged region is the ball of radius R_F minus the cap cut off by the
-mouth's plane, whose height is ``R (1 + cos theta)``. A fish needs a ball of its
-safety radius S_p, and loose fish fill the region with the packing density
-base.PACKING; as in 2D the usable radius is R_F minus a robot radius and S_p::
+Capacity. The caged region is the convex hull of the net's robots (the cage test),
+not the ball-minus-cap their cap lies on: few robots enclose far less than that. A
+fish needs a ball of its safety radius S_p, and loose fish fill the hull with the
+packing density base.PACKING; as in 2D the usable radius is R_F minus a robot radius
+and S_p, so with H(n) the hull volume of the unit layout::
 
-    C(n) = floor(PACKING * V(R(n, D_Rmax) - r_robot - S_p) / (4/3 pi S_p^3))
+    C(n) = floor(PACKING * H(n) (R(n, D_Rmax) - r_robot - S_p)^3 / (4/3 pi S_p^3))
+
+A net of n robots moving at cruise speed through open water was measured to hold
+about that many fish (within a factor of two; scripts in the issue-11 note).
 """
 
 from __future__ import annotations
@@ -108,18 +112,34 @@ def fish_volume(safety_radius: float) -> float:
     return 4.0 / 3.0 * math.pi * safety_radius**3
 
 
+@functools.lru_cache(maxsize=64)
+def unit_hull_volume(n: int, span: float) -> float:
+    """Volume of the convex hull of a unit cap's n slots: what the net really encloses.
+
+    Few robots span a hull far smaller than the ball-minus-cap region their cap lies
+    on (6 robots enclose a quarter of it); the cage test is this hull, and a moving
+    net of n robots was measured to hold about as many fish as the hull's room.
+    """
+    if n < MIN_FLOCK + 1:
+        return 0.0
+    try:
+        return float(ConvexHull(unit_slots(n, span)).volume)
+    except QhullError:
+        return 0.0
+
+
 def capacity(n: int, d_rmax: float, safety_radius: float, robot_radius: float, span: float) -> int:
     """C(n): fish a net of n robots can hold at its widest (module docstring)."""
     if n < MIN_FLOCK:
         return 0
     inner = max(net_radius(n, d_rmax, span) - robot_radius - safety_radius, 0.0)
-    return cage_count(region_volume(inner, span), fish_volume(safety_radius))
+    return cage_count(unit_hull_volume(n, span) * inner**3, fish_volume(safety_radius))
 
 
 def radius_for_load(load: int, n: int, sizing: Sizing) -> float:
-    """Smallest cap radius whose region holds `load` fish, within the spacing limits."""
+    """Smallest cap radius whose hull holds `load` fish, within the spacing limits."""
     needed = load * fish_volume(sizing.safety_radius) / PACKING
-    unit = region_volume(1.0, sizing.span)
+    unit = max(unit_hull_volume(n, sizing.span), 1e-9)
     radius = (needed / unit) ** (1.0 / 3.0) + sizing.robot_radius + sizing.safety_radius
     return within_spacing(radius, n, sizing, net_radius)
 
