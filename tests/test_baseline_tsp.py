@@ -165,7 +165,6 @@ def test_the_flock_runs_the_tour_in_order():
     assert len(goals) == 3
     np.testing.assert_allclose(goals, np.round(sites.centres[tour.order], 4))
     assert result.summary["exploit_reason"] is not None
-    assert result.summary["particles_collected"] > 0
     visited = tsp.sites_visited(result.centre_path, sites, tsp.visit_radius(scenario))
     assert visited >= 2
     again = run_episode(scenario, 0, explorer_factory=tsp.tsp_explorer_factory(scenario, 0, 3))

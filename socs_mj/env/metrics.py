@@ -17,6 +17,9 @@ from socs_mj.control.state import FlockOutcome
 from socs_mj.core.events import ACTION_KINDS, Event, EventLog
 
 
+CARRY_M = 1.0  # m a particle must be carried inside the flock to count as collected
+
+
 @dataclass
 class EpisodeMetrics:
     """Accumulated over the control ticks of one episode.
@@ -33,7 +36,8 @@ class EpisodeMetrics:
     path_length_m: float = 0.0
     reached_goal: bool = False
     delivered: int = 0
-    ever_collected: np.ndarray = field(default=None)
+    ever_collected: np.ndarray = field(default=None)  # carried inside the flock (CARRY_M)
+    entered_at: np.ndarray = field(default=None)  # where each particle inside entered; NaN out
     robots_used: int = 0
     max_penetration_m: float = 0.0
     nonfinite: bool = False
@@ -49,8 +53,11 @@ class EpisodeMetrics:
 
     def __post_init__(self):
         self.geometry = geometry_for(self.scenario)  # the shape rules the flock is held to
+        m = self.scenario.particles_total
         if self.ever_collected is None:
-            self.ever_collected = np.zeros(self.scenario.particles_total, dtype=bool)
+            self.ever_collected = np.zeros(m, dtype=bool)
+        if self.entered_at is None:
+            self.entered_at = np.full((m, self.scenario.dims), np.nan)
 
     def update(
         self,
@@ -94,11 +101,22 @@ class EpisodeMetrics:
         self.max_penetration_m = max(self.max_penetration_m, penetration)
 
     def _collect(self, robot_xy, groups, particle_xy) -> None:
-        """Fold in the particles inside the flock now (once a simulated second)."""
+        """Fold in the particles inside the flock now (once a simulated second).
+
+        A particle counts as collected once the flock has carried it CARRY_M inside
+        its cage without letting it out: a cage that passes over particles which do
+        not follow it has not collected them.
+        """
         before = int(np.count_nonzero(self.ever_collected))
+        inside = np.zeros(len(particle_xy), dtype=bool)
         for group in groups:
             if len(group) >= 3 and len(particle_xy):
-                self.ever_collected |= self.caged_by(particle_xy, robot_xy[group])
+                inside |= self.caged_by(particle_xy, robot_xy[group])
+        entering = inside & np.isnan(self.entered_at[:, 0])
+        self.entered_at[entering] = particle_xy[entering]
+        self.entered_at[~inside] = np.nan
+        carried = np.linalg.norm(particle_xy - self.entered_at, axis=1) >= CARRY_M
+        self.ever_collected |= inside & carried
         self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
         total = int(np.count_nonzero(self.ever_collected))
         if total > before:
