@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import dataclasses
 
 import dm_env
 import numpy as np
@@ -13,7 +14,7 @@ from dm_env import test_utils
 from scenarios import tiny as tiny_toml
 
 import socs_mj
-from socs_mj.config import ScenarioError, parse_scenario
+from socs_mj.config import Obstacle, ScenarioError, parse_scenario
 from socs_mj.control.geometry import arc as formation
 from socs_mj.env.task import environment
 
@@ -34,22 +35,23 @@ OBSERVATION_KEYS = [
 TINY_POINTS = [(5.6, 2.4), (5.3, 2.6), (4.0, 5.0)]
 
 # The same arena with the goal inside a closed ring of four bars: it cannot be reached.
+# The loader refuses such a file (socs_mj.config.reach), so the ring is added after it.
 WALLED = tiny_toml(
-    "walled",
-    1,
-    [(5.6, 2.4)],
-    t_min=2.0,
-    t_max=10.0,
-    q_min=1,
-    goal=(4.0, 5.5),
-    goal_radius=0.8,
-    obstacles=[
-        [(2.8, 4.3), (5.2, 4.3), (5.2, 4.5), (2.8, 4.5)],
-        [(2.8, 6.5), (5.2, 6.5), (5.2, 6.7), (2.8, 6.7)],
-        [(2.8, 4.3), (3.0, 4.3), (3.0, 6.7), (2.8, 6.7)],
-        [(5.0, 4.3), (5.2, 4.3), (5.2, 6.7), (5.0, 6.7)],
-    ],
+    "walled", 1, [(5.6, 2.4)], t_min=2.0, t_max=10.0, q_min=1, goal=(4.0, 5.5), goal_radius=0.8
 )
+RING = [
+    [(2.8, 4.3), (5.2, 4.3), (5.2, 4.5), (2.8, 4.5)],
+    [(2.8, 6.5), (5.2, 6.5), (5.2, 6.7), (2.8, 6.7)],
+    [(2.8, 4.3), (3.0, 4.3), (3.0, 6.7), (2.8, 6.7)],
+    [(5.0, 4.3), (5.2, 4.3), (5.2, 6.7), (5.0, 6.7)],
+]
+
+
+def walled():
+    """The walled arena as the loader would build it if it let the ring through."""
+    scenario = parse_scenario(WALLED, source="walled.toml")
+    ring = tuple(Obstacle(polygon=tuple(bar)) for bar in RING)
+    return dataclasses.replace(scenario, obstacles=ring)
 
 
 def tiny(t_max: float = 10.0, t_min: float = 5.0):
@@ -160,7 +162,7 @@ def test_episode_reaching_the_goal_returns_its_net_score():
 
 
 def test_time_cap_ends_an_episode_that_cannot_reach_the_goal():
-    scenario = parse_scenario(WALLED, source="walled.toml")
+    scenario = walled()
     env = environment(scenario, seed=1)
     steps, total = run_to_end(env)
     summary = env.task.summary(env.physics)

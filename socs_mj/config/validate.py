@@ -5,6 +5,7 @@ sections placed in the arena are checked in placement)."""
 from __future__ import annotations
 
 from socs_mj.config.placement import read_depot, read_goal, read_obstacle, read_particles
+from socs_mj.config.reach import check_reachable
 from socs_mj.config.reader import Table, type_name
 from socs_mj.config.schema import Arena, Flock, Robots, Scenario, Scoring, Sensors, Sim, Supervisor
 
@@ -177,4 +178,5 @@ def build(raw: dict, source: str, text: str, overridden: frozenset[str]) -> Scen
         text=text,
     )
     top.finish()
+    check_reachable(scenario)
     return scenario
