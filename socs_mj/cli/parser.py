@@ -7,8 +7,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from socs_mj.analysis.workspaces.families import FAMILIES
 from socs_mj.cli.batch import cmd_compare, cmd_sweep
 from socs_mj.cli.errors import InputError
+from socs_mj.cli.generate import cmd_generate
 from socs_mj.cli.replay import cmd_replay
 from socs_mj.cli.run import cmd_list, cmd_plot_fuzzy, cmd_run
 
@@ -28,7 +30,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="socs", description="Simultaneous Object Collecting and Shepherding on MuJoCo."
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for add in (add_run, add_replay, add_plot_fuzzy, add_compare, add_sweep, add_list):
+    builders = (add_run, add_replay, add_plot_fuzzy, add_compare, add_sweep, add_list, add_generate)
+    for add in builders:
         add(sub)
     return parser
 
@@ -148,13 +151,35 @@ def add_list(sub) -> None:
     parser.set_defaults(handler=cmd_list)
 
 
+def add_generate(sub) -> None:
+    """`socs generate`: a random, solvable workspace of a family, the same for the same seed."""
+    families = "\n".join(f"  {name:<10} {f.summary}" for name, f in FAMILIES.items())
+    parser = sub.add_parser(
+        "generate",
+        help="write a random, solvable workspace of a family as a scenario file",
+        description="Write workspace SEED of FAMILY as a commented scenario TOML file:\n"
+        "geometry, robots, particles, depot, goal and T_max only, so every controller\n"
+        "key keeps its default. The same family and seed always write the same file.",
+        epilog=f"families (ranges: socs generate --list):\n{families}",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("family", nargs="?", metavar="FAMILY", help="workspace family, see below")
+    parser.add_argument("--seed", type=int, default=0, help="workspace seed (default 0)")
+    _add_overrides(parser, "set a key in the written file, e.g. --set robots.count=20 (repeatable)")
+    parser.add_argument(
+        "--out", type=Path, metavar="FILE.toml", help="file to write (default: print the text)"
+    )
+    parser.add_argument("--list", action="store_true", help="list the families and their ranges")
+    parser.set_defaults(handler=cmd_generate)
+
+
 def _add_scenario(parser: argparse.ArgumentParser, help_text: str) -> None:
     """The optional scenario of `run` and `plot-fuzzy`: one name, paper_fig8 if none."""
     parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=help_text)
 
 
 def _add_overrides(parser: argparse.ArgumentParser, help_text: str) -> None:
-    """`--set KEY=VALUE` of `run` and `plot-fuzzy`; `sweep`'s --set takes lists instead."""
+    """`--set KEY=VALUE` of `run`, `plot-fuzzy` and `generate`; `sweep`'s takes lists instead."""
     parser.add_argument(
         "--set",
         dest="overrides",

@@ -27,7 +27,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from socs_mj.config.reader import fmt
 from socs_mj.config.schema import Obstacle, Scenario, ScenarioError
@@ -151,6 +150,8 @@ def _depot_cells(scenario: Scenario, cell: float, layers, shape) -> np.ndarray:
 
 def reach_map(scenario: Scenario, radius: float) -> ReachMap:
     """Where a disc (ball) of `radius` can be, and which of those it can reach from the depot."""
+    from scipy import ndimage  # here, so that `socs --help` does not wait for it
+
     cell = _cell_size(scenario, radius)
     clear = max(radius - cell / 2, 0.0)
     shape = tuple(max(1, math.ceil(s / cell)) for s in scenario.arena.size[1::-1])

@@ -1,0 +1,14 @@
+"""Workspaces nobody tuned for: families of random, solvable scenarios, each written as a
+commented TOML file from a seed (`socs generate`). The families and their ranges are in
+socs_mj.analysis.workspaces.families."""
+
+from socs_mj.analysis.workspaces.families import FAMILIES, Family
+from socs_mj.analysis.workspaces.generator import (
+    FLOCK_WIDTH,
+    family_names,
+    generate,
+    solvable,
+    t_max_for,
+)
+
+__all__ = ["FAMILIES", "FLOCK_WIDTH", "Family", "family_names", "generate", "solvable", "t_max_for"]

@@ -1,0 +1,236 @@
+"""generate(family, seed): one workspace as commented TOML text, the same text for the
+same seed. A draw that the loader refuses, or that is not solvable (goal or a cluster out
+of reach of a disc FLOCK_WIDTH wide), is thrown away and the next draw from the same
+generator is tried, at most MAX_ATTEMPTS times."""
+
+from __future__ import annotations
+
+import math
+import zlib
+from collections.abc import Mapping
+
+import numpy as np
+
+from socs_mj.analysis.workspaces.canvas import (
+    SIDES,
+    TRIES,
+    Canvas,
+    LayoutError,
+    depot_on_side,
+    depot_size,
+    draw,
+)
+from socs_mj.analysis.workspaces.families import FAMILIES, Family
+from socs_mj.analysis.workspaces.render import to_toml, toml_value
+from socs_mj.config import (
+    Depot,
+    Flock,
+    Scenario,
+    ScenarioError,
+    apply_overrides,
+    parse_scenario,
+    reach_map,
+)
+
+FLOCK_WIDTH = 0.6  # the flock's narrowest deformable width, with a margin (2 * 0.15 + 0.3)
+MAX_ATTEMPTS = 50
+CROSSINGS = 4  # T_max: this many crossings of the arena's diagonal at the cruise speed
+GOAL_DISTANCE = 0.55  # the goal's centre is at least this share of the diagonal away
+
+
+def family_names() -> list[str]:
+    return list(FAMILIES)
+
+
+def t_max_for(size, detour: float) -> float:
+    """CROSSINGS crossings of the diagonal at the default cruise speed, rounded up to 10 s."""
+    seconds = CROSSINGS * detour * math.hypot(*size) / Flock.cruise_speed
+    return float(10 * math.ceil(seconds / 10))
+
+
+def solvable(scenario: Scenario, width: float = FLOCK_WIDTH) -> bool:
+    """A disc `width` across reaches the goal and every cluster centre from the depot."""
+    rmap = reach_map(scenario, width / 2)
+    goal = scenario.goal
+    if not rmap.touches(np.asarray(goal.center), goal.radius)[0]:
+        return False
+    centres = np.array([c.center for c in scenario.particles.clusters])
+    return bool(rmap.touches(centres, width / 2).all()) if len(centres) else True
+
+
+def _goal(rng, family: Family, size, depot: Depot) -> tuple[tuple[float, ...], float]:
+    """A goal far from the depot (the farthest of the draws if none is far enough)."""
+    radius = draw(rng, *family.goal_radius)
+    margin = radius + 0.4
+    width, height = size[:2]
+    best, best_distance = None, -1.0
+    for _ in range(TRIES):
+        x = (
+            width - margin - rng.uniform(0, 1)
+            if family.ends
+            else rng.uniform(margin, width - margin)
+        )
+        centre = np.round([x, rng.uniform(margin, height - margin)], 2)
+        distance = float(np.linalg.norm(centre - np.asarray(depot.center[:2])))
+        if distance > best_distance:
+            best, best_distance = centre, distance
+        if distance >= GOAL_DISTANCE * math.hypot(width, height):
+            break
+    centre = tuple(float(v) for v in best)
+    if family.dims == 3:
+        centre += (round(size[2] - draw(rng, 0.5, 1.0) * radius, 2),)
+    return centre, radius
+
+
+def _canvas(rng, family: Family) -> Canvas:
+    """Arena, robots, depot and goal: what every family draws the same way."""
+    size = [draw(rng, *family.width, step=0.5), draw(rng, *family.height, step=0.5)]
+    if family.depth is not None:
+        size.append(draw(rng, *family.depth, step=0.5))
+    robots = int(rng.integers(family.robots[0], family.robots[1] + 1))
+    along, across = depot_size(rng, robots)
+    side = "west" if family.ends else SIDES[int(rng.integers(0, 4))]
+    t = rng.uniform(0.2, 0.8) if family.ends else rng.uniform(0, 1)
+    centre, box = depot_on_side(size, side, along, across, t)
+    if family.dims == 3:
+        height = draw(rng, 0.5, 1.0)
+        centre += (round(size[2] - height / 2 - draw(rng, 0.2, 1.0), 2),)
+        box += (height,)
+    depot = Depot(center=centre, size=box)
+    goal_centre, goal_radius = _goal(rng, family, size, depot)
+    return Canvas(rng, tuple(size), robots, depot, goal_centre, goal_radius)
+
+
+def _raw(canvas: Canvas, family: Family, seed: int) -> dict:
+    """The scenario dict: geometry, robots, particles, depot, goal and T_max only."""
+    raw = {
+        "name": f"{family.name}-{seed}",
+        "description": f"Generated {family.name} workspace, seed {seed}: {family.summary}",
+        "dims": family.dims,
+        "seed": seed,
+        "arena": {"size": list(canvas.size)},
+        "robots": {"count": canvas.robots},
+        "depot": {"center": list(canvas.depot.center), "size": list(canvas.depot.size)},
+        "goal": {"center": list(canvas.goal_centre), "radius": canvas.goal_radius},
+        "particles": {"motion": family.motion, "clusters": []},
+        "obstacles": [],
+        "supervisor": {"t_max": t_max_for(canvas.size, family.detour)},
+    }
+    for site in canvas.sites:
+        cluster = {"center": list(site.centre), "count": site.count, "spread": site.spread}
+        raw["particles"]["clusters"].append(cluster)
+    for piece in canvas.pieces:
+        obstacle = {"polygon": [[float(x), float(y)] for x, y in piece.polygon]}
+        if piece.z is not None:
+            obstacle["z"] = list(piece.z)
+        raw["obstacles"].append(obstacle)
+    if not raw["obstacles"]:
+        del raw["obstacles"]
+    return raw
+
+
+def _nearest_wall(scenario: Scenario) -> str:
+    """The arena wall nearest the depot's centre."""
+    (x, y), (width, height) = scenario.depot.center[:2], scenario.arena.size[:2]
+    gaps = {"south": y, "east": width - x, "north": height - y, "west": x}
+    return min(gaps, key=gaps.get)
+
+
+def _header(family: Family, seed: int, overrides: Mapping[str, object]) -> list[str]:
+    """What the file is and how it was made."""
+    header = [
+        f"{family.name}-{seed}: a generated '{family.name}' workspace ({family.summary}).",
+        "",
+        f"Written by `socs generate {family.name} --seed {seed}` (socs_mj.analysis.workspaces)",
+        "from a numpy Generator seeded with the family and the seed: the same command",
+        "writes the same file. It holds only geometry, robots, particles, depot, goal and",
+        "T_max: every controller key keeps its default. Solvable by construction: a disc",
+        f"{FLOCK_WIDTH:g} m across (the flock at its narrowest, with a margin) can reach the",
+        "goal and every cluster centre from the depot.",
+    ]
+    if overrides:
+        settings = ", ".join(f"{k}={toml_value(v)}" for k, v in overrides.items())
+        header.append(f"Then set by --set: {settings}")
+    return header
+
+
+def _notes(scenario: Scenario, canvas: Canvas, family: Family, raw: dict) -> dict[str, str]:
+    """The comment above each section, from the scenario as finally loaded."""
+    distance = np.linalg.norm(np.subtract(scenario.goal.center, scenario.depot.center))
+    diagonal = math.hypot(*scenario.arena.size)
+    detour = f", times {family.detour:g} for detours" if family.detour != 1 else ""
+    notes = {
+        "arena": " x ".join(f"{v:g}" for v in scenario.arena.size) + " m",
+        "robots": f"{scenario.robots.count} robots wait in the depot",
+        "depot": f"by the {_nearest_wall(scenario)} wall",
+        "goal": f"{distance:.1f} m from the depot's centre",
+        "particles": f"{scenario.particles_total} particles in "
+        f"{len(scenario.particles.clusters)} clusters",
+        "obstacles": "; ".join([f"{len(scenario.obstacles)} obstacles", *canvas.notes]),
+        "supervisor": f"T_max: {CROSSINGS} crossings of the {diagonal:.1f} m diagonal at "
+        f"{Flock.cruise_speed:g} m/s{detour}",
+    }
+    extra = {key: "set by --set" for key, value in raw.items() if isinstance(value, dict)}
+    return {**extra, **notes}
+
+
+def _labels(canvas: Canvas, overrides: Mapping[str, object]) -> dict[str, list[str]]:
+    """The comment after each cluster and obstacle, unless --set replaced that array."""
+    labels = {
+        "particles.clusters": [s.label for s in canvas.sites],
+        "obstacles": [p.label for p in canvas.pieces],
+    }
+    replaced = [k for k in labels if any(o == k or k.startswith(o + ".") for o in overrides)]
+    return {k: v for k, v in labels.items() if k not in replaced}
+
+
+def _cluster_draws(rng, family: Family):
+    """(count, spread) of each cluster the workspace asks for, drawn as they are placed."""
+    for _ in range(int(rng.integers(family.clusters[0], family.clusters[1] + 1))):
+        count = int(rng.integers(family.particles[0], family.particles[1] + 1))
+        yield count, draw(rng, *family.spread, step=0.05)
+
+
+def _attempt(rng, family: Family, seed: int) -> Canvas | None:
+    """One draw, or None when it cannot be laid out."""
+    canvas = _canvas(rng, family)
+    try:
+        family.obstacles(canvas)
+    except LayoutError:
+        return None
+    family.sites(canvas, _cluster_draws(rng, family))
+    return canvas if canvas.sites else None
+
+
+def _solvable_draw(family: Family, seed: int, source: str) -> tuple[Canvas, dict, Scenario]:
+    """The first draw the loader accepts and a disc FLOCK_WIDTH across can solve."""
+    rng = np.random.default_rng([seed, zlib.crc32(family.name.encode())])
+    for _ in range(MAX_ATTEMPTS):
+        canvas = _attempt(rng, family, seed)
+        if canvas is None:
+            continue
+        raw = _raw(canvas, family, seed)
+        try:
+            scenario = parse_scenario(to_toml(raw, (), {}, {}), source)
+        except ScenarioError:
+            continue
+        if solvable(scenario):
+            return canvas, raw, scenario
+    raise RuntimeError(f"{source}: no solvable draw in {MAX_ATTEMPTS} attempts")
+
+
+def generate(family: str, seed: int, overrides: Mapping[str, object] | None = None) -> str:
+    """The TOML text of workspace `seed` of `family`, with the overrides applied.
+
+    Raises KeyError for an unknown family and ScenarioError for an override the
+    loader refuses.
+    """
+    spec = FAMILIES[family]
+    source = f"<generated {family} seed {seed}>"
+    canvas, raw, scenario = _solvable_draw(spec, seed, source)
+    overrides = dict(overrides or {})
+    if overrides:
+        scenario = parse_scenario(to_toml(raw, (), {}, {}), source, overrides)
+        raw = apply_overrides(raw, overrides, source)
+    comments = _header(spec, seed, overrides), _notes(scenario, canvas, spec, raw)
+    return to_toml(raw, *comments, _labels(canvas, overrides))
