@@ -58,6 +58,10 @@ COLUMNS = [
     "particles_collected",
     "robots_used",
     "net_score",
+    "temporary_goals",
+    "path_length_m",
+    "exploit_switch_time_s",
+    "exploit_reason",
     "stuck_events",
 ]
 TABLE = ["family", "runs", "reached_goal", "delivered_median", "delivered_q1"]

@@ -127,6 +127,12 @@ def test_3d_a_ball_passes_over_a_low_rock_and_not_through_a_full_wall(tmp_path):
     assert message.startswith("[goal] center: goal (8, 8, 3) cannot be reached")
 
 
+def test_3d_a_depot_the_robots_stick_out_of_is_refused(tmp_path):
+    at_the_surface = {"depot.center": [1.5, 1.5, 3.95], "depot.size": [2.0, 2.0, 0.1]}
+    message = refusal(tmp_path, at_the_surface, MINIMAL_3D)
+    assert message.startswith("[depot] center: no room in the depot for a robot of radius 0.15")
+
+
 def test_3d_a_ball_passes_under_a_floating_slab(tmp_path):
     slab = [{"polygon": box(5.0, 0.0, 5.3, 10.0), "z": [0.4, 4.0]}]
     s = loads(tmp_path, {"obstacles": slab}, MINIMAL_3D)

@@ -93,8 +93,6 @@ def _obstacle_block(obstacle: Obstacle, cell: float, clear: float, shape) -> tup
     j0, j1 = max(0, math.floor((ymin - clear) / cell)), min(ny, math.ceil((ymax + clear) / cell))
     xs, ys = (np.arange(i0, i1) + 0.5) * cell, (np.arange(j0, j1) + 0.5) * cell
     centres = np.stack(np.meshgrid(xs, ys, indexing="xy"), axis=-1)
-    if centres.size == 0:
-        return slice(j0, j1), slice(i0, i1), np.zeros(centres.shape[:2], dtype=bool)
     mask = geometry.signed_distance_to_polygon(centres, obstacle.polygon) < clear
     return slice(j0, j1), slice(i0, i1), mask
 
@@ -144,7 +142,7 @@ def _depot_cells(scenario: Scenario, cell: float, layers, shape) -> np.ndarray:
     plane = ((ys >= lo[1]) & (ys <= hi[1]))[:, None] & ((xs >= lo[0]) & (xs <= hi[0]))[None, :]
     if scenario.dims == 2:
         return plane[None]
-    in_z = np.array([z0 <= hi[2] and lo[2] <= z1 for z0, z1, _ in layers])
+    in_z = np.array([z0 <= hi[2] and lo[2] <= z1 for z0, z1, _ in layers], dtype=bool)
     return in_z[:, None, None] & plane[None]
 
 
@@ -213,7 +211,8 @@ def check_reachable(scenario: Scenario) -> None:
     rmap = reach_map(scenario, radius)
     if not rmap.reachable.any():
         reason = (
-            f"no room in the depot for a robot of radius {radius:g} clear of walls and obstacles"
+            f"no room in the depot for a robot of radius {radius:g} clear of the walls and "
+            "obstacles (and, in 3D, of the seabed and the surface)"
         )
         raise ScenarioError(source, "[depot] center", reason)
     if not rmap.touches(np.asarray(goal.center), goal.radius)[0]:
