@@ -44,6 +44,7 @@ from socs_mj.control.potential import Commands, FieldGains
 from socs_mj.control.pushing import Pushing
 from socs_mj.control.shape import ShapeDynamics, expected_load
 from socs_mj.control.state import FlockState, Formation
+from socs_mj.control.stuck import StuckWatch
 from socs_mj.control.supervisor import Behaviour, SupervisorInput, make_supervisor
 from socs_mj.core.events import EventLog
 from socs_mj.core.rays import ray_directions
@@ -103,6 +104,7 @@ class FlockController:
         self.odometer = Odometer(s.flock.cruise_speed, 1.0 / s.sim.control_hz)
         self.pushing = Pushing(s, geometry, self.memory) if geometry.supports_pushing else None
         self.shape = ShapeDynamics(s, geometry, self.navigator, self.deformation, self.pushing)
+        self.stuck = StuckWatch(self.events)
         self.expansion = (
             Expansion(
                 s,
@@ -152,7 +154,7 @@ class FlockController:
             self._supervise(time_s, robot_xy)
             if state.formed:
                 self._act(time_s, robot_xy)
-            self._plan(robot_xy)
+            self._plan(time_s, robot_xy)
         velocities = [self._shape(flock, time_s, robot_xy) for flock in state.formations]
         command = self._commands(robot_xy, ranges, velocities)
         if state.recruits:
@@ -237,14 +239,17 @@ class FlockController:
             flock.temporary_goal = goal
             announce_goal(goal, state, self.events, time_s)
 
-    def _plan(self, robot_xy: np.ndarray) -> None:
-        """Waypoints for the recruits and the formations, and the passages ahead."""
+    def _plan(self, time_s: float, robot_xy: np.ndarray) -> None:
+        """Waypoints for the recruits and the formations, and the passages ahead; a
+        flock that makes no progress gets out (control.stuck)."""
         state = self.state
         if state.recruits:
             self.expansion.plan_routes(state, robot_xy)
         for flock in reversed(state.formations):  # the first last: its clearance stays
             self.planner.avoid_goal(flock, state.exploring)
             target = self._target(flock)
+            if flock is state.first and self.stuck.watch(time_s, state, target, self.explorer):
+                target = self._target(flock)
             flock.waypoint = None if target is None else self.planner.waypoint(flock, target)
             if self.deformation is not None:
                 self.deformation.measure(flock)
@@ -268,14 +273,11 @@ class FlockController:
             self.events.emit(time_s, "formed", robots=int(len(flock.members)))
         if not flock.settled and lag < FORMED_ERROR:
             flock.settled = True
-        velocity = (
-            self.shape.velocity(flock, lag, not state.exploring)
-            if state.formed
-            else np.zeros_like(flock.centre)
-        )
+        exploiting, squeeze = not state.exploring, self.stuck.squeezing(time_s)
+        velocity = self.shape.velocity(flock, lag, exploiting) if state.formed else 0 * flock.centre
         load = expected_load(flock, len(state.formations) > 1)
         speed = self.shape.advance(
-            flock, velocity, not state.exploring, load, state.collected, time_s
+            flock, velocity, exploiting, load, state.collected, time_s, squeeze
         )
         if state.formed and flock is state.first:
             self.odometer.advance(speed)

@@ -27,6 +27,7 @@ IGNORE_LEFTOVERS = 60.0  # s: particles a finished goal left uncaged are not cha
 RANDOM_GOAL_SCALE = 4.0  # m: travel that halves a random temporary goal's appeal
 RANDOM_CANDIDATES = 32  # random cells weighed when choosing a random temporary goal
 AIM_THROUGH = 0.5  # of R_F: how far beyond a cluster's centroid the flock aims
+AVOID_RADIUS = 2.0  # m around a goal the flock got stuck at, kept away from
 
 
 @dataclass(frozen=True)
@@ -104,6 +105,7 @@ class Explorer:
         self.memory = memory
         self.goal = np.asarray(scenario.goal.center, dtype=float)
         self.ignored_until = np.zeros(len(memory.known))
+        self.avoided: list[tuple[np.ndarray, float]] = []  # (where, until when)
 
     def update(self, state, time_s: float, inflation: float, capacity: int) -> TemporaryGoal | None:
         """The current temporary goal while it lasts, else the next; None: all explored.
@@ -129,6 +131,27 @@ class Explorer:
         left = goal.members[~state.caged[goal.members]]
         self.ignored_until[left] = time_s + IGNORE_LEFTOVERS
         return False
+
+    def avoid(self, goal: TemporaryGoal, until: float) -> None:
+        """Keep away from a goal the flock got stuck at: its particles, the particles
+        around it and its area, until `until`."""
+        position = np.asarray(goal.position, dtype=float)
+        self.avoided.append((position, until))
+        near = np.linalg.norm(self.memory.position - position, axis=1) < AVOID_RADIUS
+        near[goal.members] = True
+        self.ignored_until[near] = np.maximum(self.ignored_until[near], until)
+
+    def _avoided_cells(self, time_s: float) -> np.ndarray:
+        """The planner's cells within AVOID_RADIUS of an area still kept away from."""
+        nav = self.navigator
+        mask = np.zeros(nav.shape, dtype=bool)
+        active = [where for where, until in self.avoided if until > time_s]
+        if active:
+            centres = (np.indices(nav.shape).reshape(len(nav.shape), -1).T + 0.5) * nav.cell
+            for where in active:
+                near = np.linalg.norm(centres - where, axis=1) < AVOID_RADIUS
+                mask |= near.reshape(nav.shape)
+        return mask
 
     def open_clusters(self, state, time_s: float) -> list:
         """Clusters of known particles not caged, not next to the goal, not let be."""
@@ -201,6 +224,7 @@ class Explorer:
         """
         nav = self.navigator
         unexplored = self.planner.reachable(state.centre, inflation) & ~nav.explored_cells()
+        unexplored &= ~self._avoided_cells(time_s)
         candidates = np.argwhere(unexplored)
         if len(candidates) == 0:
             return None

@@ -104,9 +104,11 @@ class ShapeDynamics:
         load: int,
         caged: int,
         time_s: float,
+        squeeze: bool = False,
     ) -> float:
-        """Move the virtual centre, turn the heading, size the formation and its span;
-        returns the speed moved (for the odometer)."""
+        """Move the virtual centre, turn the heading, size the formation and its span
+        (`squeeze`: to its tightest circle, to get unstuck); returns the speed moved
+        (for the odometer)."""
         flock.centre = flock.centre + velocity * self.dt
         speed = math.hypot(*velocity)
         if speed > 1e-3:
@@ -114,18 +116,20 @@ class ShapeDynamics:
         if self.pushes(flock):
             self.pushing.reshape(flock, self.delivering(flock, exploiting), self.dt)
             return speed
-        self._size(flock, load, exploiting, caged, time_s)
+        self._size(flock, load, exploiting, caged, time_s, squeeze)
         wanted_span = DELIVERY_SPAN if self.delivering(flock, exploiting) else self.geometry.span
         turn = SPAN_RATE * self.dt
         flock.span = clamp(wanted_span, flock.span - turn, flock.span + turn)
         return speed
 
-    def _size(self, flock: Formation, load: int, exploiting: bool, caged: int, time_s) -> None:
+    def _size(self, flock: Formation, load: int, exploiting: bool, caged: int, time_s, squeeze):
         """Open with the load, shrink to the room there is (or deform, where it must)."""
         geometry, n = self.geometry, flock.size
         holding = geometry.load_radius(load, n)
         room = self.navigator.clearance_at(flock.centre) - self.robot_radius - PLANNING_MARGIN
         wanted_radius = min(max(holding, geometry.nominal_radius(n)), room)
+        if squeeze:
+            wanted_radius = 0.0  # the radius range's floor: the tightest circle
         if self.deformation is not None and self.deformation.reshape(
             flock, wanted_radius, self.delivering(flock, exploiting), caged, time_s
         ):

@@ -22,10 +22,12 @@ CONTROLLER_KINDS = (
     "deformation_end",
     "split",
     "merge",
+    "stuck",
+    "recovered",
 )
 METRICS_KINDS = ("collected", "delivered", "escaped_goal", "escaped_cage")
 KINDS = CONTROLLER_KINDS + METRICS_KINDS
-ACTION_KINDS = CONTROLLER_KINDS[3:]  # the flock's Expansion, Deformation, Split and Merge
+ACTION_KINDS = CONTROLLER_KINDS[3:10]  # the flock's Expansion, Deformation, Split and Merge
 
 
 @dataclass(frozen=True)

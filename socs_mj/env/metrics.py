@@ -12,10 +12,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from socs_mj.config import Scenario
+from socs_mj.config.reach import unreachable_particles
 from socs_mj.control.geometry import FormationGeometry, geometry_for
 from socs_mj.control.state import FlockOutcome
 from socs_mj.core.events import ACTION_KINDS, Event, EventLog
-
 
 CARRY_M = 1.0  # m a particle must be carried inside the flock to count as collected
 
@@ -47,6 +47,7 @@ class EpisodeMetrics:
     open_tracks: list = field(default_factory=list)  # the tracks the current formations extend
     ticks: int = 0
     caged_before: np.ndarray | None = None  # the flock's cage at the last slow check
+    particles_unreachable: int = 0  # of the particles at the start, those no robot can reach
     geometry: FormationGeometry = field(init=False, repr=False)
     spacing_ticks: int = 0  # control ticks outside transitions, once formed
     spacing_ok_ticks: int = 0  # of those, ticks with every neighbour in [D_Rmin, D_Rmax]
@@ -76,6 +77,9 @@ class EpisodeMetrics:
         (formed, in no expansion, split or merge), so that neighbour spacing counts;
         `caged` is which particles the flock believes it cages.
         """
+        if self.ticks == 0:
+            unreachable = unreachable_particles(self.scenario, particle_xy)
+            self.particles_unreachable = int(unreachable.sum())
         self.time_s = time_s
         members = np.concatenate(groups)
         xy = robot_xy[members]
@@ -200,6 +204,7 @@ def summary(
     warnings: dict[str, int],
 ) -> dict:
     """The run's summary.json content."""
+    events = list(events)
     goals = outcome.temporary_goal_origins
     return {
         "scenario": metrics.scenario.name,
@@ -211,6 +216,8 @@ def summary(
         "particles_collected": int(metrics.ever_collected.sum()),
         "particles_caged_at_end": int(outcome.caged),
         "particles_delivered": metrics.delivered,
+        "delivered_share": round(metrics.delivered / max(metrics.scenario.particles_total, 1), 6),
+        "particles_unreachable": metrics.particles_unreachable,
         "gain": metrics.gain,
         "penalty": round(metrics.penalty, 6),
         "net_score": round(metrics.gain - metrics.penalty, 6),
@@ -222,6 +229,7 @@ def summary(
         else round(outcome.exploit_time, 6),
         "exploit_reason": outcome.exploit_reason or None,
         "actions": action_events(events),
+        "stuck_events": sum(1 for event in events if event.kind == "stuck"),
         "spacing_ok_share": None
         if metrics.spacing_share is None
         else round(metrics.spacing_share, 6),
