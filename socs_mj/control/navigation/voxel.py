@@ -134,10 +134,19 @@ class VoxelNavigator(CellGrid):
         return field[self.cells_of(np.asarray(points, dtype=float))]
 
     def reachable(self, start: np.ndarray, clearance) -> np.ndarray:
-        """Voxels open at the inflation that the net's centre can reach from `start`."""
+        """Voxels open at the inflation that the net's centre can reach from `start`
+        (from the nearest passable voxel, if the start itself is too near an obstacle:
+        a net at the surface, say)."""
         blocked, _ = self.blocked_grid(Clearance.of(clearance))
-        labels, _ = ndimage.label(~self._impassable(), structure=np.ones((3, 3, 3)))
-        label = labels[self.cell_of(start)]
+        impassable = self._impassable()
+        labels, _ = ndimage.label(~impassable, structure=np.ones((3, 3, 3)))
+        cell = self.cell_of(start)
+        if impassable[cell] and not impassable.all():
+            nearest = ndimage.distance_transform_edt(
+                impassable, return_distances=False, return_indices=True
+            )
+            cell = tuple(int(nearest[a][cell]) for a in range(3))
+        label = labels[cell]
         if not label:
             return np.zeros(self.shape, dtype=bool)
         return (labels == label) & ~blocked
