@@ -28,7 +28,6 @@ obstacle geometry.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -220,14 +219,21 @@ class ParticleSwarm:
         if walls is None and not self.static:
             walls = wall_field(scenario, g)
         self.walls = walls
+        self._profiles: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
 
-    @functools.cache  # noqa: B019 - one swarm per episode, a handful of sizes
     def _push_profile(self, m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Radius and speed of the push from each of m particles, then from each of n robots."""
-        p = self.params
-        radius = np.r_[np.full(m, 2 * p.safety_radius), np.full(n, p.flee_radius)]
-        speed = np.r_[np.full(m, 0.5 * p.max_speed), np.full(n, p.max_speed)]
-        return radius, speed
+        """Radius and speed of the push from each of m particles, then from each of n robots.
+
+        Cached on the swarm, not the class: a class-level cache kept every episode's
+        swarm, and its wall field, alive for the life of the process.
+        """
+        profile = self._profiles.get((m, n))
+        if profile is None:
+            p = self.params
+            radius = np.r_[np.full(m, 2 * p.safety_radius), np.full(n, p.flee_radius)]
+            speed = np.r_[np.full(m, 0.5 * p.max_speed), np.full(n, p.max_speed)]
+            profile = self._profiles[(m, n)] = (radius, speed)
+        return profile
 
     def velocities(self, pos, vel, robot_pos, robot_vel) -> np.ndarray:
         """(M, dims) desired velocities for this control tick."""
