@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import copy
 import re
+import sys
 import tomllib
 from collections.abc import Mapping
 
+from socs_mj.config.reader import MAX_DEPTH, nesting_depth
 from socs_mj.config.schema import ScenarioError
 
 KEY_RE = re.compile(r"[A-Za-z0-9_-]+(\.[A-Za-z0-9_-]+)*")
@@ -20,7 +22,10 @@ def _split_key(key: object, source: str) -> list[str]:
         raise ScenarioError(
             source, str(key), "override key must be dotted bare keys, e.g. flock.split"
         )
-    return key.split(".")
+    parts = key.split(".")
+    if len(parts) > MAX_DEPTH:
+        raise ScenarioError(source, key, f"override key has more than {MAX_DEPTH} dotted parts")
+    return parts
 
 
 def parse_override(text: str) -> tuple[str, object]:
@@ -36,9 +41,17 @@ def parse_override(text: str) -> tuple[str, object]:
     if not value or "\n" in value:
         raise ScenarioError("override", key, "expected one-line value after '='")
     try:
-        return key, tomllib.loads(f"v = {value}")["v"]
+        parsed = tomllib.loads(f"v = {value}")["v"]
     except tomllib.TOMLDecodeError:
         return key, value
+    except RecursionError:
+        parsed = None
+    except ValueError:  # more digits than Python converts to an integer
+        digits = sys.get_int_max_str_digits()
+        raise ScenarioError("override", key, f"integer longer than {digits} digits") from None
+    if parsed is None or nesting_depth(parsed) > MAX_DEPTH:
+        raise ScenarioError("override", key, f"value nested deeper than {MAX_DEPTH} levels")
+    return key, parsed
 
 
 def apply_overrides(

@@ -16,17 +16,21 @@ from socs_mj.config.schema import (
     Particles,
     Robots,
 )
-from socs_mj.config.space import depot_grid, hits_obstacle, inside_arena, z_overlaps
+from socs_mj.config.space import depot_capacity, hits_obstacle, inside_arena, z_overlaps
 from socs_mj.core import geometry
+from socs_mj.core.text import shown_value
+
+MAX_VERTICES = 1000  # the simplicity test compares every edge with every other
+MIN_OBSTACLE_AREA = 1e-4  # m^2: a sliver below this is a typo, not an obstacle
 
 
 def _polygon(t: Table, arena: Arena) -> tuple[tuple[float, float], ...]:
     """[[obstacles]] polygon: a simple polygon with every vertex inside the arena."""
     raw = t.value("polygon")
     if not isinstance(raw, list | tuple) or not all(map(is_vertex, raw)):
-        t.fail("polygon", f"must be an array of [x, y] vertices, got {raw!r}")
-    if len(raw) < 3:
-        t.fail("polygon", f"needs at least 3 vertices, got {len(raw)}")
+        t.fail("polygon", f"must be an array of [x, y] vertices, got {shown_value(raw)}")
+    if not 3 <= len(raw) <= MAX_VERTICES:
+        t.fail("polygon", f"needs 3 to {MAX_VERTICES} vertices, got {len(raw)}")
     poly = np.array(raw, dtype=float)
     if not np.isfinite(poly).all():
         t.fail("polygon", "vertices must be finite")
@@ -41,9 +45,23 @@ def _polygon(t: Table, arena: Arena) -> tuple[tuple[float, float], ...]:
         t.fail("polygon", "has a repeated vertex")
     if np.linalg.matrix_rank(poly - poly.mean(axis=0)) < 2:
         t.fail("polygon", "has zero area (all vertices on one line)")
+    area = _fan_area(poly)
+    if area < MIN_OBSTACLE_AREA:
+        t.fail(
+            "polygon",
+            f"encloses almost no area ({area:.3g} m^2, at least {MIN_OBSTACLE_AREA:g}): "
+            "its vertices lie nearly on one line",
+        )
     if not geometry.is_simple(poly):
         t.fail("polygon", "is self-intersecting")
     return tuple((float(x), float(y)) for x, y in geometry.ensure_ccw(poly))
+
+
+def _fan_area(poly: np.ndarray) -> float:
+    """Area of the triangles fanned from the first vertex, unsigned, so a polygon that
+    folds over itself is not mistaken for a flat one."""
+    a, b = poly[1:-1] - poly[0], poly[2:] - poly[0]
+    return 0.5 * float(np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum())
 
 
 def read_obstacle(t: Table, dims: int, arena: Arena) -> Obstacle:
@@ -69,12 +87,18 @@ def read_depot(t: Table, dims: int, arena: Arena, robots: Robots, obstacles) -> 
         t.fail(
             "center", f"depot {fmt(lo)} to {fmt(hi)} extends outside the arena {fmt(arena.size)}"
         )
+    if np.allclose(depot.center[:2], np.divide(arena.size[:2], 2), rtol=0, atol=1e-9):
+        t.fail(
+            "center",
+            f"{fmt(depot.center[:2])} is the arena's centre; the flock leaves the depot "
+            "toward the centre, so the depot must lie off it",
+        )
     rect = [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]
     for k, obstacle in enumerate(obstacles, 1):
         z_lo, z_hi = (lo[2], hi[2]) if dims == 3 else (0.0, 0.0)
         if geometry.polygons_overlap(rect, obstacle.polygon) and z_overlaps(obstacle, z_lo, z_hi):
             t.fail("center", f"depot overlaps [[obstacles]][{k}]")
-    capacity = len(depot_grid(depot, robots.radius))
+    capacity = depot_capacity(depot, robots.radius)
     if capacity < robots.count:
         t.fail(
             "size",

@@ -11,14 +11,36 @@ from collections.abc import Mapping, Sequence
 from typing import NoReturn
 
 from socs_mj.config.schema import ScenarioError
+from socs_mj.core.text import MAX_ECHO, number, shown_value
 
 _REQUIRED = object()
+MAX_MAGNITUDE = 1e6
+"""No scenario number is larger than this: it keeps sums and products of a few of them
+far from float overflow (the specific limits in socs_mj.config.limits are tighter)."""
+MAX_DEPTH = 16
+"""Tables and arrays nest at most this deep in a scenario (a polygon is 3 levels)."""
+MAX_ENTRIES = 10_000
+"""Entries an array of tables ([[obstacles]], [[particles.points]]) may have."""
 _LIMITS = {
     "gt": (operator.gt, ">"),
     "ge": (operator.ge, ">="),
     "lt": (operator.lt, "<"),
     "le": (operator.le, "<="),
 }
+
+
+def nesting_depth(value: object) -> int:
+    """How deeply tables and arrays nest in `value`, counted without recursion."""
+    deepest, stack = 0, [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        deepest = max(deepest, depth)
+        if depth > MAX_DEPTH:
+            break
+        children = item.values() if isinstance(item, dict) else item
+        if isinstance(item, dict | list | tuple):
+            stack.extend((child, depth + 1) for child in children)
+    return deepest
 
 
 def type_name(value: object) -> str:
@@ -41,7 +63,7 @@ def is_vertex(value: object) -> bool:
 
 def fmt(values: Sequence[float]) -> str:
     """Coordinates for messages: (18, 1.5)."""
-    return "(" + ", ".join(f"{v:g}" for v in values) + ")"
+    return "(" + ", ".join(number(v) for v in values) + ")"
 
 
 class Table:
@@ -90,6 +112,7 @@ class Table:
             self.fail(key, f"must be a number, not {type_name(value)}")
         if not math.isfinite(value):
             self.fail(key, f"must be finite, got {value}")
+        self._check_magnitude(key, value)
         self._check_limits(key, value, limits)
         return float(value)
 
@@ -116,7 +139,8 @@ class Table:
         if not isinstance(value, str):
             self.fail(key, f"must be a string, not {type_name(value)}")
         if choices and value not in choices:
-            self.fail(key, f"must be one of {', '.join(map(repr, choices))}, got {value!r}")
+            options = ", ".join(map(repr, choices))
+            self.fail(key, f"must be one of {options}, got {shown_value(value)}")
         return value
 
     def vector(self, key: str, n: int, default: object = _REQUIRED, **limits: float):
@@ -125,10 +149,11 @@ class Table:
             return default
         value = self.data[key]
         if not isinstance(value, list | tuple) or len(value) != n:
-            self.fail(key, f"must be an array of {n} numbers, got {value!r}")
+            self.fail(key, f"must be an array of {n} numbers, got {shown_value(value)}")
         if not all(_is_number(v) and math.isfinite(v) for v in value):
-            self.fail(key, f"must be an array of {n} finite numbers, got {value!r}")
+            self.fail(key, f"must be an array of {n} finite numbers, got {shown_value(value)}")
         for v in value:
+            self._check_magnitude(key, v)
             self._check_limits(key, v, limits)
         return tuple(float(v) for v in value)
 
@@ -144,7 +169,10 @@ class Table:
         """An array of tables ([[obstacles]]), entries labelled from 1."""
         value = self.value(key, [])
         if not isinstance(value, list | tuple) or not all(isinstance(v, dict) for v in value):
-            self.fail(key, f"must be an array of tables ([[{self.prefix}{key}]]), got {value!r}")
+            expected = f"must be an array of tables ([[{self.prefix}{key}]])"
+            self.fail(key, f"{expected}, got {shown_value(value)}")
+        if len(value) > MAX_ENTRIES:
+            self.fail(key, f"has {len(value)} entries; at most {MAX_ENTRIES}")
         return [
             Table(
                 v,
@@ -160,7 +188,7 @@ class Table:
         """Refuse the first key no getter asked for, suggesting the nearest known one."""
         for key in self.data:
             if key not in self.seen:
-                near = difflib.get_close_matches(key, sorted(self.seen), n=1)
+                near = difflib.get_close_matches(key[:MAX_ECHO], sorted(self.seen), n=1)
                 hint = f"; did you mean {near[0]!r}?" if near else ""
                 self.fail(key, f"unknown key{hint}")
 
@@ -169,4 +197,9 @@ class Table:
         for name, bound in limits.items():
             test, symbol = _LIMITS[name]
             if not test(value, bound):
-                self.fail(key, f"must be {symbol} {bound:g}, got {value:g}")
+                self.fail(key, f"must be {symbol} {number(bound)}, got {number(value)}")
+
+    def _check_magnitude(self, key: str, value: float) -> None:
+        """Refuse a number too large for the arithmetic it will enter."""
+        if abs(value) > MAX_MAGNITUDE:
+            self.fail(key, f"must lie within +-{MAX_MAGNITUDE:g}, got {number(value)}")

@@ -5,19 +5,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from socs_mj.core.text import MAX_ECHO, shown
+
 DEPOT_SPACING = 2.5
 """Depot grid spacing, in robot radii."""
 
 
 class ScenarioError(ValueError):
-    """One line: '<file>: <key>: <reason>'.
+    """One line: '<file>: <key>: <reason>', each part printable and cut short.
 
     The parts are kept as ``source``, ``key`` and ``reason``, and as ``args``, so
     the error survives pickling across worker processes.
     """
 
     def __init__(self, source: str, key: str, reason: str) -> None:
-        reason = " ".join(str(reason).split())
+        source, key = shown(str(source), 2 * MAX_ECHO), shown(str(key))
+        reason = shown(" ".join(str(reason).split()), 4 * MAX_ECHO)
         super().__init__(source, key, reason)
         self.source, self.key, self.reason = source, key, reason
 

@@ -31,12 +31,24 @@ def hits_obstacle(points: np.ndarray, obstacle: Obstacle, margin: float) -> np.n
     return near
 
 
+def _depot_axis_slots(size: float, radius: float) -> int:
+    """Slots along one depot side of length `size`."""
+    spacing = DEPOT_SPACING * radius
+    return math.floor((size - 2 * radius) / spacing + 1e-9) + 1 if size >= 2 * radius else 0
+
+
+def depot_capacity(depot: Depot, radius: float) -> int:
+    """How many slots depot_grid has, counted without laying them out (a tiny radius
+    would make billions)."""
+    return math.prod(_depot_axis_slots(s, radius) for s in depot.size[:2])
+
+
 def depot_grid(depot: Depot, radius: float) -> np.ndarray:
     """Every robot slot of the depot: a centred xy grid, spacing DEPOT_SPACING * radius."""
     spacing = DEPOT_SPACING * radius
     axes = []
     for c, s in zip(depot.center[:2], depot.size[:2], strict=True):
-        n = math.floor((s - 2 * radius) / spacing + 1e-9) + 1 if s >= 2 * radius else 0
+        n = _depot_axis_slots(s, radius)
         axes.append(c + spacing * (np.arange(n) - (n - 1) / 2))
     xs, ys = np.meshgrid(*axes, indexing="xy")
     slots = np.column_stack([xs.ravel(), ys.ravel()])

@@ -4,9 +4,11 @@ sections placed in the arena are checked in placement)."""
 
 from __future__ import annotations
 
+from socs_mj.config.limits import check_limits, is_plain_name
 from socs_mj.config.placement import read_depot, read_goal, read_obstacle, read_particles
 from socs_mj.config.reader import Table, type_name
 from socs_mj.config.schema import Arena, Flock, Robots, Scenario, Scoring, Sensors, Sim, Supervisor
+from socs_mj.core.text import shown_value
 
 
 def _arena(t: Table, dims: int) -> Arena:
@@ -147,8 +149,11 @@ def build(raw: dict, source: str, text: str, overridden: frozenset[str]) -> Scen
     """Validate the raw TOML dict section by section; later sections see earlier ones."""
     top = Table(raw, source, "", "", overridden)
     name = top.string("name")
-    if not name.strip():
-        top.fail("name", "must not be empty")
+    if not is_plain_name(name):
+        top.fail(
+            "name",
+            f"must be a plain word (letters, digits, _, -; up to 64), got {shown_value(name)}",
+        )
     description = top.string("description", "")
     dims = top.integer("dims", 2)
     if dims not in (2, 3):
@@ -177,4 +182,5 @@ def build(raw: dict, source: str, text: str, overridden: frozenset[str]) -> Scen
         text=text,
     )
     top.finish()
+    check_limits(scenario, top)
     return scenario
