@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from socs_mj.analysis.baselines import tsp as baseline_tsp
 from socs_mj.config import Scenario, load_scenario, parse_override
+from socs_mj.core.text import shown
 from socs_mj.env.rollout import run_episode
 
 BACKENDS = ("loky", "dask")
@@ -46,6 +47,8 @@ STAT_KEYS = (
     "robots_used",
 )
 _SEED_PART = re.compile(r"(\d+)(?:-(\d+))?")
+MAX_SEEDS = 1_000_000
+MAX_SEED_TEXT = 200  # characters of one seed or range: far past 2**256, far below int()'s limit
 
 
 @dataclass(frozen=True)
@@ -60,20 +63,33 @@ class Run:
 
 
 def parse_seeds(text: str) -> list[int]:
-    """'0-9', '0,3,5' or a mix ('0-4,10') as a list of distinct seeds, in order."""
-    seeds: list[int] = []
-    for part in text.split(","):
-        match = _SEED_PART.fullmatch(part.strip())
-        if not match:
-            raise ValueError(f"{part.strip()!r} is not a seed or a range like 0-9")
-        lo, hi = int(match[1]), int(match[2] if match[2] is not None else match[1])
-        if hi < lo:
-            raise ValueError(f"range {part.strip()} runs backwards")
-        seeds.extend(range(lo, hi + 1))
-    repeated = sorted({s for s in seeds if seeds.count(s) > 1})
-    if repeated:
-        raise ValueError(f"seed {repeated[0]} is given twice")
+    """'0-9', '0,3,5' or a mix ('0-4,10') as a list of distinct seeds, in order.
+
+    The count is checked before any range is laid out, so '0-99999999999' is refused
+    at once instead of filling the memory.
+    """
+    ranges = [_seed_range(part.strip()) for part in text.split(",")]
+    count = sum(len(r) for r in ranges)
+    if count > MAX_SEEDS:
+        raise ValueError(f"{count} seeds; at most {MAX_SEEDS}")
+    seeds = [seed for r in ranges for seed in r]
+    seen: set[int] = set()
+    for seed in seeds:
+        if seed in seen:
+            raise ValueError(f"seed {seed} is given twice")
+        seen.add(seed)
     return seeds
+
+
+def _seed_range(part: str) -> range:
+    """'4' or '0-9' as a range of seeds."""
+    match = _SEED_PART.fullmatch(part) if len(part) <= MAX_SEED_TEXT else None
+    if not match:
+        raise ValueError(f"{shown(part)!r} is not a seed or a range like 0-9")
+    lo, hi = int(match[1]), int(match[2] if match[2] is not None else match[1])
+    if hi < lo:
+        raise ValueError(f"range {part} runs backwards")
+    return range(lo, hi + 1)
 
 
 def parse_grid(texts: Sequence[str]) -> list[tuple[str, list[object]]]:

@@ -10,7 +10,8 @@ counts as a failure.
 
 Randomness: one seed makes an `np.random.SeedSequence` per episode, spawned into
 independent streams for the particle layout, the particles' motion and the
-controller, so the same scenario and seed give the same run bit for bit.
+controller, so the same scenario and seed give the same run bit for bit. A seed is
+any non-negative integer (2**70 too): the SeedSequence hashes it whole.
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ class SocsTask(base.Task):
         self.events = EventLog()  # the episode's: the controller and the metrics emit into it
         self.walls = wall_field(scenario) if scenario.particles.motion == "pso" else None
         self._reward = 0.0
-        super().__init__(random=np.random.RandomState(self.seed))
+        super().__init__(random=legacy_random(self.seed))
 
     # ------------------------------------------------------------ episode
     def initialize_episode(self, physics: SocsPhysics) -> None:
@@ -153,6 +154,13 @@ class SocsTask(base.Task):
     def summary(self, physics: SocsPhysics) -> dict:
         outcome = self.controller.state.outcome()
         return summary(self.metrics, outcome, self.events, physics.warnings())
+
+
+def legacy_random(seed: int) -> np.random.RandomState:
+    """dm_control's `task.random`, which takes 32-bit seeds only: seeded from the
+    SeedSequence of `seed`, so any non-negative integer is a seed (nothing here draws
+    from it; the episode's own streams are episode_streams)."""
+    return np.random.RandomState(np.random.SeedSequence(seed).generate_state(1)[0])
 
 
 def episode_streams(seed: int, episode: int = 0) -> tuple[np.random.Generator, ...]:
