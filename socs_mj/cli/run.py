@@ -8,7 +8,10 @@ import sys
 from pathlib import Path
 
 from socs_mj.cli.errors import InputError
+from socs_mj.cli.outputs import output_file, output_folder, written_atomically
+from socs_mj.cli.signals import STOP
 from socs_mj.config import load_scenario, parse_override, resolve_scenario, scenario_names
+from socs_mj.config.limits import is_plain_name
 
 SUMMARY_KEYS = (
     "scenario",
@@ -26,43 +29,93 @@ SUMMARY_KEYS = (
     "path_length_m",
     "exploit_switch_time_s",
 )
+RUN_FILES = ("summary.json", "run.png", "run.mcap")
 
 
 def cmd_run(args) -> int:
-    """One episode; --seed and --out are checked first, so bad input costs no run."""
+    """One episode; the scenario, --seed and --out are checked first, so bad input costs
+    no run. The run's files are written aside and moved into --out together once all
+    are complete: a run that fails leaves the folder as it was. A run that ends early
+    (signal or physics fault) puts its files into a subfolder `interrupted/` or
+    `faulted/` when --out holds an earlier run's results, which it must not replace.
+    """
     overrides = dict(parse_override(text) for text in args.overrides)
     scenario = load_scenario(args.scenario, overrides or None)
     seed = scenario.seed if args.seed is None else args.seed
     if seed < 0:
         raise InputError("socs run: --seed: must be >= 0")
-    out = args.out or Path("runs") / f"{scenario.name}-{seed}"
-    if out.exists() and not out.is_dir():
-        raise InputError(f"socs run: --out: {out} exists and is not a directory")
-    from socs_mj.analysis.plots import RunPicture, draw_run
-    from socs_mj.env.rollout import run_episode
-
-    out.mkdir(parents=True, exist_ok=True)
-    logger = None
-    if not args.no_log:
-        from socs_mj.io.log import LogWriter
-
-        logger = LogWriter(out / "run.mcap", scenario, seed, overrides)
-    result = run_episode(
-        scenario,
-        seed,
-        progress=not args.no_progress and sys.stderr.isatty(),
-        observer=logger,
-    )
-    (out / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
-    draw_run(RunPicture.of_run(result), out / "run.png")
-    written = [out / "summary.json", out / "run.png"] + ([] if args.no_log else [out / "run.mcap"])
+    out = args.out or _default_folder(scenario.name, seed)
+    with output_folder(out, "socs run: --out") as outputs:
+        print(_loaded(scenario, seed), file=sys.stderr)
+        result = _simulate(scenario, seed, overrides, outputs.path("run.mcap"), args)
+        written = _write_results(result, outputs)
     if args.json:
         print(json.dumps(result.summary))
     else:
         _print_summary(result.summary, written)
+    return _exit_status(result, written)
+
+
+def _default_folder(name: str, seed: int) -> Path:
+    """runs/<name>-<seed>/, for a name that is safe in a path (the loader ensures it)."""
+    if not is_plain_name(name):
+        raise InputError(f"socs run: scenario name {name!r} cannot name a folder; give --out")
+    return Path("runs") / f"{name}-{seed}"
+
+
+def _loaded(scenario, seed: int) -> str:
+    """One line of what was loaded, so a file that lost its obstacles shows it at once."""
+    size = " x ".join(f"{s:g}" for s in scenario.arena.size)
+    robots = scenario.robots
+    first = "auto" if robots.initial is None else robots.initial
+    return (
+        f"socs run: {scenario.name} ({scenario.source}): arena {size} m, {robots.count} robots "
+        f"({first} leave first), {len(scenario.obstacles)} obstacles, "
+        f"{scenario.particles_total} particles; seed {seed}"
+    )
+
+
+def _simulate(scenario, seed: int, overrides: dict, log_path: Path, args):
+    """The episode, logged unless --no-log; a signal stops it after its current tick."""
+    from socs_mj.env.rollout import run_episode
+
+    logger = None
+    if not args.no_log:
+        from socs_mj.io.log import LogWriter
+
+        logger = LogWriter(log_path, scenario, seed, overrides)
+    with STOP.deferred_to_tick():
+        return run_episode(
+            scenario,
+            seed,
+            progress=not args.no_progress and sys.stderr.isatty(),
+            observer=logger,
+            stop=STOP,
+        )
+
+
+def _write_results(result, outputs) -> list[Path]:
+    """summary.json and run.png beside the staged log, then all moved into place."""
+    from socs_mj.analysis.plots import RunPicture, draw_run
+
+    outputs.path("summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
+    draw_run(RunPicture.of_run(result), outputs.path("run.png"))
+    subfolder = None
+    if (result.interrupted or result.fault) and outputs.holds_results(RUN_FILES):
+        subfolder = "interrupted" if result.interrupted else "faulted"
+    return outputs.commit(subfolder, replaces=RUN_FILES)
+
+
+def _exit_status(result, written: list[Path]) -> int:
+    """0, or why the run is no result: interrupted (128 + signal) or faulted (1)."""
+    where = written[0].parent
     if result.interrupted:
-        print(f"socs run: interrupted at t={result.summary['finish_time_s']} s", file=sys.stderr)
-        return 130
+        t = result.summary["finish_time_s"]
+        print(f"socs run: interrupted at t={t} s; its files are in {where}", file=sys.stderr)
+        return STOP.exit_code
+    if result.fault:
+        print(f"socs run: fault: {result.fault}; its summary is in {where}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -80,8 +133,10 @@ def cmd_plot_fuzzy(args) -> int:
 
     overrides = dict(parse_override(text) for text in args.overrides)
     scenario = load_scenario(args.scenario, overrides or None)
-    draw_membership(scenario, args.out)
-    print(f"written  {args.out}")
+    target = output_file(args.out, "socs plot-fuzzy: --out", "fuzzy.png")
+    with written_atomically(target, "fuzzy.png") as path:
+        draw_membership(scenario, path)
+    print(f"written  {target}")
     return 0
 
 

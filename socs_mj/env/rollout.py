@@ -5,11 +5,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from dm_control.rl.control import PhysicsError
 from tqdm import tqdm
 
 from socs_mj.config import Scenario
 from socs_mj.env.metrics import EpisodeMetrics
 from socs_mj.env.task import environment
+
+MAX_PENETRATION_M = 0.01
+"""Deeper than this in an obstacle or wall, a robot's run is a fault, not a result."""
 
 
 @dataclass
@@ -31,6 +35,11 @@ class RunResult:
     interrupted: bool = False  # Ctrl-C ended the run early; summary and log cover it so far
 
     @property
+    def fault(self) -> str | None:
+        """Why the run's physics cannot be trusted (see physics_fault), or None."""
+        return self.summary.get("fault")
+
+    @property
     def centre_path(self) -> np.ndarray:
         """(T, dims) the flock's centre (the mean of all its robots) at every tick."""
         return np.asarray(self.metrics.centre_path)
@@ -47,44 +56,36 @@ def run_episode(
     progress: bool = False,
     observer=None,
     explorer_factory=None,
+    stop=None,
 ) -> RunResult:
     """Run the scenario to its end (goal or time cap) and summarise it.
 
     `observer` (e.g. socs_mj.io.log.LogWriter) sees every control tick, the state
     after reset included, through `observer.on_tick(task, physics)`, and the summary
     through `observer.close(summary)`, which runs even when the run fails.
-    `explorer_factory` picks the temporary goals (socs_mj.control.controller). Ctrl-C
-    ends the run early: the result, marked `interrupted`, covers the run so far.
+    `explorer_factory` picks the temporary goals (socs_mj.control.controller).
+    `stop()`, asked after every tick (once the observer has seen it), ends the run
+    there when true: a signal handler that sets a flag stops a run between ticks, so
+    its log and summary end on the same state. Ctrl-C ends it too, wherever it is.
+    Either way the result, marked `interrupted`, covers the run so far. A run whose
+    physics breaks down ends as well, its `fault` named in the summary.
     """
     env = environment(scenario, seed, explorer_factory)
     env.reset()
     task, physics = env.task, env.physics
     start = physics.particle_xy().copy()
-    limit = 2 * scenario.supervisor.t_max
+    ending = _Ending()
     summary: dict | None = None
-    interrupted = False
     try:
-        if observer is not None:
-            observer.on_tick(task, physics)
-        with tqdm(total=round(limit), unit="sim s", disable=not progress, leave=False) as bar:
-            step = env.step()
-            while True:
-                if observer is not None:
-                    observer.on_tick(task, physics)
-                if step.last():
-                    break
-                step = env.step()
-                bar.update(round(physics.time()) - bar.n)
-    except KeyboardInterrupt:
-        interrupted = True
+        _roll(env, observer, progress, stop or _never, ending)
     finally:
         if observer is not None:
             try:
-                summary = _final_summary(task, physics, interrupted)
+                summary = _final_summary(task, physics, ending)
             except Exception:  # the run failed too badly to summarise; still close the log
                 summary = None
             observer.close(summary)
-    summary = summary or _final_summary(task, physics, interrupted)
+    summary = summary or _final_summary(task, physics, ending)
     shared_map = task.controller.map
     return RunResult(
         scenario=scenario,
@@ -95,12 +96,66 @@ def run_episode(
         robots_end=physics.robot_xy().copy(),
         sensed_cells=shared_map.obstacle_points(),
         cell=shared_map.cell,
-        interrupted=interrupted,
+        interrupted=ending.interrupted,
     )
 
 
-def _final_summary(task, physics, interrupted: bool) -> dict:
+@dataclass
+class _Ending:
+    """How a run ended early, if it did: interrupted, or a physics error's message."""
+
+    interrupted: bool = False
+    physics_error: str = ""
+
+
+def _never() -> bool:
+    return False
+
+
+def _roll(env, observer, progress: bool, stop, ending: _Ending) -> None:
+    """Step until the episode ends, `stop()`, Ctrl-C or a physics error."""
+    task, physics = env.task, env.physics
+    limit = 2 * task.scenario.supervisor.t_max
+    try:
+        if observer is not None:
+            observer.on_tick(task, physics)
+        with tqdm(total=round(limit), unit="sim s", disable=not progress, leave=False) as bar:
+            while not stop():
+                step = env.step()
+                if observer is not None:
+                    observer.on_tick(task, physics)
+                if step.last():
+                    return
+                bar.update(round(physics.time()) - bar.n)
+        ending.interrupted = True
+    except KeyboardInterrupt:
+        ending.interrupted = True
+    except PhysicsError as error:
+        ending.physics_error = str(error).splitlines()[0] if str(error) else "PhysicsError"
+
+
+def physics_fault(summary: dict, physics_error: str = "") -> str | None:
+    """Why a run's physics cannot be trusted, or None: MuJoCo gave up on its state,
+    a position became non-finite, or a robot sank deeper than MAX_PENETRATION_M into
+    an obstacle or wall."""
+    if physics_error:
+        return f"the physics became invalid: {physics_error}"
+    if summary.get("nonfinite"):
+        return "a robot or particle position became non-finite"
+    depth = summary.get("max_penetration_m") or 0.0
+    if depth > MAX_PENETRATION_M:
+        return (
+            f"a robot penetrated an obstacle or wall by {depth:.3g} m "
+            f"(more than {MAX_PENETRATION_M:g} m)"
+        )
+    return None
+
+
+def _final_summary(task, physics, ending: _Ending) -> dict:
     summary = task.summary(physics)
-    if interrupted:
+    if ending.interrupted:
         summary["interrupted"] = True
+    fault = physics_fault(summary, ending.physics_error)
+    if fault:
+        summary["fault"] = fault
     return summary

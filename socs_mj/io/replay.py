@@ -96,12 +96,22 @@ class _Comparer:
 
 
 def verify(log: RunLog) -> tuple[bool, str]:
-    """Re-simulate the logged scenario and seed; (identical, one-line explanation)."""
+    """Re-simulate the logged scenario and seed; (identical, one-line explanation).
+
+    A log that ends early (an interrupted run, or one cut short) is re-simulated only
+    up to its last tick, so its ticks, and an interrupted run's summary, are compared
+    with a re-simulation stopped at the same tick; the first difference stops it too.
+    """
     comparer = _Comparer(log)
-    result = run_episode(log.scenario(), log.seed, observer=comparer)
+    finished = log.complete and log.summary is not None and not log.summary.get("interrupted")
+
+    def stop() -> bool:  # on the first difference, or at the last tick of a log ended early
+        return comparer.mismatch is not None or (not finished and comparer.tick >= log.ticks)
+
+    result = run_episode(log.scenario(), log.seed, observer=comparer, stop=stop)
     if comparer.mismatch:
         return False, comparer.mismatch
-    if log.complete and comparer.tick != log.ticks:
+    if comparer.tick != log.ticks:
         return False, f"re-simulation has {comparer.tick} ticks, the log {log.ticks}"
     if log.summary is not None and result.summary != log.summary:
         keys = [k for k in log.summary if result.summary.get(k) != log.summary[k]]

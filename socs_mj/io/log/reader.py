@@ -8,11 +8,12 @@ from pathlib import Path
 
 import numpy as np
 from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
-from mcap.exceptions import InvalidMagic, McapError
-from mcap.records import Attachment, Channel, DataEnd, Footer, Header, Message, Metadata
-from mcap.stream_reader import StreamReader
+from google.protobuf.message import DecodeError
+from mcap.records import Attachment, Channel, DataEnd, Message, Metadata
 
-from socs_mj.config import Scenario, parse_scenario
+from socs_mj.config import Scenario, ScenarioError, parse_scenario
+from socs_mj.core.text import shown_value
+from socs_mj.io.log.integrity import Records, first_invalid_tick, read_checked
 from socs_mj.io.log.schema import FORMAT, METADATA_NAME, PROFILE, SCENARIO_ATTACHMENT, LogError
 
 
@@ -32,8 +33,9 @@ class RunLog:
     events: list[dict] = field(default_factory=list)
     map_updates: list[dict] = field(default_factory=list)
     summary: dict | None = None
-    error: str = ""  # why reading stopped early, for truncated files
+    error: str = ""  # why reading stopped early, for truncated or corrupt files
     topic_counts: dict[str, int] = field(default_factory=dict)
+    corrupt: bool = False  # damaged, not just cut short: `ticks` stop before the damage
 
     @property
     def seed(self) -> int:
@@ -41,12 +43,25 @@ class RunLog:
 
     @property
     def overrides(self) -> dict:
-        return json.loads(self.metadata.get("overrides", "{}"))
+        try:
+            overrides = json.loads(self.metadata.get("overrides", "{}"))
+        except ValueError:
+            overrides = None
+        if not isinstance(overrides, dict):
+            raise LogError(f"{self.path}: corrupt: its logged overrides are not a JSON table")
+        return overrides
 
     def scenario(self) -> Scenario:
-        """The scenario as it was run: the attached file plus the logged overrides."""
+        """The scenario as it was run: the attached file plus the logged overrides.
+
+        It loaded when the run started, so a refusal now means a damaged log (or a
+        scenario this version no longer accepts): LogError either way.
+        """
         source = f"{self.path}:{SCENARIO_ATTACHMENT}"
-        return parse_scenario(self.scenario_text, source, self.overrides or None)
+        try:
+            return parse_scenario(self.scenario_text, source, self.overrides or None)
+        except ScenarioError as err:
+            raise LogError(f"its attached scenario does not load: {err}") from None
 
     @property
     def ticks(self) -> int:
@@ -61,87 +76,114 @@ class RunLog:
         return np.unique(np.concatenate([np.asarray(c, dtype=int) for c in cells]), axis=0), cell
 
 
-def read_records(path: str | Path) -> tuple[list, bool, str]:
+def read_records(path: str | Path) -> Records:
     """Every record of the file in order, whether it ended properly, and why it stopped.
 
     A file cut short (a killed writer) yields the records of its finished chunks and
-    the error that stopped the reading. Raises LogError if it is not MCAP at all.
+    the error that stopped the reading; so does a corrupt one, marked `corrupt`.
+    Raises LogError if it is not MCAP at all.
     """
-    records: list = []
-    complete = False
-    error = ""
-    try:
-        with open(path, "rb") as stream:
-            reader = StreamReader(stream)
-            try:
-                for record in reader.records:
-                    records.append(record)
-                    if isinstance(record, Footer):
-                        complete = True
-            except Exception as err:  # a cut file ends in any kind of broken record
-                if not records:
-                    detail = "" if isinstance(err, InvalidMagic) else f" ({_why(err)})"
-                    raise LogError(f"{path}: not an MCAP file{detail}") from None
-                error = _why(err) or type(err).__name__
-    except OSError as err:
-        raise LogError(f"{path}: cannot read: {err.strerror or err}") from None
-    except (McapError, EOFError, ValueError) as err:
-        raise LogError(f"{path}: not an MCAP file ({_why(err)})") from None
-    if not records or not isinstance(records[0], Header):
-        raise LogError(f"{path}: not an MCAP file")
-    return records, complete, error
-
-
-def _why(err: Exception) -> str:
-    return str(err).splitlines()[0] if str(err) else type(err).__name__
+    return read_checked(path)
 
 
 def read_log(path: str | Path) -> RunLog:
-    """Read a socs_mj log, complete or cut short; LogError (one line) if it is not one."""
+    """Read a socs_mj log, complete, cut short or corrupt; LogError (one line) if it is
+    not one. Its ticks stop before the first one that is damaged or impossible."""
     path = Path(path)
-    records, complete, error = read_records(path)
+    found = read_records(path)
+    records = found.records
+    metadata, text = _identity(path, records)
+    n, m, d = _counts(path, metadata)
+    by_topic = _messages(records)
+    robots = _clouds(by_topic.get("/robots", []), n * 2 * d)
+    particles = _clouds(by_topic.get("/particles", []), m * d)
+    flock = [json.loads(d) for d in by_topic.get("/flock", [])]
+    ticks = min(len(robots), len(particles), len(flock))  # a cut may split the last tick
+    robot_state = np.array(robots[:ticks]).reshape(ticks, n, 2 * d)
+    particle_xy = np.array(particles[:ticks]).reshape(ticks, m, d)
+    times = np.array([float(f.get("t", np.nan)) for f in flock[:ticks]])
+    bad = first_invalid_tick(times, robot_state[..., :d], robot_state[..., d:], particle_xy)
+    if bad is not None:
+        ticks = bad
+        found.corrupt = True
+        found.error = f"impossible state (non-finite, or time not advancing) at tick {bad}"
+    summaries = by_topic.get("/summary", [])
+    return RunLog(
+        path=path,
+        metadata=dict(metadata),
+        scenario_text=text,
+        complete=found.complete and any(isinstance(r, DataEnd) for r in records),
+        times=times[:ticks],
+        robot_xy=robot_state[:ticks, :, :d].copy(),
+        robot_vel=robot_state[:ticks, :, d:].copy(),
+        particle_xy=particle_xy[:ticks].copy(),
+        flock=flock[:ticks],
+        events=[json.loads(d) for d in by_topic.get("/events/json", [])],
+        map_updates=[json.loads(d) for d in by_topic.get("/map/updates", [])],
+        summary=json.loads(summaries[-1]) if summaries and not found.corrupt else None,
+        error=found.error,
+        topic_counts={topic: len(data) for topic, data in by_topic.items()},
+        corrupt=found.corrupt,
+    )
+
+
+def _identity(path: Path, records: list) -> tuple[dict, str]:
+    """The log's metadata and scenario text; LogError if it is not a socs_mj log."""
     header = records[0]
     metadata = next(
         (r.metadata for r in records if isinstance(r, Metadata) and r.name == METADATA_NAME), None
     )
     if header.profile != PROFILE or metadata is None or metadata.get("format") != FORMAT:
-        raise LogError(f"{path}: an MCAP file, but not a socs_mj log (profile {header.profile!r})")
+        profile = shown_value(header.profile)
+        raise LogError(f"{path}: an MCAP file, but not a socs_mj log (profile {profile})")
     text = next(
         (r.data for r in records if isinstance(r, Attachment) and r.name == SCENARIO_ATTACHMENT),
         None,
     )
     if text is None:
         raise LogError(f"{path}: socs_mj log without its scenario attachment")
+    try:
+        return metadata, text.decode("utf-8")
+    except UnicodeDecodeError:
+        raise LogError(f"{path}: corrupt: its scenario attachment is not UTF-8 text") from None
+
+
+def _counts(path: Path, metadata: dict) -> tuple[int, int, int]:
+    """Robots, particles and dims as the metadata gives them (and the seed parses)."""
+    try:
+        n, m = int(metadata["robots"]), int(metadata["particles"])
+        d, seed = int(metadata.get("dims", 2)), int(metadata["seed"])
+    except (KeyError, ValueError):
+        raise LogError(
+            f"{path}: corrupt: its metadata lacks robot, particle or seed counts"
+        ) from None
+    if min(n, m, seed) < 0 or d not in (2, 3):
+        raise LogError(f"{path}: corrupt: impossible counts in its metadata")
+    return n, m, d
+
+
+def _messages(records: list) -> dict[str, list[bytes]]:
+    """Message payloads by topic, in file order."""
     channels = {r.id: r.topic for r in records if isinstance(r, Channel)}
     by_topic: dict[str, list[bytes]] = {}
     for record in records:
         if isinstance(record, Message):
             by_topic.setdefault(channels.get(record.channel_id, "?"), []).append(record.data)
-    n, m, d = int(metadata["robots"]), int(metadata["particles"]), int(metadata.get("dims", 2))
-    robots = [np.frombuffer(_cloud_data(d), dtype=np.float64) for d in by_topic.get("/robots", [])]
-    particles = [
-        np.frombuffer(_cloud_data(d), dtype=np.float64) for d in by_topic.get("/particles", [])
-    ]
-    flock = [json.loads(d) for d in by_topic.get("/flock", [])]
-    ticks = min(len(robots), len(particles), len(flock))  # a cut may split the last tick
-    robot_state = np.array(robots[:ticks]).reshape(ticks, n, 2 * d)
-    summaries = by_topic.get("/summary", [])
-    return RunLog(
-        path=path,
-        metadata=dict(metadata),
-        scenario_text=text.decode("utf-8"),
-        complete=complete and any(isinstance(r, DataEnd) for r in records),
-        times=np.array([f["t"] for f in flock[:ticks]]),
-        robot_xy=robot_state[..., :d].copy(),
-        robot_vel=robot_state[..., d:].copy(),
-        particle_xy=np.array(particles[:ticks]).reshape(ticks, m, d),
-        flock=flock[:ticks],
-        events=[json.loads(d) for d in by_topic.get("/events/json", [])],
-        map_updates=[json.loads(d) for d in by_topic.get("/map/updates", [])],
-        summary=json.loads(summaries[-1]) if summaries else None,
-        error=error,
-        topic_counts={topic: len(data) for topic, data in by_topic.items()},
-    )
+    return by_topic
+
+
+def _clouds(messages: list[bytes], values: int) -> list[np.ndarray]:
+    """The float64 payloads of point clouds, up to the first that is not `values` long."""
+    arrays = []
+    for data in messages:
+        try:
+            array = np.frombuffer(_cloud_data(data), dtype=np.float64)
+        except (DecodeError, ValueError):
+            break
+        if array.size != values:
+            break
+        arrays.append(array)
+    return arrays
 
 
 def _cloud_data(data: bytes) -> bytes:

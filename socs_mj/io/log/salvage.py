@@ -15,7 +15,7 @@ def salvage(src: str | Path, dst: str | Path) -> int:
 
     Returns the number of messages kept.
     """
-    records, _, _ = read_records(src)
+    records = read_records(src).records
     header = records[0]
     kept = 0
     with open(dst, "wb") as out:
