@@ -3,9 +3,11 @@ baseline) and `socs sweep` (seeds times a parameter grid)."""
 
 from __future__ import annotations
 
+import contextlib
 import sys
 
 from socs_mj.cli.errors import InputError
+from socs_mj.cli.outputs import output_folder
 from socs_mj.config import load_scenario
 
 
@@ -24,8 +26,6 @@ def _batch_settings(args) -> dict:
         raise InputError(f"{name}: --backend dask needs --scheduler ADDRESS")
     if args.scheduler and args.backend != "dask":
         raise InputError(f"{name}: --scheduler needs --backend dask")
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise InputError(f"{name}: --out: {args.out} exists and is not a directory")
     return {
         "seeds": seeds,
         "jobs": args.jobs,
@@ -57,11 +57,14 @@ def cmd_compare(args) -> int:
         runs = comparison_runs(scenarios, args.sites, settings["seeds"])
     except ValueError as error:
         raise InputError(f"socs compare: {error}") from None
-    rows = _execute("socs compare", runs, settings)
-    table = table_rows(rows)
+    with _outputs(args, "socs compare") as outputs:
+        rows = _execute("socs compare", runs, settings)
+        table = table_rows(rows)
+        if outputs is not None:
+            write_outputs(outputs.staging, rows, table)
+            written = outputs.commit()
     print(markdown_table(table, TABLE_COLUMNS), end="")
-    if args.out is not None:
-        written = write_outputs(args.out, rows, table)
+    if outputs is not None:
         print(f"written  {', '.join(str(path) for path in written)}")
     return 0
 
@@ -84,16 +87,24 @@ def cmd_sweep(args) -> int:
     except ValueError as error:
         raise InputError(f"socs sweep: {error}") from None
     runs = sweep_runs(args.scenario, settings["seeds"], grid)
-    rows, columns = sweep_tables(runs, _execute("socs sweep", runs, settings))
-    swept = [key for key, _ in grid]
-    stats = group_stats(rows, swept, STAT_KEYS)
-    stat_columns = [*swept, "metric", "n", "median", "q1", "q3", "mean", "ci_low", "ci_high"]
+    with _outputs(args, "socs sweep") as outputs:
+        rows, columns = sweep_tables(runs, _execute("socs sweep", runs, settings))
+        swept = [key for key, _ in grid]
+        stats = group_stats(rows, swept, STAT_KEYS)
+        stat_columns = [*swept, "metric", "n", "median", "q1", "q3", "mean", "ci_low", "ci_high"]
+        if outputs is not None:
+            write_csv(outputs.path("runs.csv"), rows, columns)
+            write_csv(outputs.path("stats.csv"), stats, stat_columns)
+            outputs.path("stats.md").write_text(markdown_table(stats, stat_columns))
+            written = outputs.commit()
     print(markdown_table(stats, stat_columns), end="")
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        written = [args.out / name for name in ("runs.csv", "stats.csv", "stats.md")]
-        write_csv(written[0], rows, columns)
-        write_csv(written[1], stats, stat_columns)
-        written[2].write_text(markdown_table(stats, stat_columns))
+    if outputs is not None:
         print(f"written  {', '.join(str(path) for path in written)}")
     return 0
+
+
+def _outputs(args, name: str):
+    """The --out folder, checked and staged before the first run; None without --out."""
+    if args.out is None:
+        return contextlib.nullcontext()
+    return output_folder(args.out, f"{name}: --out")

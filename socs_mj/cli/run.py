@@ -68,11 +68,22 @@ def _loaded(scenario, seed: int) -> str:
     size = " x ".join(f"{s:g}" for s in scenario.arena.size)
     robots = scenario.robots
     first = "auto" if robots.initial is None else robots.initial
-    return (
-        f"socs run: {scenario.name} ({scenario.source}): arena {size} m, {robots.count} robots "
-        f"({first} leave first), {len(scenario.obstacles)} obstacles, "
-        f"{scenario.particles_total} particles; seed {seed}"
+    counts = ", ".join(
+        _count(k, what)
+        for k, what in (
+            (robots.count, "robot"),
+            (len(scenario.obstacles), "obstacle"),
+            (scenario.particles_total, "particle"),
+        )
     )
+    return (
+        f"socs run: {scenario.name} ({scenario.source}): arena {size} m, {counts}; "
+        f"{first} robots leave first; seed {seed}"
+    )
+
+
+def _count(k: int, what: str) -> str:
+    return f"{k} {what}" + ("" if k == 1 else "s")
 
 
 def _simulate(scenario, seed: int, overrides: dict, log_path: Path, args):

@@ -128,6 +128,27 @@ class SocsTask(base.Task):
     def action_spec(self, physics):
         return specs.BoundedArray((0,), np.float64, np.zeros(0), np.zeros(0), name="none")
 
+    def observation_spec(self, physics: SocsPhysics) -> collections.OrderedDict:
+        """The specs of get_observation, from the scenario alone: a fresh environment
+        has them before its first reset, as dm_control's suite environments do."""
+        del physics
+        n, dims = self.scenario.robots.count, self.scenario.dims
+        shapes = {
+            "robot_position": ((n, dims), np.float64),
+            "robot_velocity": ((n, dims), np.float64),
+            "in_flock": ((n,), np.float64),
+            "ranges": ((n, self.scenario.robots.sensors.rays), np.float64),
+            "collected": ((), np.int64),
+            "distance_to_goal": ((), np.float64),
+            "critical_distance": ((), np.float64),
+            "fd": ((), np.float64),
+            "behaviour": ((), np.int64),
+            "time": ((), np.float64),
+        }
+        return collections.OrderedDict(
+            (key, specs.Array(shape, dtype, name=key)) for key, (shape, dtype) in shapes.items()
+        )
+
     def get_observation(self, physics: SocsPhysics) -> collections.OrderedDict:
         state = self.controller.state
         in_flock = np.zeros(self.scenario.robots.count)
