@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import stat
+import sys
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -34,8 +35,9 @@ def read_toml(text: str, source: str) -> dict:
         raise ScenarioError(source, "syntax", f"invalid TOML: {err}") from None
     except RecursionError:
         raise ScenarioError(source, "syntax", f"nested deeper than {MAX_DEPTH} levels") from None
-    except ValueError as err:  # an integer of more digits than Python converts
-        raise ScenarioError(source, "syntax", f"invalid TOML: {err}") from None
+    except ValueError:  # an integer of more digits than Python converts
+        digits = sys.get_int_max_str_digits()
+        raise ScenarioError(source, "syntax", f"an integer longer than {digits} digits") from None
     if nesting_depth(raw) > MAX_DEPTH:
         raise ScenarioError(source, "syntax", f"nested deeper than {MAX_DEPTH} levels")
     return raw
