@@ -45,6 +45,9 @@ def cmd_run(args) -> int:
     if seed < 0:
         raise InputError("socs run: --seed: must be >= 0")
     out = args.out or _default_folder(scenario.name, seed)
+    from socs_mj.env.task import initial_particles
+
+    initial_particles(scenario, seed)  # a cluster that cannot be laid out is bad input too
     with output_folder(out, "socs run: --out") as outputs:
         print(_loaded(scenario, seed), file=sys.stderr)
         result = _simulate(scenario, seed, overrides, outputs.path("run.mcap"), args)
