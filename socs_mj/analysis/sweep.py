@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from socs_mj.analysis.baselines import tsp as baseline_tsp
 from socs_mj.config import Scenario, load_scenario, parse_override
+from socs_mj.core.memory import return_freed_memory
 from socs_mj.core.text import shown
 from socs_mj.env.rollout import run_episode
 
@@ -152,6 +153,7 @@ def episode_row(run: Run) -> dict:
     if run.model == "tsp":
         explorer = baseline_tsp.tsp_explorer_factory(run.scenario, run.seed, run.sites)
     result = run_episode(run.scenario, run.seed, explorer_factory=explorer)
+    return_freed_memory()  # the episode's model and grids are gone: keep a long sweep flat
     row = dict(result.summary)
     row["model"] = run.model
     if run.sites is not None:
