@@ -7,6 +7,7 @@ import statistics
 
 import numpy as np
 import pytest
+from rendering import renderer_or_skip
 from scenarios import tiny
 
 from socs_mj.analysis.sweep import Run, execute
@@ -19,7 +20,7 @@ from socs_mj.control.navigation.voxel import VoxelMap, VoxelNavigator
 from socs_mj.env.rollout import run_episode
 from socs_mj.env.task import environment
 from socs_mj.io.log import read_log
-from socs_mj.io.render import FrameRenderer, RenderUnavailable
+from socs_mj.io.render import FrameRenderer
 from socs_mj.sim.particles import wall_field
 
 SHORT_SETS = [
@@ -159,10 +160,7 @@ def test_socs_run_and_replay_a_3d_log(run_dir, capsys):
 
 
 def test_a_3d_log_renders(run_dir):
-    try:
-        renderer = FrameRenderer(read_log(run_dir[1] / "run.mcap"))
-    except RenderUnavailable as err:
-        pytest.skip(f"EGL offscreen rendering is unavailable here: {err}")
+    renderer = renderer_or_skip(lambda: FrameRenderer(read_log(run_dir[1] / "run.mcap")))
     try:
         frame = renderer.render(renderer.log.ticks - 1)
     finally:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from rendering import renderer_or_skip
 from test_mcaplog import SMALL
 
 from socs_mj.config import parse_scenario
@@ -13,7 +14,7 @@ from socs_mj.io.log import LogWriter, read_log
 
 @pytest.fixture(scope="module")
 def renderer(tmp_path_factory):
-    from socs_mj.io.render import FrameRenderer, RenderUnavailable
+    from socs_mj.io.render import FrameRenderer
 
     path = tmp_path_factory.mktemp("render") / "run.mcap"
     scenario = parse_scenario(
@@ -21,10 +22,7 @@ def renderer(tmp_path_factory):
     )
     run_episode(scenario, 0, observer=LogWriter(path, scenario, 0))
     log = read_log(path)
-    try:
-        frames = FrameRenderer(log, width=320, height=240)
-    except RenderUnavailable as err:
-        pytest.skip(f"EGL offscreen rendering is unavailable here: {err}")
+    frames = renderer_or_skip(lambda: FrameRenderer(log, width=320, height=240))
     yield frames
     frames.close()
 
