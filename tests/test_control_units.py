@@ -1,0 +1,123 @@
+"""Values of the potential fields, and the merge point, the merge trigger and the passage
+probe in isolation: expected values computed by hand, not by the code under test."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from socs_mj.config import load_scenario
+from socs_mj.control.actions.split_merge import MERGE_PATIENCE, MERGE_REACH
+from socs_mj.control.controller import FlockController
+from socs_mj.control.exploration import TemporaryGoal
+from socs_mj.control.planning import PLANNING_MARGIN
+from socs_mj.control.potential import FieldGains, khatib, obstacle_repulsion, repulsion_from
+from socs_mj.core.vec import clip_speed
+
+
+# ------------------------------------------------------------------ potential fields
+def test_khatib_is_gain_times_inverse_gap_over_rho_squared():
+    rho = np.array([0.0, 0.25, 0.4, 0.5, 2.0])
+    # 2 (1/rho - 1/0.5) / rho^2; rho is floored at 1 mm; nothing at or beyond 0.5
+    expected = [2 * (1e3 - 2) / 1e-6, 2 * (4 - 2) / 0.0625, 2 * (2.5 - 2) / 0.16, 0.0, 0.0]
+    np.testing.assert_allclose(khatib(rho, 0.5, 2.0), expected)
+
+
+def test_repulsion_pushes_each_robot_straight_away_from_the_other():
+    xy = np.array([[0.0, 0.0], [0.0, 1.0]])
+    push = repulsion_from(xy, xy, contact=0.3, influence=1.0, gain=1.0)  # itself: no push
+    k = (1 / 0.7 - 1) / 0.49  # clearance 1 - 0.3 = 0.7
+    np.testing.assert_allclose(push, [[0.0, -k], [0.0, k]])
+
+
+def test_repulsion_takes_a_contact_and_influence_per_other():
+    xy = np.array([[0.0, 0.0]])
+    others = np.array([[1.0, 0.0], [0.0, 0.5]])
+    push = repulsion_from(xy, others, np.array([0.5, 0.1]), np.array([1.0, 0.3]), 1.0)
+    k = (1 / 0.5 - 1) / 0.25  # the first: clearance 0.5 within 1.0; the second: 0.4 > 0.3
+    np.testing.assert_allclose(push, [[-k, 0.0]])
+
+
+def test_obstacle_repulsion_comes_from_the_nearest_hit_only():
+    ranges = np.array([[-1.0, 0.5, 0.3], [-1.0, -1.0, -1.0]])  # -1: the ray hit nothing
+    directions = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
+    gains = FieldGains(obstacle_gain=0.03, obstacle_influence=0.45)
+    push = obstacle_repulsion(ranges, directions, radius=0.1, gains=gains)
+    magnitude = 0.03 * (1 / 0.2 - 1 / 0.45) / 0.2**2  # the hit 0.3 m away, 0.2 m from the shell
+    np.testing.assert_allclose(push, [[magnitude, 0.0], [0.0, 0.0]])
+
+
+def test_clip_speed_shortens_only_what_is_too_fast():
+    velocity = np.array([[3.0, 4.0], [0.3, 0.4], [0.0, 0.0]])
+    np.testing.assert_allclose(clip_speed(velocity, 1.0), [[0.6, 0.8], [0.3, 0.4], [0.0, 0.0]])
+
+
+# ------------------------------------------------------------------ split and merge
+@pytest.fixture
+def split_flock():
+    """The split_merge controller just after a split toward x = 7 and x = 13."""
+    controller = FlockController(load_scenario("split_merge"), np.random.default_rng(0))
+    state = controller.state
+    state.formed = True
+    left = TemporaryGoal(np.array([7.0, 4.9]), "cluster", np.arange(3), 0.0, 3)
+    right = TemporaryGoal(np.array([13.0, 4.9]), "cluster", np.arange(3, 6), 0.0, 3)
+    controller.split_merge.split(state, 0.0, controller.parking.copy(), left, right)
+    a, b = state.formations
+    a.centre, b.centre = np.array([7.0, 4.9]), np.array([13.0, 4.9])
+    return controller
+
+
+def test_the_merge_point_lies_on_the_way_to_the_goal_and_is_kept(split_flock):
+    merge, subs = split_flock.split_merge, split_flock.state.formations
+    point = merge.merge_point(subs).copy()
+    goal = np.asarray(split_flock.scenario.goal.center)  # (10, 14.5): nothing known between
+    assert abs(point[0] - 10.0) < 0.5  # as far from both sub-flocks
+    middle = np.mean([sub.centre for sub in subs], axis=0)
+    assert np.linalg.norm(point - goal) < np.linalg.norm(middle - goal)  # not turned back
+    subs[0].centre = np.array([2.0, 2.0])
+    np.testing.assert_array_equal(merge.merge_point(subs), point)  # chosen once per merge
+
+
+def test_sub_flocks_merge_when_close_or_after_waiting_too_long(split_flock):
+    merge, state = split_flock.split_merge, split_flock.state
+    a, b = state.formations
+    assert not merge.ready(state, 10.0)  # still busy with their clusters
+    a.merging = b.merging = True
+    reach = MERGE_REACH * (a.radius + b.radius)
+    b.centre = a.centre + [reach + 0.1, 0.0]
+    assert not merge.ready(state, 10.0)
+    assert not merge.ready(state, 10.0 + MERGE_PATIENCE)  # waiting since t = 10 s
+    assert merge.ready(state, 10.1 + MERGE_PATIENCE)
+    b.centre = a.centre + [reach - 0.1, 0.0]
+    assert merge.ready(state, 10.0)
+    b.merging = False  # one went back to its cluster: the wait starts over
+    assert not merge.ready(state, 200.0) and merge.merge.since is None
+
+
+# ------------------------------------------------------------------ passage probe
+def _probe(walls: list[tuple[float, float]]):
+    """A flock at x = 5 heading east along y = 6 toward walls across x = 7.7-8.3, each wall
+    (y0, y1) marked on the shared map; the passage its deformation measures."""
+    controller = FlockController(load_scenario("narrow_passage"), np.random.default_rng(0))
+    shared = controller.map
+    for y0, y1 in walls:
+        shared.obstacle[77:83, round(y0 / shared.cell) : round(y1 / shared.cell)] = True
+    shared.version += 1
+    flock = controller.state.formations[0]
+    flock.centre, flock.waypoint = np.array([5.0, 6.0]), np.array([12.0, 6.0])
+    controller.deformation.measure(flock)
+    return controller, flock.passage
+
+
+def test_the_probe_finds_the_gap_between_two_walls():
+    controller, passage = _probe([(0.0, 4.7), (7.3, 12.0)])  # narrow_passage's 2.6 m gap
+    assert passage is not None
+    clear = controller.scenario.robots.radius + PLANNING_MARGIN  # what the arc's robots need
+    assert passage.half_width == pytest.approx(2.6 / 2 - clear, abs=0.1)  # to a map cell
+    assert passage.middle[1] == pytest.approx(6.0, abs=0.1)
+    np.testing.assert_allclose(np.abs(passage.normal), [0.0, 1.0])
+
+
+@pytest.mark.parametrize("walls", [[], [(0.0, 4.7)]], ids=["open", "one wall"])
+def test_one_wall_or_none_is_no_passage(walls):
+    assert _probe(walls)[1] is None
