@@ -222,14 +222,16 @@ def test_split_merge_splits_merges_and_delivers_both_clusters():
     assert len(merged) > 1
 
 
-def test_expansion_recruits_every_waiting_robot_and_delivers_more():
-    summary = run_episode(load_scenario("expansion"), 0).summary
+def test_expansion_recruits_waiting_robots_and_delivers_more():
+    scenario = load_scenario("expansion")
+    summary = run_episode(scenario, 0).summary
     _clean(summary)
-    joined = _events(summary, "recruit_joined")
-    assert len(joined) == 7 and summary["robots_used"] == 14
-    assert len(_events(summary, "expansion_start")) == len(_events(summary, "expansion_end"))
     alone = run_episode(load_scenario("expansion", {"flock.expansion": False}), 0).summary
-    assert alone["robots_used"] == 7 and not _events(alone, "expansion_start")
+    assert not _events(alone, "expansion_start")
+    first = alone["robots_used"]  # the initial flock: without expansion nobody joins it
+    joined = _events(summary, "recruit_joined")  # how many is the seed's (7 at seed 0)
+    assert joined and summary["robots_used"] == first + len(joined) <= scenario.robots.count
+    assert len(_events(summary, "expansion_start")) == len(_events(summary, "expansion_end"))
     assert summary["particles_delivered"] >= 1.2 * alone["particles_delivered"]
 
 

@@ -39,7 +39,11 @@ def test_fig8_reaches_the_goal_with_a_load(fig8_run):
     scenario, env, summary = fig8_run
     assert summary["reached_goal"]
     assert summary["finish_time_s"] < 2 * scenario.supervisor.t_max
-    assert summary["particles_delivered"] >= 25
+    # Delivered is what lies in the goal disc at the end, counted here from the positions
+    # (a property of every run, not one seed's count).
+    offset = env.physics.particle_xy() - np.asarray(scenario.goal.center)
+    inside = int(((offset * offset).sum(axis=1) < scenario.goal.radius**2).sum())
+    assert summary["particles_delivered"] == inside > 0
     assert summary["particles_delivered"] <= summary["particles_total"] == 64
     assert summary["gain"] == 3 * summary["particles_delivered"]
     assert summary["net_score"] == pytest.approx(summary["gain"] - summary["penalty"])

@@ -186,14 +186,13 @@ def test_every_message_decodes_with_its_schema(logged):
 
 def test_point_clouds_hold_the_exact_state(logged):
     path, recorder, _ = logged
-    for topic, _, _, body in _decoded(path):
-        if topic == "/particles":
-            names = [f.name for f in body.fields]
-            assert names == ["x", "y"] and body.point_stride == 16
-            np.testing.assert_array_equal(
-                np.frombuffer(body.data, np.float64).reshape(-1, 2), recorder.particles[0]
-            )
-            break
+    clouds = [body for topic, _, _, body in _decoded(path) if topic == "/particles"]
+    assert len(clouds) == len(recorder.particles) > 0  # one per tick, none missing
+    for body, particles in zip(clouds, recorder.particles, strict=True):
+        assert [f.name for f in body.fields] == ["x", "y"] and body.point_stride == 16
+        np.testing.assert_array_equal(
+            np.frombuffer(body.data, np.float64).reshape(-1, 2), particles
+        )
 
 
 def test_truncated_log_is_salvaged_up_to_its_last_flush(logged, tmp_path):

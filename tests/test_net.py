@@ -68,11 +68,28 @@ def test_region_volume_limits():
     assert net.region_volume(r, math.radians(240)) == pytest.approx(ball - cut)
 
 
+def _spacing_radius_by_bisection(n: int, spacing: float, span: float) -> float:
+    """The cap radius at which the laid-out slots' widest nearest-neighbour gap is
+    `spacing`, found from the slots themselves rather than from net_radius."""
+    lo, hi = 0.01, 20.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        slots = net.cap_slots(np.zeros(3), np.array([1.0, 0.0, 0.0]), mid, n, span)
+        gaps = np.linalg.norm(slots[:, None] - slots[None], axis=2)
+        np.fill_diagonal(gaps, np.inf)
+        lo, hi = (mid, hi) if gaps.min(axis=1).max() < spacing else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
 def test_capacity_by_hand():
-    span, n = math.radians(240), 16
-    inner = net.net_radius(n, 1.4, span) - 0.15 - 0.15
-    expected = int(0.6 * net.region_volume(inner, span) / (4 / 3 * math.pi * 0.15**3))
-    assert net.capacity(n, 1.4, 0.15, 0.15, span) == expected
+    """C(n) = floor(0.6 V / v_p): V the ball of radius R - r - S_p less the cap its
+    mouth cuts off (half-angle (2 pi - span) / 2), v_p a particle's safety ball."""
+    span, n, r, s_p = math.radians(240), 16, 0.15, 0.15
+    inner = _spacing_radius_by_bisection(n, 1.4, span) - r - s_p
+    height = inner * (1 - math.cos((2 * math.pi - span) / 2))  # of the cut cap
+    volume = 4 / 3 * math.pi * inner**3 - math.pi * height**2 * (3 * inner - height) / 3
+    expected = math.floor(0.6 * volume / (4 / 3 * math.pi * s_p**3))
+    assert net.capacity(n, 1.4, r, s_p, span) == expected
     assert expected > 100
 
 

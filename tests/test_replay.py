@@ -6,6 +6,8 @@ import dataclasses
 import json
 
 import pytest
+from mcap.reader import make_reader
+from mcap.writer import Writer
 from test_mcaplog import SMALL
 
 from socs_mj.cli import main
@@ -46,6 +48,45 @@ def test_replay_json_equals_summary_json(run_dir, capsys):
     assert captured.err == ""
     printed = json.loads(captured.out)
     assert printed == json.loads((run_dir / "summary.json").read_text())
+
+
+def _without_summary(source, target) -> None:
+    """A copy of a log without its /summary message: replay must rebuild it from the ticks."""
+    with open(source, "rb") as stream, open(target, "wb") as out:
+        reader, writer = make_reader(stream), Writer(out)
+        writer.start(profile=reader.get_header().profile, library="test")
+        for attachment in reader.iter_attachments():
+            writer.add_attachment(
+                attachment.create_time, attachment.log_time, attachment.name,
+                attachment.media_type, attachment.data,
+            )  # fmt: skip
+        for metadata in reader.iter_metadata():
+            writer.add_metadata(metadata.name, metadata.metadata)
+        schemas, channels = {}, {}
+        for schema, channel, message in reader.iter_messages():
+            if channel.topic == "/summary":
+                continue
+            if schema.id not in schemas:
+                schemas[schema.id] = writer.register_schema(
+                    schema.name, schema.encoding, schema.data
+                )
+            if channel.id not in channels:
+                channels[channel.id] = writer.register_channel(
+                    channel.topic, channel.message_encoding, schemas[schema.id]
+                )
+            writer.add_message(
+                channels[channel.id], message.log_time, message.data, message.publish_time
+            )
+        writer.finish()
+
+
+def test_replay_rebuilds_the_summary_from_the_ticks_alone(run_dir, tmp_path, capsys):
+    bare = tmp_path / "no_summary.mcap"
+    _without_summary(run_dir / "run.mcap", bare)
+    assert read_log(bare).summary is None
+    capsys.readouterr()
+    assert main(["replay", str(bare), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == json.loads((run_dir / "summary.json").read_text())
 
 
 def test_summary_rebuilt_from_ticks_alone_equals_summary_json(run_dir):
