@@ -4,6 +4,7 @@ control.deformation)."""
 
 from __future__ import annotations
 
+import itertools
 import math
 import statistics
 
@@ -198,12 +199,19 @@ def test_narrow_passage_deforms_through_the_gap_and_keeps_its_load():
     assert summary["spacing_ok_share"] >= 0.95
 
 
+WALL_FAR_SIDE = 8.3  # narrow_passage's wall spans x = 7.7 to 8.3; the goal lies beyond
+
+
 def test_without_deformation_the_gap_stops_the_flock():
+    """Seed 0 deforming is past the wall at 81 s and home at 109 s; without deformation
+    it is still on the near side at 150 s (it would be at the 700 s cap too)."""
     scenario = load_scenario("narrow_passage", {"flock.deformation": False})
-    summary = run_episode(scenario, 0).summary
+    ticks = itertools.count(1)
+    result = run_episode(scenario, 0, stop=lambda: next(ticks) >= 150 * scenario.sim.control_hz)
+    summary = result.summary
     assert not _events(summary, "deformation_start")
-    assert not summary["reached_goal"]
-    assert summary["particles_delivered"] == 0
+    assert result.centre_path[:, 0].max() < WALL_FAR_SIDE
+    assert not summary["reached_goal"] and summary["particles_delivered"] == 0
 
 
 def test_split_merge_splits_merges_and_delivers_both_clusters():

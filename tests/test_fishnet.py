@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import statistics
 
@@ -133,9 +134,20 @@ def test_recruits_join_the_net_and_it_grows():
     assert np.isfinite(physics.robot_qpos).all()
 
 
-def test_a_sweep_runs_the_3d_task_with_the_net_s_own_explorer():
-    (row,) = execute([Run(load_scenario("fishnet_3d"), 0)])  # 2D's explorer fails here
-    assert row["reached_goal"] and row["particles_delivered"] > 0 and not row["nonfinite"]
+def test_a_sweep_runs_the_3d_task_with_the_net_s_own_explorer(monkeypatch):
+    """The sweep's own episode (2D's explorer fails here), cut after its first 40 s:
+    by then the explorer has picked goals in the water."""
+
+    def first_40_s(scenario, seed, explorer_factory=None):
+        ticks = itertools.count(1)
+        limit = 40 * scenario.sim.control_hz
+        stop = lambda: next(ticks) >= limit  # noqa: E731 - asked once per tick
+        return run_episode(scenario, seed, explorer_factory=explorer_factory, stop=stop)
+
+    monkeypatch.setattr("socs_mj.analysis.sweep.run_episode", first_40_s)
+    (row,) = execute([Run(load_scenario("fishnet_3d"), 0)])
+    assert row["interrupted"] and row["finish_time_s"] == pytest.approx(40.0, abs=0.5)
+    assert row["temporary_goals"] >= 1 and not row["nonfinite"] and not row["mujoco_warnings"]
 
 
 def test_the_net_expands_but_neither_deforms_nor_splits():

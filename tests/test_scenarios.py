@@ -7,7 +7,7 @@ import pytest
 
 from socs_mj.config import load_scenario
 from socs_mj.core.resources import tasks_dir
-from socs_mj.env.task import environment
+from socs_mj.env.task import environment, initial_particles
 
 STEPS = 100
 SCENARIO_FILES = sorted(tasks_dir().glob("*.toml"))
@@ -23,6 +23,7 @@ def test_scenario_steps_cleanly_and_deterministically(path):
     seed = scenario.seed
     first, second = environment(scenario, seed), environment(scenario, seed)
     a, b = first.reset(), second.reset()
+    np.testing.assert_array_equal(first.physics.particle_xy(), initial_particles(scenario, seed))
     for _ in range(STEPS):
         assert list(a.observation) == list(b.observation)
         for key, value in a.observation.items():
@@ -42,10 +43,7 @@ def test_a_different_seed_gives_a_different_particle_layout(path):
     scenario = load_scenario(path)
     if not scenario.particles.clusters:
         pytest.skip("only explicit particle positions: the layout does not depend on the seed")
-    layouts = []
-    for seed in (scenario.seed, scenario.seed, scenario.seed + 1):
-        env = environment(scenario, seed)
-        env.reset()
-        layouts.append(env.physics.particle_xy().copy())
+    seeds = (scenario.seed, scenario.seed, scenario.seed + 1)
+    layouts = [initial_particles(scenario, seed) for seed in seeds]  # what reset lays out
     np.testing.assert_array_equal(layouts[0], layouts[1])
     assert not np.allclose(layouts[0], layouts[2])
