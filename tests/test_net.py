@@ -69,18 +69,32 @@ def test_region_volume_limits():
     assert net.region_volume(r, math.radians(240)) == pytest.approx(ball - cut)
 
 
+def _spacing_radius_by_bisection(n: int, spacing: float, span: float) -> float:
+    """The cap radius at which the laid-out slots' widest nearest-neighbour gap is
+    `spacing`, found from the slots themselves rather than from net_radius."""
+    lo, hi = 0.01, 20.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        slots = net.cap_slots(np.zeros(3), np.array([1.0, 0.0, 0.0]), mid, n, span)
+        gaps = np.linalg.norm(slots[:, None] - slots[None], axis=2)
+        np.fill_diagonal(gaps, np.inf)
+        lo, hi = (mid, hi) if gaps.min(axis=1).max() < spacing else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
 def test_capacity_by_hand():
     """C(n) is the room of the hull of the net's robots, shrunk by a robot and a fish
-    radius: checked here by Monte Carlo volume (Delaunay), not by the hull's formula."""
-    span, n = math.radians(240), 16
-    inner = net.net_radius(n, 1.4, span) - 0.15 - 0.15
+    radius: checked by Monte Carlo volume (Delaunay), the radius found by bisection on
+    the laid-out slots, neither from the functions under test."""
+    span, n, r, s_p = math.radians(240), 16, 0.15, 0.15
+    inner = _spacing_radius_by_bisection(n, 1.4, span) - r - s_p
     slots = net.cap_slots(np.zeros(3), np.array([0.0, 0.0, 1.0]), inner, n, span)
     rng = np.random.default_rng(0)
     box = rng.uniform(slots.min(axis=0), slots.max(axis=0), size=(400_000, 3))
     inside = Delaunay(slots).find_simplex(box) >= 0
     volume = inside.mean() * np.prod(slots.max(axis=0) - slots.min(axis=0))
-    expected = 0.6 * volume / (4 / 3 * math.pi * 0.15**3)
-    assert net.capacity(n, 1.4, 0.15, 0.15, span) == pytest.approx(expected, rel=0.02)
+    expected = 0.6 * volume / (4 / 3 * math.pi * s_p**3)
+    assert net.capacity(n, 1.4, r, s_p, span) == pytest.approx(expected, rel=0.02)
     assert expected > 100
 
 
