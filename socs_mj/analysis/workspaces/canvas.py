@@ -92,6 +92,8 @@ def draw(rng: np.random.Generator, low: float, high: float, step: float = 0.1) -
 
 @dataclass
 class Canvas:
+    """One draw in progress: the families add pieces, pockets and cluster sites to it."""
+
     rng: np.random.Generator
     size: tuple[float, ...]
     robots: int
@@ -101,7 +103,6 @@ class Canvas:
     pieces: list[Piece] = field(default_factory=list)
     sites: list[Site] = field(default_factory=list)
     pockets: list[tuple[np.ndarray, float]] = field(default_factory=list)  # inside, width
-    notes: list[str] = field(default_factory=list)  # for the obstacles' comment
 
     @property
     def dims(self) -> int:
@@ -170,12 +171,14 @@ class Canvas:
         )
 
     def add_site(self, point: np.ndarray, count: int, spread: float, label: str) -> None:
+        """A cluster at the point, written to the centimetre."""
         self.sites.append(
             Site(tuple(float(v) for v in np.round(point, DECIMALS)), count, spread, label)
         )
 
-    def free_site(self, count: int, spread: float, label: str = "in the open") -> bool:
-        """A cluster in open water or floor: `spread` + 0.3 m from walls and obstacles."""
+    def free_site(self, count: int, spread: float, label: str = "in the open") -> None:
+        """A cluster in open water or floor, `spread` + 0.3 m from walls and obstacles, if
+        one of TRIES draws finds room for it."""
         clearance = spread + 0.3
         lo = np.full(self.dims, clearance)
         hi = np.asarray(self.size) - clearance
@@ -185,8 +188,7 @@ class Canvas:
             point = np.round(self.rng.uniform(lo, hi), DECIMALS)
             if self.clear_point(point, clearance, spread):
                 self.add_site(point, count, spread, label)
-                return True
-        return False
+                return
 
 
 def depot_size(rng: np.random.Generator, robots: int) -> tuple[float, float]:

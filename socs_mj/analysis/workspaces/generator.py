@@ -38,10 +38,6 @@ CROSSINGS = 4  # T_max: this many crossings of the arena's diagonal at the cruis
 GOAL_DISTANCE = 0.55  # the goal's centre is at least this share of the diagonal away
 
 
-def family_names() -> list[str]:
-    return list(FAMILIES)
-
-
 def t_max_for(size, detour: float) -> float:
     """CROSSINGS crossings of the diagonal at the default cruise speed, rounded up to 10 s."""
     seconds = CROSSINGS * detour * math.hypot(*size) / Flock.cruise_speed
@@ -166,7 +162,7 @@ def _notes(scenario: Scenario, canvas: Canvas, family: Family, raw: dict) -> dic
         "goal": f"{distance:.1f} m from the depot's centre",
         "particles": f"{scenario.particles_total} particles in "
         f"{len(scenario.particles.clusters)} clusters",
-        "obstacles": "; ".join([f"{len(scenario.obstacles)} obstacles", *canvas.notes]),
+        "obstacles": f"{len(scenario.obstacles)} obstacles",
         "supervisor": f"T_max: {CROSSINGS} crossings of the {diagonal:.1f} m diagonal at "
         f"{Flock.cruise_speed:g} m/s{detour}",
     }

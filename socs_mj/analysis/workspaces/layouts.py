@@ -17,6 +17,17 @@ def no_obstacles(canvas: Canvas) -> None:
     """The open families: nothing but the walls."""
 
 
+def _convex(rng: np.random.Generator, size: float) -> tuple[np.ndarray, str]:
+    outline = shapes.convex(rng, size)
+    return outline, f"convex, {len(outline)} corners"
+
+
+def _l_shape(arms: tuple[float, float], thickness: float) -> tuple[np.ndarray, str]:
+    """An L centred on its bounding box's middle."""
+    outline = shapes.l_shape(*arms, thickness) - np.array(arms) / 2
+    return outline, f"L shape, arms {arms[0]:g} and {arms[1]:g} m"
+
+
 def convex_scatter(count: Range, size: Range, gap: Range) -> Callable[[Canvas], None]:
     """Scattered convex obstacles, a count, a size range and one gap drawn per workspace."""
 
@@ -25,11 +36,7 @@ def convex_scatter(count: Range, size: Range, gap: Range) -> Callable[[Canvas], 
         wanted = int(rng.integers(count[0], count[1] + 1))
         apart = draw(rng, *gap)
 
-        def make():
-            outline = shapes.convex(rng, draw(rng, *size, step=0.05))
-            return outline, f"convex, {len(outline)} corners"
-
-        canvas.scatter(make, wanted, apart)
+        canvas.scatter(lambda: _convex(rng, draw(rng, *size, step=0.05)), wanted, apart)
 
     return build
 
@@ -55,8 +62,7 @@ def concave(canvas: Canvas) -> None:
 
     def make():
         arms = draw(rng, 2.0, 4.0), draw(rng, 1.5, 3.0)
-        outline = shapes.l_shape(*arms, draw(rng, 0.3, 0.5, step=0.05))
-        return outline - np.array(arms) / 2, f"L shape, arms {arms[0]:g} and {arms[1]:g} m"
+        return _l_shape(arms, draw(rng, 0.3, 0.5, step=0.05))
 
     canvas.scatter(make, int(rng.integers(1, 4)), 1.0)
 
@@ -73,11 +79,8 @@ def mixed_few(canvas: Canvas) -> None:
 
     def make():
         if rng.uniform() < 0.5:
-            outline = shapes.convex(rng, draw(rng, 0.6, 1.5, step=0.05))
-            return outline, f"convex, {len(outline)} corners"
-        arms = draw(rng, 2.0, 3.5), draw(rng, 1.5, 3.0)
-        outline = shapes.l_shape(*arms, 0.4) - np.array(arms) / 2
-        return outline, f"L shape, arms {arms[0]:g} and {arms[1]:g} m"
+            return _convex(rng, draw(rng, 0.6, 1.5, step=0.05))
+        return _l_shape((draw(rng, 2.0, 3.5), draw(rng, 1.5, 3.0)), 0.4)
 
     canvas.scatter(make, int(rng.integers(0, 5)), 1.2)
 
@@ -86,12 +89,11 @@ def reef(canvas: Canvas) -> None:
     """Rocks rising from the seabed: convex prisms 30-80 % of the depth tall."""
     rng, depth = canvas.rng, canvas.size[2]
     convex_scatter((3, 8), (0.8, 2.0), (1.0, 2.0))(canvas)
-    canvas.pieces[:] = [
-        Piece(
-            p.polygon, f"rock, {len(p.polygon)} corners", (0.0, draw(rng, 0.3 * depth, 0.8 * depth))
+    for k, piece in enumerate(canvas.pieces):
+        height = draw(rng, 0.3 * depth, 0.8 * depth)
+        canvas.pieces[k] = Piece(
+            piece.polygon, f"rock, {len(piece.polygon)} corners", (0.0, height)
         )
-        for p in canvas.pieces
-    ]
 
 
 # ------------------------------------------------------------------- clusters
