@@ -20,6 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 from socs_mj.config import Scenario
+from socs_mj.control.geometry import arc, geometry_for
 from socs_mj.control.geometry.base import FormationGeometry
 from socs_mj.control.navigation.protocol import Clearance, KeepOut, Navigator
 from socs_mj.control.state import Formation
@@ -31,6 +32,18 @@ RECRUIT_MARGIN = 0.15  # m: clearance a travelling recruit keeps from mapped obs
 def clearance_for(radius: float, robot_radius: float) -> float:
     """Clearance from obstacles the centre of a formation of `radius` plans with."""
     return radius + robot_radius + PLANNING_MARGIN
+
+
+def narrowest_way(scenario: Scenario) -> float:
+    """The narrowest gap the flock can pass at all: twice the least clearance it plans
+    with, for its tightest shape (an empty deformed arc where it deforms, else its
+    tightest formation of all its robots)."""
+    geometry, n = geometry_for(scenario), scenario.robots.count
+    if geometry.supports_deformation:
+        across = arc.narrowest_across(0, n, geometry.sizing)
+    else:
+        across = geometry.radius_range(n)[0]
+    return 2.0 * clearance_for(across, scenario.robots.radius)
 
 
 class Planner:

@@ -1,7 +1,7 @@
 """generate(family, seed): one workspace as commented TOML text, the same text for the
 same seed. A draw that the loader refuses, or that is not solvable (goal or a cluster out
-of reach of a disc FLOCK_WIDTH wide), is thrown away and the next draw from the same
-generator is tried, at most MAX_ATTEMPTS times."""
+of reach of the flock at its narrowest, control.planning.narrowest_way), is thrown away
+and the next draw from the same generator is tried, at most MAX_ATTEMPTS times."""
 
 from __future__ import annotations
 
@@ -31,8 +31,8 @@ from socs_mj.config import (
     parse_scenario,
     reach_map,
 )
+from socs_mj.control.planning import narrowest_way
 
-FLOCK_WIDTH = 0.6  # the flock's narrowest deformable width, with a margin (2 * 0.15 + 0.3)
 MAX_ATTEMPTS = 50
 CROSSINGS = 4  # T_max: this many crossings of the arena's diagonal at the cruise speed
 GOAL_DISTANCE = 0.55  # the goal's centre is at least this share of the diagonal away
@@ -44,8 +44,15 @@ def t_max_for(size, detour: float) -> float:
     return float(10 * math.ceil(seconds / 10))
 
 
-def solvable(scenario: Scenario, width: float = FLOCK_WIDTH) -> bool:
-    """A disc `width` across reaches the goal and every cluster centre from the depot."""
+def flock_width(scenario: Scenario) -> float:
+    """The flock's narrowest deformable width: the narrowest gap it can pass at all."""
+    return narrowest_way(scenario)
+
+
+def solvable(scenario: Scenario, width: float | None = None) -> bool:
+    """A disc `width` across (default: the flock at its narrowest) reaches the goal and
+    every cluster centre from the depot."""
+    width = flock_width(scenario) if width is None else width
     rmap = reach_map(scenario, width / 2)
     goal = scenario.goal
     if not rmap.touches(np.asarray(goal.center), goal.radius)[0]:
@@ -132,7 +139,7 @@ def _nearest_wall(scenario: Scenario) -> str:
     return min(gaps, key=gaps.get)
 
 
-def _header(family: Family, seed: int, overrides: Mapping[str, object]) -> list[str]:
+def _header(family: Family, seed: int, overrides, width: float) -> list[str]:
     """What the file is and how it was made."""
     header = [
         f"{family.name}-{seed}: a generated '{family.name}' workspace ({family.summary}).",
@@ -141,7 +148,7 @@ def _header(family: Family, seed: int, overrides: Mapping[str, object]) -> list[
         "from a numpy Generator seeded with the family and the seed: the same command",
         "writes the same file. It holds only geometry, robots, particles, depot, goal and",
         "T_max: every controller key keeps its default. Solvable by construction: a disc",
-        f"{FLOCK_WIDTH:g} m across (the flock at its narrowest, with a margin) can reach the",
+        f"{width:.2f} m across (the flock at its narrowest: an empty deformed arc) can reach the",
         "goal and every cluster centre from the depot.",
     ]
     if overrides:
@@ -199,7 +206,7 @@ def _attempt(rng, family: Family, seed: int) -> Canvas | None:
 
 
 def _solvable_draw(family: Family, seed: int, source: str) -> tuple[Canvas, dict, Scenario]:
-    """The first draw the loader accepts and a disc FLOCK_WIDTH across can solve."""
+    """The first draw the loader accepts and the flock at its narrowest can solve."""
     rng = np.random.default_rng([seed, zlib.crc32(family.name.encode())])
     for _ in range(MAX_ATTEMPTS):
         canvas = _attempt(rng, family, seed)
@@ -228,5 +235,6 @@ def generate(family: str, seed: int, overrides: Mapping[str, object] | None = No
     if overrides:
         scenario = parse_scenario(to_toml(raw, (), {}, {}), source, overrides)
         raw = apply_overrides(raw, overrides, source)
-    comments = _header(spec, seed, overrides), _notes(scenario, canvas, spec, raw)
+    header = _header(spec, seed, overrides, flock_width(scenario))
+    comments = header, _notes(scenario, canvas, spec, raw)
     return to_toml(raw, *comments, _labels(canvas, overrides))
