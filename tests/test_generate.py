@@ -12,6 +12,7 @@ from scenarios import tiny
 from test_cli import refused
 
 from socs_mj.analysis.workspaces import FAMILIES, flock_width, generate, solvable, t_max_for
+from socs_mj.analysis.workspaces.generator import PASSED_SHARE
 from socs_mj.cli import main
 from socs_mj.config import (
     ScenarioError,
@@ -74,10 +75,10 @@ def test_every_workspace_loads_is_solvable_and_keeps_to_its_family(name):
         check_ranges(scenario, family)
         check_clear_of_depot_and_goal(scenario)
         width = flock_width(scenario)
-        flock = reach_map(scenario, width / 2)
+        flock = reach_map(scenario, width / 2 / PASSED_SHARE)  # gaps of `width` or more
         assert flock.touches(np.asarray(scenario.goal.center), scenario.goal.radius)[0]
         centres = np.array([c.center for c in scenario.particles.clusters])
-        assert flock.touches(centres, width / 2).all()
+        assert flock.touches(centres, width).all()
         particles = sample_particles(scenario, np.random.default_rng(seed))
         assert len(particles) == scenario.particles_total
 

@@ -47,9 +47,10 @@ def cmd_run(args) -> int:
     out = args.out or _default_folder(scenario.name, seed)
     from socs_mj.env.task import initial_particles
 
-    initial_particles(scenario, seed)  # a cluster that cannot be laid out is bad input too
+    start = initial_particles(scenario, seed)  # a cluster that cannot be laid out is bad input
     with output_folder(out, "socs run: --out") as outputs:
         print(_loaded(scenario, seed), file=sys.stderr)
+        _warn_unreachable(scenario, start)
         result = _simulate(scenario, seed, overrides, outputs.path("run.mcap"), args)
         written = _write_results(result, outputs)
     if args.json:
@@ -83,6 +84,21 @@ def _loaded(scenario, seed: int) -> str:
         f"socs run: {scenario.name} ({scenario.source}): arena {size} m, {counts}; "
         f"{first} robots leave first; seed {seed}"
     )
+
+
+def _warn_unreachable(scenario, start) -> None:
+    """One warning line for the particles no robot can reach (the summary counts them):
+    the run goes on, but they cannot be delivered."""
+    from socs_mj.config.reach import unreachable_particles
+
+    unreachable = int(unreachable_particles(scenario, start).sum())
+    if unreachable:
+        print(
+            f"socs run: warning: {_count(unreachable, 'particle')} of "
+            f"{scenario.particles_total} lie where no robot can reach (walled off, or in "
+            "gaps narrower than a robot)",
+            file=sys.stderr,
+        )
 
 
 def _count(k: int, what: str) -> str:

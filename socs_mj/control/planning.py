@@ -22,6 +22,7 @@ import numpy as np
 from socs_mj.config import Scenario
 from socs_mj.control.geometry import arc, geometry_for
 from socs_mj.control.geometry.base import FormationGeometry
+from socs_mj.control.navigation import grid, voxel
 from socs_mj.control.navigation.protocol import Clearance, KeepOut, Navigator
 from socs_mj.control.state import Formation
 
@@ -35,15 +36,16 @@ def clearance_for(radius: float, robot_radius: float) -> float:
 
 
 def narrowest_way(scenario: Scenario) -> float:
-    """The narrowest gap the flock can pass at all: twice the least clearance it plans
-    with, for its tightest shape (an empty deformed arc where it deforms, else its
-    tightest formation of all its robots)."""
-    geometry, n = geometry_for(scenario), scenario.robots.count
-    if geometry.supports_deformation:
-        across = arc.narrowest_across(0, n, geometry.sizing)
-    else:
-        across = geometry.radius_range(n)[0]
-    return 2.0 * clearance_for(across, scenario.robots.radius)
+    """The narrowest gap the flock can pass at all, plus a planner cell each side (the
+    planner measures clearances on its cells): twice the least clearance of an empty
+    deformed arc in the plane (about 2 m for the default robots, as measured with doors);
+    in 3D, where the voxel planner cuts off only what lies within its hard clearance of
+    a rock, twice that."""
+    geometry = geometry_for(scenario)
+    if not geometry.supports_deformation:
+        return 2.0 * (voxel.HARD_CLEARANCE + voxel.COARSE)
+    across = arc.narrowest_across(0, scenario.robots.count, geometry.sizing)
+    return 2.0 * (clearance_for(across, scenario.robots.radius) + grid.COARSE)
 
 
 class Planner:

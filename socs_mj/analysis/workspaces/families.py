@@ -5,11 +5,11 @@ Arena sides (m), robots, clusters x particles per cluster, spread (m), obstacles
 - open: 12-24 x 12-24; 6-14 robots; 2-7 x 6-16, 0.4-1.0; no obstacles.
 - clutter: 14-24 x 14-24; 8-14 robots; 3-7 x 6-14, 0.4-0.8; 12-30 convex obstacles
   (3-7 corners, circumradius 0.3-0.9 m), 0.4-1.2 m apart (one gap per workspace).
-- concave: 16-24 x 16-24; 8-14 robots; 3-6 x 6-14, 0.4-0.7; 2-4 U pockets (2-3.5 m wide,
+- concave: 16-24 x 16-24; 8-14 robots; 3-6 x 6-14, 0.4-0.7; 2-4 U pockets (2.6-4 m wide,
   1.5-3 m deep, walls 0.3-0.5 m) with a cluster inside each, 1-3 L shapes (arms 1.5-4 m).
 - rooms: 16-24 x 14-22; 8-14 robots; 3-7 x 6-14, 0.4-0.8; 1-2 walls across and 0-1
-  along, 0.2-0.3 m thick, a door 1.6-3 m wide in every stretch between crossings, one of
-  them 1.6-2.2 m (narrower than the flock's circle; it passes 1.5 m deformed).
+  along, 0.2-0.3 m thick, a door 2.2-3.2 m wide in every stretch between crossings, one of
+  them 2.2-2.6 m (narrower than the flock's circle; it passes 2.1 m deformed).
 - corridor: 24-36 x 6-10; 8-14 robots; 3-6 x 6-14, 0.4-0.7; 2-5 baffles from alternate
   long walls leaving 1.5-3.5 m; depot at the west end, goal (radius 1-1.8 m) at the east.
 - walls: 14-24 x 14-24; 8-14 robots; 3-7 x 6-14, 0.4-0.9; 0-4 convex (0.6-1.5 m) or L

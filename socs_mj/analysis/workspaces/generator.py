@@ -34,6 +34,7 @@ from socs_mj.config import (
 from socs_mj.control.planning import narrowest_way
 
 MAX_ATTEMPTS = 50
+PASSED_SHARE = 0.75  # of its disc's diameter: the narrowest gap config.reach lets through
 CROSSINGS = 4  # T_max: this many crossings of the arena's diagonal at the cruise speed
 GOAL_DISTANCE = 0.55  # the goal's centre is at least this share of the diagonal away
 
@@ -50,15 +51,21 @@ def flock_width(scenario: Scenario) -> float:
 
 
 def solvable(scenario: Scenario, width: float | None = None) -> bool:
-    """A disc `width` across (default: the flock at its narrowest) reaches the goal and
-    every cluster centre from the depot."""
+    """Every gap on some way from the depot to the goal is at least `width` wide (default:
+    the flock at its narrowest), and the flock's centre gets within `width` of every
+    cluster centre (its cage then reaches over it, or it is a cluster pressed into a
+    corner the flock may give up).
+
+    The reachability grid passes gaps down to PASSED_SHARE of its disc's diameter, so
+    the disc is made that much wider: no gap narrower than `width` is counted open.
+    """
     width = flock_width(scenario) if width is None else width
-    rmap = reach_map(scenario, width / 2)
+    rmap = reach_map(scenario, width / 2 / PASSED_SHARE)
     goal = scenario.goal
     if not rmap.touches(np.asarray(goal.center), goal.radius)[0]:
         return False
     centres = np.array([c.center for c in scenario.particles.clusters])
-    return bool(rmap.touches(centres, width / 2).all()) if len(centres) else True
+    return bool(rmap.touches(centres, width).all()) if len(centres) else True
 
 
 def _goal(rng, family: Family, size, depot: Depot) -> tuple[tuple[float, ...], float]:

@@ -46,11 +46,11 @@ def pockets(canvas: Canvas, count: int) -> None:
     rng = canvas.rng
 
     def make():
-        width, depth = draw(rng, 2.0, 3.5), draw(rng, 1.5, 3.0)
+        width, depth = draw(rng, 2.6, 4.0), draw(rng, 1.5, 3.0)  # the flock passes 2.1 m
         thickness = draw(rng, 0.3, 0.5, step=0.05)
         return shapes.u_pocket(width, depth, thickness), f"U pocket {width:g} m wide"
 
-    for outline, centre, angle in canvas.scatter(make, count, 1.0):
+    for outline, centre, angle in canvas.scatter(make, count, 2.2):
         inside, room = shapes.pocket_inside(outline)
         canvas.pockets.append((shapes.placed(inside[None], centre, angle)[0], room))
 

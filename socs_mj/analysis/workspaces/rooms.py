@@ -18,8 +18,8 @@ from socs_mj.analysis.workspaces.canvas import (
     draw,
 )
 
-DOOR = (1.6, 3.0)  # door widths, m: the flock passes 1.5 m deformed (planning.narrowest_way)
-NARROW_DOOR = (1.6, 2.2)  # at least one door per workspace: narrower than the flock's circle
+DOOR = (2.2, 3.2)  # door widths, m: the flock passes 2.1 m deformed (planning.narrowest_way)
+NARROW_DOOR = (2.2, 2.6)  # at least one door per workspace: narrower than the flock's circle
 DOOR_MARGIN = 0.5  # a door keeps this far from the ends of its stretch
 
 

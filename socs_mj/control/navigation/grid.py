@@ -97,7 +97,7 @@ class GridNavigator(CellGrid):
             return np.asarray(goal, dtype=float)
         distance = self._wavefront(goal, c)
         if not np.isfinite(distance[start_cell]):
-            return np.asarray(goal, dtype=float)
+            return self._towards(start, start_cell, goal, c)
         sight = hard if full[start_cell] else full
         best = self._first_step(start, start_cell, distance, hard)
         cell = start_cell
@@ -112,6 +112,19 @@ class GridNavigator(CellGrid):
                 break
             best = centre
         return best
+
+    def _towards(self, start, start_cell, goal, clearance: Clearance) -> np.ndarray:
+        """Where to head for a goal cut off from the start: the reachable cell nearest to
+        it (the goal itself once there), not straight at it into what cuts it off."""
+        field = self._wavefront(start, clearance)
+        ix, iy = np.nonzero(np.isfinite(field))
+        if not len(ix):
+            return np.asarray(goal, dtype=float)
+        centres = self.centre_of(np.stack([ix, iy], axis=1))
+        nearest = int(np.argmin(np.linalg.norm(centres - goal, axis=1)))
+        if (ix[nearest], iy[nearest]) == start_cell:
+            return np.asarray(goal, dtype=float)
+        return self.waypoint(start, centres[nearest], clearance)
 
     def can_reach(self, start: np.ndarray, goal: np.ndarray, clearance) -> bool:
         """Whether a path to `goal` exists (the wavefront `waypoint` plans on)."""
