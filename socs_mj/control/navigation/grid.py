@@ -52,12 +52,13 @@ class GridNavigator(CellGrid):
         self.factor = max(int(round(cell / shared_map.cell)), 1)
         self.cell = shared_map.cell * self.factor
         self.shape = tuple(int(np.ceil(s / self.factor)) for s in shared_map.shape)
-        rows, cols, weights = _grid_edges(self.shape, self.cell)
+        rows, cols, weights, sides = _grid_edges(self.shape, self.cell)
         size = self.shape[0] * self.shape[1]
         graph = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
         graph.sort_indices()
         self._graph = (graph, graph.data.copy())
         self._edge_ends = (np.repeat(np.arange(size), np.diff(graph.indptr)), graph.indices)
+        self._edge_sides = _sides_in_graph_order(graph, rows, cols, sides)
         self._keep_out: tuple = ()  # the discs `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._clearance_key = -1  # map version last looked at
@@ -263,10 +264,11 @@ class GridNavigator(CellGrid):
         if distance is None:
             graph, base = self._graph
             rows, cols = self._edge_ends
+            side_a, side_b = self._edge_sides
             cost = self._squeeze_cost(inflation, hard_clearance).ravel()
             open_cells = ~hard.ravel()
             graph.data = np.where(
-                open_cells[rows] & open_cells[cols],
+                open_cells[rows] & open_cells[cols] & open_cells[side_a] & open_cells[side_b],
                 base * np.maximum(cost[rows], cost[cols]),
                 np.inf,
             )
@@ -344,9 +346,12 @@ def coarsen(
 
 
 def _grid_edges(shape: tuple[int, int], cell: float):
-    """8-connected edges (both directions) of a grid, with their lengths in metres."""
+    """8-connected edges (both directions) of a grid, with their lengths in metres and
+    the two cells each one passes beside. A diagonal step is open only when both are:
+    a path cutting the corner between two blocked cells is one no straight line (the
+    waypoint's line of sight) can follow, and a flock planned through it stands still."""
     index = np.arange(shape[0] * shape[1]).reshape(shape)
-    rows, cols, weights = [], [], []
+    rows, cols, weights, side_a, side_b = [], [], [], [], []
     for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
         a = index[max(0, -dx) : shape[0] - max(0, dx), max(0, -dy) : shape[1] - max(0, dy)]
         b = index[
@@ -354,10 +359,25 @@ def _grid_edges(shape: tuple[int, int], cell: float):
         ]
         a, b = a.ravel(), b.ravel()
         w = np.full(a.size, cell * np.hypot(dx, dy))
+        ax, ay = np.unravel_index(a, shape)
+        beside = (
+            np.ravel_multi_index((ax + dx, ay), shape),
+            np.ravel_multi_index((ax, ay + dy), shape),
+        )
         rows += [a, b]
         cols += [b, a]
         weights += [w, w]
-    return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+        side_a += [beside[0], beside[0]]
+        side_b += [beside[1], beside[1]]
+    edges = rows, cols, weights, side_a, side_b
+    rows, cols, weights, side_a, side_b = (np.concatenate(e) for e in edges)
+    return rows, cols, weights, (side_a, side_b)
+
+
+def _sides_in_graph_order(graph, rows, cols, sides) -> tuple[np.ndarray, np.ndarray]:
+    """The edges' side cells in the order of the CSR graph's data."""
+    order = np.lexsort((cols, rows))  # CSR with sorted indices: by row, then column
+    return sides[0][order], sides[1][order]
 
 
 def _disc_kernel(radius_cells: float) -> np.ndarray:
