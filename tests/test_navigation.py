@@ -126,3 +126,28 @@ def test_a_flock_with_a_least_clearance_squeezes_through_the_gap():
     walked = walk(squeezer, start, goal, squeeze)
     assert np.linalg.norm(walked[-1] - goal) < 0.2
     assert np.abs(walked[:, 0] - 5.0).max() < 1.0  # it never went round the east end
+
+
+def staircase_map(nav_factor: int, cells: int) -> SharedMap:
+    """A wall of coarse cells that touch only at their corners, along x + y = 9.9 m."""
+    shared = SharedMap(SIZE, max_range=3.0)
+    for i in range(cells):
+        j = 33 - i
+        shared.obstacle[
+            i * nav_factor : (i + 1) * nav_factor, j * nav_factor : (j + 1) * nav_factor
+        ] = True
+    shared.version += 1
+    return shared
+
+
+def test_no_path_slips_between_cells_that_touch_at_a_corner():
+    factor = Navigator(SharedMap(SIZE, max_range=3.0)).factor
+    start, goal = np.array([2.0, 2.0]), np.array([8.0, 8.0])
+    closed = Navigator(staircase_map(factor, 34))  # corner to corner across the map
+    assert not closed.can_reach(start, goal, 0.05)
+    open_end = Navigator(staircase_map(factor, 28))  # leaves 1.8 m open at the south-east
+    length = open_end.path_length(start, goal, 0.05)
+    assert np.isfinite(length) and length > np.linalg.norm(goal - start) + 2.0
+    walked = walk(open_end, start, goal, 0.05)
+    assert np.linalg.norm(walked[-1] - goal) < 0.2
+    assert walked[:, 0].max() > 8.0  # round the open end, not through the staircase
