@@ -16,6 +16,7 @@ import numpy as np
 from socs_mj.config import Scenario
 from socs_mj.control.perception import ParticleMemory
 from socs_mj.control.planning import Planner
+from socs_mj.control.pushing import left_behind
 from socs_mj.control.state import FlockState, Formation, TemporaryGoal
 from socs_mj.core.events import EventLog
 
@@ -124,12 +125,15 @@ class Explorer:
 
     def keep(self, goal: TemporaryGoal, state, time_s: float, inflation: float) -> bool:
         """Whether `goal` still holds (it then follows its particles); when it does
-        not, the particles it left uncaged are let be for IGNORE_LEFTOVERS."""
+        not, the particles it left uncaged are let be for IGNORE_LEFTOVERS, as they
+        scatter from a cage. Particles that stay put (static or slow ones, which the
+        flock pushes) are left where they are, so the flock comes back for them."""
         if not self._done(goal, state, time_s, inflation):
             self._follow(goal, state)
             return True
-        left = goal.members[~state.caged[goal.members]]
-        self.ignored_until[left] = time_s + IGNORE_LEFTOVERS
+        if not left_behind(self.memory, self.scenario.flock.cruise_speed):
+            left = goal.members[~state.caged[goal.members]]
+            self.ignored_until[left] = time_s + IGNORE_LEFTOVERS
         return False
 
     def avoid(self, goal: TemporaryGoal, until: float) -> None:

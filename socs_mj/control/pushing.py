@@ -44,6 +44,13 @@ SPAN_STEP = 0.2  # rad/s: a pushing formation's span returns to the configured o
 MIN_WATCHED = 10  # ticks of particles near robots seen before judging their speed
 
 
+def left_behind(memory: ParticleMemory, cruise_speed: float) -> bool:
+    """The particles met so far cannot outrun the flock (watched long enough): a cage
+    leads none of them, and none it leaves behind goes anywhere."""
+    watched = memory.watched >= MIN_WATCHED
+    return watched and memory.top_speed < FOLLOW_SHARE * cruise_speed
+
+
 class Pushing:
     """Decides whether the flock pushes its load, and shapes a pushing formation."""
 
@@ -56,10 +63,7 @@ class Pushing:
         self.influence = PUSH_INFLUENCE * gap
 
     def active(self) -> bool:
-        """The particles met so far cannot outrun the flock (watched long enough)."""
-        memory = self.memory
-        watched = memory.watched >= MIN_WATCHED
-        return watched and memory.top_speed < FOLLOW_SHARE * self.cruise_speed
+        return left_behind(self.memory, self.cruise_speed)
 
     def pushes(self, flock: Formation) -> bool:
         """A formation pushes when it carries particles that do not follow it."""

@@ -1,0 +1,155 @@
+"""The ways an untuned workspace used to defeat the flock, each pinned by a test.
+
+Every case here failed before the generalisation work: a flock held in front of a
+small rock outside the depot, a flock that never noticed it was stuck, a cage that
+counted particles it only passed over, a planner path through a corner, static
+particles a cage cannot lead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from socs_mj.config import parse_scenario
+from socs_mj.control.stuck import PROGRESS_M, STUCK_S, StuckWatch
+from socs_mj.core.events import EventLog
+from socs_mj.env.metrics import CARRY_M, EpisodeMetrics
+from socs_mj.env.task import environment
+
+# Small triangles in rows, one just outside the depot's exit, every controller key
+# left at its default.
+CLUTTER = """
+name = "clutter_outside_the_depot"
+[arena]
+size = [20.0, 20.0]
+[robots]
+count = 11
+[depot]
+center = [18.0, 1.5]
+size = [3.0, 2.0]
+[goal]
+center = [10.0, 18.5]
+radius = 1.5
+[supervisor]
+t_max = 400.0
+[[particles.clusters]]
+center = [10.0, 7.0]
+count = 10
+spread = 0.6
+[[particles.clusters]]
+center = [14.0, 11.0]
+count = 10
+spread = 0.6
+[[particles.clusters]]
+center = [18.0, 9.0]
+count = 10
+spread = 0.6
+""" + "".join(
+    f"[[obstacles]]\npolygon = [[{x - 0.5}, {y}], [{x + 0.5}, {y}], [{x}, {y + 0.9}]]\n"
+    for x in (4.0, 8.0, 12.0, 16.0)
+    for y in (4.6, 8.6, 12.6)
+)
+
+
+def centre_at(env, until_s: float) -> np.ndarray:
+    """The first formation's centre once the episode reaches `until_s`."""
+    time_step = env.reset()
+    while not time_step.last() and env.physics.time() < until_s:
+        time_step = env.step()
+    return np.array(env.task.controller.state.first.centre[:2])
+
+
+def test_a_flock_does_not_stall_at_a_rock_outside_the_depot():
+    """It once sat at (15.8, 3.8), in front of the triangle at (16, 4.6), for the
+    whole episode: potential-field equilibrium, nothing collected."""
+    env = environment(parse_scenario(CLUTTER), seed=0)
+    at_20 = centre_at(env, 20.0)
+    env = environment(parse_scenario(CLUTTER), seed=0)
+    at_60 = centre_at(env, 60.0)
+    assert np.linalg.norm(at_60 - at_20) > 4.0
+
+
+def watch_still(watch: StuckWatch, centre, target, until_s: float, start_s: float = 0.0):
+    """Times (at 1 Hz) at which `watch` reports a flock held at `centre` stuck."""
+    found = []
+    for t in np.arange(start_s, until_s + 1e-9, 1.0):
+        if watch.check(float(t), np.asarray(centre, float), np.asarray(target, float)):
+            found.append(float(t))
+    return found
+
+
+def test_a_flock_without_progress_is_found_stuck_once_and_recovers():
+    events = EventLog()
+    watch = StuckWatch(events)
+    found = watch_still(watch, (5.0, 5.0), (9.0, 9.0), until_s=2 * STUCK_S + 1)
+    assert found == [STUCK_S, 2 * STUCK_S + 1]  # the watch restarts after each report
+    assert not watch.check(2 * STUCK_S + 2, np.array([5.0 + PROGRESS_M, 5.0]), np.array([9.0, 9.0]))
+    assert [event.kind for event in events] == ["recovered"]
+
+
+def test_progress_toward_the_target_or_a_new_target_is_not_stuck():
+    watch = StuckWatch(EventLog())
+    target = np.array([20.0, 5.0])
+    for t in range(int(3 * STUCK_S)):  # creeping 0.05 m/s: 1.5 m per STUCK_S
+        assert not watch.check(float(t), np.array([0.05 * t, 5.0]), target)
+    moving_goal = StuckWatch(EventLog())
+    for t in range(int(3 * STUCK_S)):  # a new target every 10 s restarts the watch
+        goal = np.array([9.0, 9.0 + t // 10])
+        assert not moving_goal.check(float(t), np.array([5.0, 5.0]), goal)
+
+
+def ring(centre, radius: float = 1.0, robots: int = 10) -> np.ndarray:
+    angles = np.linspace(0.0, 2 * np.pi, robots, endpoint=False)
+    return np.asarray(centre) + radius * np.column_stack([np.cos(angles), np.sin(angles)])
+
+
+def test_a_cage_passing_over_particles_has_not_collected_them():
+    """Static particles the cage slid over once counted as collected."""
+    scenario = parse_scenario(CLUTTER)
+    metrics = EpisodeMetrics(scenario, seed=0)
+    hz = metrics.collect_every
+    robots = np.arange(10)
+    seconds = int(6 * CARRY_M)
+    for tick in range(seconds * hz):  # the cage moves 3 CARRY_M east at 0.5 m/s
+        centre = np.array([4.0 + 0.5 * tick / hz, 5.0])
+        particles = np.zeros((scenario.particles_total, 2)) + 50.0
+        particles[0] = (5.0, 5.0)  # passed over, never moves
+        particles[1] = centre + (0.3, 0.0)  # carried along
+        metrics.update(tick / hz, ring(centre), [robots], particles, 0.0)
+    assert metrics.ever_collected[1] and not metrics.ever_collected[0]
+
+
+@pytest.fixture(scope="module")
+def static_delivery() -> dict:
+    """A cluster of static particles between the depot and the goal."""
+    text = """
+name = "static_cluster"
+[arena]
+size = [12.0, 12.0]
+[robots]
+count = 8
+[depot]
+center = [10.0, 1.5]
+size = [2.0, 2.0]
+[goal]
+center = [6.0, 10.0]
+radius = 1.5
+[supervisor]
+t_max = 200.0
+[particles]
+motion = "static"
+[[particles.clusters]]
+center = [6.0, 5.5]
+count = 8
+spread = 0.4
+"""
+    env = environment(parse_scenario(text), seed=0)
+    time_step = env.reset()
+    while not time_step.last():
+        time_step = env.step()
+    return env.task.summary(env.physics)
+
+
+def test_static_particles_are_pushed_into_the_goal(static_delivery):
+    assert static_delivery["particles_delivered"] > 0
