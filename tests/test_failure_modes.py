@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from socs_mj.config import parse_scenario
+from socs_mj.control.controller import FlockController
 from socs_mj.control.stuck import PROGRESS_M, STUCK_S, StuckWatch
 from socs_mj.core.events import EventLog
 from socs_mj.env.metrics import CARRY_M, EpisodeMetrics
@@ -153,3 +154,39 @@ spread = 0.4
 
 def test_static_particles_are_pushed_into_the_goal(static_delivery):
     assert static_delivery["particles_delivered"] > 0
+
+
+DEPOT_BY_THE_WALL = """
+name = "depot_by_the_wall"
+[arena]
+size = [22.0, 23.5]
+[robots]
+count = 10
+[depot]
+center = [10.54, 1.05]
+size = [2.8, 1.7]
+[goal]
+center = [8.41, 20.11]
+radius = 1.9
+[[particles.clusters]]
+center = [17.0, 6.0]
+count = 10
+spread = 0.6
+"""
+
+
+def test_plans_keep_the_flock_off_the_robots_waiting_in_the_depot():
+    scenario = parse_scenario(DEPOT_BY_THE_WALL)
+    controller = FlockController(scenario, np.random.default_rng(0))
+    state, planner = controller.state, controller.planner
+    flock = state.first
+    parked = controller.parking[state.parked(scenario.robots.count)]
+    planner.keep_out_for(flock, exploring=False, parked=parked)
+    reach = flock.radius + 2 * scenario.robots.radius
+    discs = dict(planner.keep_out)
+    assert len(discs) == len(parked)
+    assert all(radius >= reach - 0.05 for radius in discs.values())
+    # A centre among the parked robots is led out, not further in.
+    among = parked.mean(axis=0)
+    waypoint = planner.navigator.waypoint(among, np.array([10.5, 12.0]), planner.clearance(0.9))
+    assert np.linalg.norm(parked - waypoint, axis=1).min() >= reach - 0.3

@@ -109,10 +109,14 @@ class Planner:
         """The state before the first plan: the starting formation's hard limit."""
         self.least = self.least_clearance(flock)
 
-    def avoid_goal(self, flock: Formation, exploring: bool) -> None:
-        """While exploring, the formation's centre keeps out of the goal region."""
-        reach = self.goal_radius + flock.radius
-        self.keep_out = ((tuple(self.goal), reach),) if exploring else ()
+    def keep_out_for(self, flock: Formation, exploring: bool, parked: np.ndarray) -> None:
+        """While exploring, the formation's centre keeps out of the goal region; always,
+        out of reach of the robots parked in the depot, which its robots would jam
+        against (no rangefinder maps a robot). Rounded, so the keep-out, and the grids
+        it shapes, change only when the formation's size does."""
+        goal = ((tuple(self.goal), self.goal_radius + flock.radius),) if exploring else ()
+        reach = round(flock.radius + 2 * self.robot_radius, 1)
+        self.keep_out = goal + tuple((tuple(p), reach) for p in parked)
 
     def waypoint(self, flock: Formation, target: np.ndarray) -> np.ndarray:
         """Plan for the formation's circle; if no path fits it and the flock may

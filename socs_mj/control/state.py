@@ -154,6 +154,12 @@ class FlockState:
         """Robot indices in slot order, formation after formation."""
         return np.concatenate([f.members for f in self.formations])
 
+    def parked(self, robots: int) -> list[int]:
+        """Robots in the depot (of `robots` in all): neither in a formation nor on their
+        way to one."""
+        busy = set(self.members.tolist()) | set(self.recruits)
+        return [i for i in range(robots) if i not in busy]
+
     @property
     def groups(self) -> list[np.ndarray]:
         """Each formation's robots in slot order."""

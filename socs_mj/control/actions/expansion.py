@@ -88,7 +88,7 @@ class Expansion:
     def plan(self, state: FlockState, robot_xy: np.ndarray, mean_speed: float) -> list[int]:
         """Robots to recruit from the depot now (module docstring); empty for none."""
         flock, capacity = state.first, self.geometry.capacity
-        parked = self.parked(state)
+        parked = state.parked(self.scenario.robots.count)
         n = flock.size
         now = capacity(n)
         if not parked or state.collected < EXPAND_AT * now:
@@ -104,11 +104,6 @@ class Expansion:
         trip = DETOUR * float(np.sort(distance)[count - 1]) / self.scenario.robots.max_speed
         spare = (state.critical_distance - state.distance_to_goal) / mean_speed
         return recruits if spare > trip + FILL_TIME else []
-
-    def parked(self, state: FlockState) -> list[int]:
-        """Robots in the depot: neither in a formation nor on their way to one."""
-        busy = set(state.members.tolist()) | set(state.recruits)
-        return [i for i in range(self.scenario.robots.count) if i not in busy]
 
     def expected_particles(self, state: FlockState) -> float:
         """Particles the flock can still expect to collect: the known uncaged ones
