@@ -17,6 +17,7 @@ from socs_mj.control.stuck import PROGRESS_M, STUCK_S, StuckWatch
 from socs_mj.core.events import EventLog
 from socs_mj.env.metrics import CARRY_M, EpisodeMetrics
 from socs_mj.env.task import environment
+from socs_mj.sim.layout import depot_slots
 
 # Small triangles in rows, one just outside the depot's exit, every controller key
 # left at its default.
@@ -162,6 +163,7 @@ name = "depot_by_the_wall"
 size = [22.0, 23.5]
 [robots]
 count = 10
+initial = 8
 [depot]
 center = [10.54, 1.05]
 size = [2.8, 1.7]
@@ -173,6 +175,21 @@ center = [17.0, 6.0]
 count = 10
 spread = 0.6
 """
+
+
+def test_the_flock_leaves_from_the_depot_front():
+    """The flock's robots start ahead of every robot left waiting on the way out: one
+    that started behind a parked robot jammed, and dragged the flock back in."""
+    scenario = parse_scenario(DEPOT_BY_THE_WALL)
+    slots = depot_slots(scenario)
+    depot = np.asarray(scenario.depot.center)
+    outward = np.asarray(scenario.arena.size) / 2 - depot
+    ahead = (slots - depot) @ (outward / np.linalg.norm(outward))
+    controller = FlockController(scenario, np.random.default_rng(0))
+    flock = controller.state.first.members
+    parked = controller.state.parked(scenario.robots.count)
+    assert len(parked) > 0
+    assert ahead[flock].min() >= ahead[parked].max() - 1e-9
 
 
 def test_plans_keep_the_flock_off_the_robots_waiting_in_the_depot():

@@ -10,13 +10,17 @@ MAX_ROUNDS = 200  # rounds of redraws before a cluster that cannot fit is refuse
 
 
 def depot_slots(scenario: Scenario) -> np.ndarray:
-    """(robots.count, dims) start positions on the depot grid, nearest the arena centre first.
+    """(robots.count, dims) start positions on the depot grid, frontmost first.
 
-    The robots nearest the workspace are the ones that leave first.
+    The depot's front faces the arena centre, where the flock leaves to. The robots
+    there leave first, so no robot of the flock has to pass one still waiting (a
+    robot behind a parked one jams, and drags the flock's centre back into the depot).
     """
     grid = depot_grid(scenario.depot, scenario.robots.radius)
     centre = np.asarray(scenario.arena.size[:2]) / 2
-    order = np.argsort(np.linalg.norm(grid[:, :2] - centre, axis=1), kind="stable")
+    outward = centre - np.asarray(scenario.depot.center[:2])
+    ahead = (grid[:, :2] - np.asarray(scenario.depot.center[:2])) @ outward
+    order = np.lexsort((np.linalg.norm(grid[:, :2] - centre, axis=1), -np.round(ahead, 6)))
     return grid[order][: scenario.robots.count]
 
 
