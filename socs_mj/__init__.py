@@ -1,6 +1,6 @@
 """socs_mj: Simultaneous Object Collecting and Shepherding on MuJoCo.
 
-`socs_mj.load(name_or_path, seed=None, **overrides)` returns a dm_control
+`socs_mj.load(name_or_path, seed=None, control="auto", **overrides)` returns a dm_control
 Environment, as the dm_control suite's `load()` does. The layers, lowest first:
 core, config, sim, control, env, io, analysis, cli (each says in its `__init__`
 what it does and what it may import).
@@ -15,15 +15,16 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 from socs_mj.core.version import __version__  # noqa: E402
 
 
-def load(task_name_or_path="paper_fig8", seed=None, **overrides):
-    """A dm_control Environment for a bundled scenario name or a TOML path.
+def load(task_name_or_path="paper_fig8", seed=None, control="auto", **overrides):
+    """A dm_control Environment for a bundled scenario name or a TOML path; `control` is
+    the action mode, "auto", "supervisor" or "velocity".
 
     The import is deferred so that `import socs_mj` (and `socs --help`) does not pay
     for MuJoCo and dm_control; see socs_mj.env.task.load.
     """
     from socs_mj.env.task import load as load_task
 
-    return load_task(task_name_or_path, seed, **overrides)
+    return load_task(task_name_or_path, seed, control=control, **overrides)
 
 
 __all__ = ["__version__", "load"]

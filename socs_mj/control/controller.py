@@ -87,6 +87,7 @@ class FlockController:
         self.memory = ParticleMemory.for_scenario(s)
         self._build_actions(explorer_factory)
         self.ticks = 0
+        self.slow = True  # whether the tick under way runs the supervisor's steps
         self.state = self._initial_state()
         self.planner.begin(self.state.first)
         self.slots = np.concatenate([self.geometry.slots(f) for f in self.state.formations])
@@ -139,19 +140,33 @@ class FlockController:
     # ------------------------------------------------------------------ tick
     def tick(self, time_s: float, robot_xy, ranges, particle_xy) -> np.ndarray:
         """Velocity commands (N, dims) for all robots, from this tick's sensing."""
+        self.sense(time_s, robot_xy, ranges, particle_xy)
+        return self.command(time_s, robot_xy, ranges)
+
+    def sense(self, time_s: float, robot_xy, ranges, particle_xy) -> None:
+        """The first half of a tick: sensing and, at the supervisor's rate, the map and
+        the supervisor's inputs. An outside supervisor (socs_mj.env.outside) decides
+        between the halves, from what this half measured."""
         state = self.state
-        slow = self.ticks % self.supervisor_every == 0
+        self.slow = self.ticks % self.supervisor_every == 0
         self.ticks += 1
         members = state.members
         xy = robot_xy[members]
-        self.map.integrate_rays(xy, self.ray_directions, ranges[members], mark_free=slow)
+        self.map.integrate_rays(xy, self.ray_directions, ranges[members], mark_free=self.slow)
         sensed = self.memory.sense(xy, particle_xy)
-        if slow:
+        if self.slow:
             self._update_cage(robot_xy, sensed)
             self.map.mark_explored(xy, self.scenario.robots.sensors.particle_range)
             if not state.formed:
                 self._form(time_s)
-            self._supervise(time_s, robot_xy)
+            self._measure(time_s, robot_xy)
+
+    def command(self, time_s: float, robot_xy, ranges) -> np.ndarray:
+        """The second half of a tick: decide, act and plan at the supervisor's rate,
+        then every robot's velocity command."""
+        state = self.state
+        if self.slow:
+            self._decide(time_s)
             if state.formed:
                 self._act(time_s, robot_xy)
             self._plan(time_s, robot_xy)
@@ -186,15 +201,20 @@ class FlockController:
             self.state.formed = True
             self.events.emit(time_s, "formed", robots=int(len(flock.members)), late=True)
 
-    def _supervise(self, time_s: float, robot_xy: np.ndarray) -> None:
-        """Q, D and D_C (eq. 2-4) into the supervisor; it may start Exploitation."""
+    def _measure(self, time_s: float, robot_xy: np.ndarray) -> None:
+        """Q, D and D_C (eq. 2-4) and the capacity: what the supervisor decides from."""
         state, s = self.state, self.scenario
         state.distance_to_goal = float(
             np.linalg.norm(self.goal - robot_xy[state.members].mean(axis=0))
         )
         state.critical_distance = self.odometer.mean_speed() * (s.supervisor.t_max - time_s)
         state.capacity = self.geometry.capacity(state.flock_size())
-        decision = self.supervisor.decide(supervisor_input(state, time_s, s.arena.size))
+
+    def _decide(self, time_s: float) -> None:
+        """The supervisor's decision on the measured inputs; it may start Exploitation."""
+        state = self.state
+        inputs = supervisor_input(state, time_s, self.scenario.arena.size)
+        decision = self.supervisor.decide(inputs)
         state.fd = decision.fd
         if decision.behaviour == Behaviour.EXPLOITATION and state.exploring:
             self._start_exploitation(time_s, decision.reason)

@@ -200,19 +200,28 @@ class Explorer:
         particles at hand is left for later: exploring pays more. So is one the flock
         could not visit and still reach the goal within the critical distance D_C.
         """
-        room = max(capacity - state.collected, 1)
         gain = self.scenario.particles.gain
-        centres = np.array([cluster.centre for cluster in clusters])
-        travel = self.planner.travel(state.centre, centres, inflation)
-        onward = np.linalg.norm(centres - self.goal, axis=1)
-        counts = np.minimum([cluster.count for cluster in clusters], room)
-        value = gain * counts / (1.0 + travel / CLUSTER_TRAVEL_SCALE)
-        value[travel + onward > state.critical_distance] = 0.0
+        value, _ = self.cluster_values(clusters, state, capacity, inflation)
         pick = int(np.argmax(value))
         if value[pick] < gain * MIN_CLUSTER_GAIN:
             return None
         best = clusters[pick]
         return TemporaryGoal(best.centre.copy(), "cluster", best.members, time_s, best.count)
+
+    def cluster_values(
+        self, clusters, state, capacity: int, inflation: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Each cluster's value as _best_cluster weighs it (0 beyond D_C), and its travel
+        in metres: an outside policy choosing among the clusters sees what the explorer
+        sees (socs_mj.env.outside)."""
+        room = max(capacity - state.collected, 1)
+        centres = np.array([cluster.centre for cluster in clusters])
+        travel = self.planner.travel(state.centre, centres, inflation)
+        onward = np.linalg.norm(centres - self.goal, axis=1)
+        counts = np.minimum([cluster.count for cluster in clusters], room)
+        value = self.scenario.particles.gain * counts / (1.0 + travel / CLUSTER_TRAVEL_SCALE)
+        value[travel + onward > state.critical_distance] = 0.0
+        return value, travel
 
     def _random_goal(self, state, time_s: float, inflation: float) -> TemporaryGoal | None:
         """A random temporary goal in an unexplored, reachable area.

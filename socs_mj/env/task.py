@@ -1,8 +1,9 @@
 """The SOCS dm_control task and its suite-style `load()`.
 
-The environment steps itself: the task's `before_step` runs the flock controller
-and the particles' behaviour, so `env.step()` takes no action (the action spec is
-empty). Each control step the reward is the gain of particles newly inside the
+In `auto` mode the environment steps itself: the task's `before_step` runs the flock
+controller and the particles' behaviour, so `env.step()` takes no action (the action
+spec is empty). The `supervisor` and `velocity` modes take an outside policy's
+actions instead (socs_mj.env.modes). Each control step the reward is the gain of particles newly inside the
 goal region (negative if some leave it) minus the time penalty past T_max, so an
 episode's return is its net score. The episode ends with discount 0 when the
 flock's centre enters the goal region; the time limit of 2·T_max ends it too and
@@ -21,12 +22,13 @@ from collections.abc import Mapping
 
 import mujoco
 import numpy as np
-from dm_control.rl import control
+from dm_control.rl import control as control_lib
 from dm_control.suite import base
 from dm_env import specs
 
 from socs_mj.config import Scenario, load_scenario
 from socs_mj.control.controller import FlockController
+from socs_mj.control.state import FlockState
 from socs_mj.core.events import EventLog
 from socs_mj.env.metrics import EpisodeMetrics, summary
 from socs_mj.sim.layout import depot_slots, sample_particles
@@ -74,12 +76,21 @@ class SocsTask(base.Task):
         physics.data.qfrc_applied[:] = 0.0
         mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
         self.events = EventLog()
-        self.controller = make_controller(scenario, control_rng, self.explorer_factory, self.events)
+        self.controller = self.new_controller(control_rng)
         self.swarm = ParticleSwarm(scenario, motion, walls=self.walls)
         self.metrics = EpisodeMetrics(scenario, self.seed, self.events)
         self._delivered_before = 0
         self._reward = 0.0
         self._observe(physics)
+
+    def new_controller(self, rng: np.random.Generator) -> FlockController | None:
+        """The episode's flock controller (the modes adapt it, or drive without one)."""
+        return make_controller(self.scenario, rng, self.explorer_factory, self.events)
+
+    @property
+    def record(self) -> FlockState:
+        """What the flock agrees on, which observations, metrics and summary read."""
+        return self.controller.state
 
     def before_step(self, action, physics: SocsPhysics) -> None:
         del action  # the flock is autonomous
@@ -89,6 +100,10 @@ class SocsTask(base.Task):
             physics.range_data,
             physics.particle_qpos,
         )
+        self.drive(command, physics)
+
+    def drive(self, command: np.ndarray, physics: SocsPhysics) -> None:
+        """The robots' velocity commands, and the particles' reply to the robots."""
         physics.set_robot_velocity(command)
         physics.drive_particles(
             self.swarm.velocities(
@@ -108,7 +123,7 @@ class SocsTask(base.Task):
         )
 
     def _observe(self, physics: SocsPhysics) -> None:
-        metrics, state = self.metrics, self.controller.state
+        metrics, state = self.metrics, self.record
         metrics.update(
             physics.time(),
             physics.robot_qpos,
@@ -150,7 +165,7 @@ class SocsTask(base.Task):
         )
 
     def get_observation(self, physics: SocsPhysics) -> collections.OrderedDict:
-        state = self.controller.state
+        state = self.record
         in_flock = np.zeros(self.scenario.robots.count)
         in_flock[state.members] = 1.0
         return collections.OrderedDict(
@@ -173,7 +188,7 @@ class SocsTask(base.Task):
         return 0.0 if self.metrics.reached_goal else None
 
     def summary(self, physics: SocsPhysics) -> dict:
-        outcome = self.controller.state.outcome()
+        outcome = self.record.outcome()
         return summary(self.metrics, outcome, self.events, physics.warnings())
 
 
@@ -194,29 +209,41 @@ def initial_particles(scenario: Scenario, seed: int, episode: int = 0) -> np.nda
     return sample_particles(scenario, episode_streams(seed, episode)[0])
 
 
+CONTROL_MODES = ("auto", "supervisor", "velocity")
+
+
 def load(
     task_name_or_path: str = "paper_fig8",
     seed: int | None = None,
     overrides: Mapping[str, object] | None = None,
+    control: str = "auto",
     **kwargs,
-) -> control.Environment:
+) -> control_lib.Environment:
     """Suite-style factory: a dm_control Environment for a bundled name or a TOML path.
 
     Scenario keys are overridden with `overrides={"flock.split": False}` or as keyword
-    arguments with `__` for the dots (`supervisor__alpha=0.3`).
+    arguments with `__` for the dots (`supervisor__alpha=0.3`). `control` is the
+    action mode: "auto" (the flock drives itself), "supervisor" or "velocity"
+    (socs_mj.env.modes).
     """
     merged = dict(overrides or {})
     merged.update({key.replace("__", "."): value for key, value in kwargs.items()})
     scenario = load_scenario(task_name_or_path, merged or None)
-    return environment(scenario, seed)
+    return environment(scenario, seed, control=control)
 
 
 def environment(
-    scenario: Scenario, seed: int | None = None, explorer_factory=None
-) -> control.Environment:
-    """The Environment of an already loaded scenario; `explorer_factory` as in
-    socs_mj.control.controller.FlockController."""
+    scenario: Scenario, seed: int | None = None, explorer_factory=None, control: str = "auto"
+) -> control_lib.Environment:
+    """The Environment of an already loaded scenario in one of CONTROL_MODES;
+    `explorer_factory` as in socs_mj.control.controller.FlockController."""
+    if control not in CONTROL_MODES:
+        raise ValueError(f"unknown control mode {control!r}; use {', '.join(CONTROL_MODES)}")
     physics = SocsPhysics.from_scenario(scenario)
+    if control != "auto":
+        from socs_mj.env.modes import mode_environment
+
+        return mode_environment(control, physics, scenario, seed, explorer_factory)
     task = SocsTask(scenario, seed, explorer_factory)
     return SocsEnvironment(
         physics,
@@ -226,7 +253,7 @@ def environment(
     )
 
 
-class SocsEnvironment(control.Environment):
+class SocsEnvironment(control_lib.Environment):
     """An Environment whose `step()` needs no action: the flock drives itself."""
 
     def step(self, action=None):
