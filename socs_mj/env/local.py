@@ -123,7 +123,7 @@ class LooseFlock:
     def update(self, robot_xy: np.ndarray, particle_xy: np.ndarray) -> None:
         """The flock and its cage from the robots' positions and what they sense."""
         dims = len(self.depot_low)
-        inside = ((robot_xy[:, :dims] >= self.depot_low) & (robot_xy[:, :dims] <= self.depot_high))
+        inside = (robot_xy[:, :dims] >= self.depot_low) & (robot_xy[:, :dims] <= self.depot_high)
         out = np.flatnonzero(~inside.all(axis=1))
         members = out if len(out) else np.arange(len(robot_xy))
         centre = robot_xy[members].mean(axis=0)

@@ -38,7 +38,6 @@ from socs_mj.env.outside import (
 )
 from socs_mj.env.task import SocsTask
 
-
 SPEED_ROUNDING = 1e-12
 """Relative excess over max_speed left unclipped: a command the built-in controller
 already clipped may exceed it by rounding, and clipping it again would change its bits."""
@@ -135,9 +134,7 @@ class SupervisorTask(SocsTask):
             -1.0 if temporary is None else temporary
         )
         observation["unexplored"] = np.array(unexplored_share(self.controller.navigator))
-        observation["candidates"], observation["candidate_mask"] = (
-            a.copy() for a in self._offered
-        )
+        observation["candidates"], observation["candidate_mask"] = (a.copy() for a in self._offered)
         return observation
 
 
@@ -209,9 +206,7 @@ def supervisor_action(action) -> tuple[int, int]:
         raise PolicyError(f"a supervisor action must be whole numbers, not {array.tolist()}")
     exploit, goal = (int(v) for v in array)
     if exploit not in (0, 1) or not 0 <= goal <= CANDIDATES:
-        raise PolicyError(
-            f"a supervisor action is [0 or 1, 0..{CANDIDATES}], not {array.tolist()}"
-        )
+        raise PolicyError(f"a supervisor action is [0 or 1, 0..{CANDIDATES}], not {array.tolist()}")
     return exploit, goal
 
 

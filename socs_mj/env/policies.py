@@ -66,4 +66,3 @@ class ControllerPolicy:
         return self.controller.tick(
             physics.time(), physics.robot_qpos, physics.range_data, physics.particle_qpos
         )
-

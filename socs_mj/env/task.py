@@ -3,11 +3,11 @@
 In `auto` mode the environment steps itself: the task's `before_step` runs the flock
 controller and the particles' behaviour, so `env.step()` takes no action (the action
 spec is empty). The `supervisor` and `velocity` modes take an outside policy's
-actions instead (socs_mj.env.modes). Each control step the reward is the gain of particles newly inside the
-goal region (negative if some leave it) minus the time penalty past T_max, so an
-episode's return is its net score. The episode ends with discount 0 when the
-flock's centre enters the goal region; the time limit of 2·T_max ends it too and
-counts as a failure.
+actions instead (socs_mj.env.modes). Each control step the reward is the gain of
+particles newly inside the goal region (negative if some leave it) minus the time
+penalty past T_max, so an episode's return is its net score. The episode ends with
+discount 0 when the flock's centre enters the goal region; the time limit of 2·T_max
+ends it too and counts as a failure.
 
 Randomness: one seed makes an `np.random.SeedSequence` per episode, spawned into
 independent streams for the particle layout, the particles' motion and the
