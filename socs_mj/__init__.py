@@ -20,9 +20,9 @@ def load(task_name_or_path="paper_fig8", seed=None, control="auto", **overrides)
     the action mode, "auto", "supervisor" or "velocity".
 
     The import is deferred so that `import socs_mj` (and `socs --help`) does not pay
-    for MuJoCo and dm_control; see socs_mj.env.task.load.
+    for MuJoCo and dm_control; see socs_mj.env.suite.load.
     """
-    from socs_mj.env.task import load as load_task
+    from socs_mj.env.suite import load as load_task
 
     return load_task(task_name_or_path, seed, control=control, **overrides)
 

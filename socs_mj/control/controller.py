@@ -83,6 +83,7 @@ class FlockController:
         self.commands = Commands(s, self.gains, self.ray_directions)
         self.parking = depot_slots(s)
         self.goal = np.asarray(s.goal.center, dtype=float)
+        self.arena = s.arena.size
         self.supervisor = make_supervisor(s.supervisor)
         self.memory = ParticleMemory.for_scenario(s)
         self._build_actions(explorer_factory)
@@ -144,9 +145,8 @@ class FlockController:
         return self.command(time_s, robot_xy, ranges)
 
     def sense(self, time_s: float, robot_xy, ranges, particle_xy) -> None:
-        """The first half of a tick: sensing and, at the supervisor's rate, the map and
-        the supervisor's inputs. An outside supervisor (socs_mj.env.outside) decides
-        between the halves, from what this half measured."""
+        """A tick's first half: sensing, and the map and the supervisor's inputs at its
+        rate. An outside supervisor (socs_mj.env.outside) decides between the halves."""
         state = self.state
         self.slow = self.ticks % self.supervisor_every == 0
         self.ticks += 1
@@ -162,11 +162,14 @@ class FlockController:
             self._measure(time_s, robot_xy)
 
     def command(self, time_s: float, robot_xy, ranges) -> np.ndarray:
-        """The second half of a tick: decide, act and plan at the supervisor's rate,
-        then every robot's velocity command."""
+        """A tick's second half: decide (Exploitation may start), act and plan at the
+        supervisor's rate, then every robot's velocity command."""
         state = self.state
         if self.slow:
-            self._decide(time_s)
+            decision = self.supervisor.decide(supervisor_input(state, time_s, self.arena))
+            state.fd = decision.fd
+            if decision.behaviour == Behaviour.EXPLOITATION and state.exploring:
+                self._start_exploitation(time_s, decision.reason)
             if state.formed:
                 self._act(time_s, robot_xy)
             self._plan(time_s, robot_xy)
@@ -209,15 +212,6 @@ class FlockController:
         )
         state.critical_distance = self.odometer.mean_speed() * (s.supervisor.t_max - time_s)
         state.capacity = self.geometry.capacity(state.flock_size())
-
-    def _decide(self, time_s: float) -> None:
-        """The supervisor's decision on the measured inputs; it may start Exploitation."""
-        state = self.state
-        inputs = supervisor_input(state, time_s, self.scenario.arena.size)
-        decision = self.supervisor.decide(inputs)
-        state.fd = decision.fd
-        if decision.behaviour == Behaviour.EXPLOITATION and state.exploring:
-            self._start_exploitation(time_s, decision.reason)
 
     def _start_exploitation(self, time_s: float, reason: str) -> None:
         """Exploitation is latched: every formation drops its goal (sub-flocks merge)."""

@@ -227,24 +227,36 @@ def velocity_action(action, shape: tuple[int, ...], max_speed: float) -> np.ndar
 class ModeEnvironment(control_lib.Environment):
     """An Environment whose step() is the task's `ticks_per_step` control ticks.
 
-    `on_tick(task, physics)`, when set, sees every tick, as a run's observers do.
+    `on_tick(task, physics)`, when set, sees every tick, as a run's observers do. It
+    counts the ticks against the time limit itself, as dm_control counts steps.
     """
 
     on_tick = None
 
+    def __init__(self, physics, task, time_limit: float, n_sub_steps: int):
+        super().__init__(physics, task, time_limit=time_limit, n_sub_steps=n_sub_steps)
+        self._sub_steps = n_sub_steps
+        self._tick_limit = time_limit / (physics.timestep() * n_sub_steps)
+        self._ticks = 0
+        self._ended = True  # a fresh environment's first step() is a reset()
+
+    def reset(self) -> dm_env.TimeStep:
+        self._ticks, self._ended = 0, False
+        return super().reset()
+
     def step(self, action) -> dm_env.TimeStep:
-        if self._reset_next_step:
+        if self._ended:
             return self.reset()
-        task, physics = self._task, self._physics
+        task, physics = self.task, self.physics
         task.apply(action)
         reward, discount = 0.0, None
         for _ in range(task.ticks_per_step):
             task.before_step(action, physics)
-            physics.step(self._n_sub_steps)
+            physics.step(self._sub_steps)
             task.after_step(physics)
             reward += task.get_reward(physics)
-            self._step_count += 1
-            over = self._step_count >= self._step_limit
+            self._ticks += 1
+            over = self._ticks >= self._tick_limit
             discount = 1.0 if over else task.get_termination(physics)
             if self.on_tick is not None:
                 self.on_tick(task, physics)
@@ -253,12 +265,12 @@ class ModeEnvironment(control_lib.Environment):
         if discount is None:
             task.sense(physics)
             return dm_env.transition(reward, task.get_observation(physics))
-        self._reset_next_step = True
+        self._ended = True
         return dm_env.truncation(reward, task.get_observation(physics), discount)
 
     def control_timestep(self) -> float:
         """The interval between actions: a supervisor period, or a control period."""
-        return super().control_timestep() * self._task.ticks_per_step
+        return super().control_timestep() * self.task.ticks_per_step
 
 
 TASKS = {"supervisor": SupervisorTask, "velocity": VelocityTask}

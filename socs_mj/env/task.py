@@ -1,4 +1,4 @@
-"""The SOCS dm_control task and its suite-style `load()`.
+"""The SOCS dm_control task, in its `auto` mode.
 
 In `auto` mode the environment steps itself: the task's `before_step` runs the flock
 controller and the particles' behaviour, so `env.step()` takes no action (the action
@@ -18,7 +18,6 @@ any non-negative integer (2**70 too): the SeedSequence hashes it whole.
 from __future__ import annotations
 
 import collections
-from collections.abc import Mapping
 
 import mujoco
 import numpy as np
@@ -26,7 +25,7 @@ from dm_control.rl import control as control_lib
 from dm_control.suite import base
 from dm_env import specs
 
-from socs_mj.config import Scenario, load_scenario
+from socs_mj.config import Scenario
 from socs_mj.control.controller import FlockController
 from socs_mj.control.state import FlockState
 from socs_mj.core.events import EventLog
@@ -209,44 +208,19 @@ def initial_particles(scenario: Scenario, seed: int, episode: int = 0) -> np.nda
     return sample_particles(scenario, episode_streams(seed, episode)[0])
 
 
-CONTROL_MODES = ("auto", "supervisor", "velocity")
-
-
-def load(
-    task_name_or_path: str = "paper_fig8",
-    seed: int | None = None,
-    overrides: Mapping[str, object] | None = None,
-    control: str = "auto",
-    **kwargs,
-) -> control_lib.Environment:
-    """Suite-style factory: a dm_control Environment for a bundled name or a TOML path.
-
-    Scenario keys are overridden with `overrides={"flock.split": False}` or as keyword
-    arguments with `__` for the dots (`supervisor__alpha=0.3`). `control` is the
-    action mode: "auto" (the flock drives itself), "supervisor" or "velocity"
-    (socs_mj.env.modes).
-    """
-    merged = dict(overrides or {})
-    merged.update({key.replace("__", "."): value for key, value in kwargs.items()})
-    scenario = load_scenario(task_name_or_path, merged or None)
-    return environment(scenario, seed, control=control)
-
-
 def environment(
-    scenario: Scenario, seed: int | None = None, explorer_factory=None, control: str = "auto"
+    scenario: Scenario,
+    seed: int | None = None,
+    explorer_factory=None,
+    physics: SocsPhysics | None = None,
 ) -> control_lib.Environment:
-    """The Environment of an already loaded scenario in one of CONTROL_MODES;
-    `explorer_factory` as in socs_mj.control.controller.FlockController."""
-    if control not in CONTROL_MODES:
-        raise ValueError(f"unknown control mode {control!r}; use {', '.join(CONTROL_MODES)}")
-    physics = SocsPhysics.from_scenario(scenario)
-    if control != "auto":
-        from socs_mj.env.modes import mode_environment
-
-        return mode_environment(control, physics, scenario, seed, explorer_factory)
+    """The `auto` mode Environment of an already loaded scenario (socs_mj.env.suite
+    has the others); `explorer_factory` as in socs_mj.control.controller.FlockController.
+    `physics`, the scenario's, saves building its model again (the slow part), as
+    every reset re-initialises it."""
     task = SocsTask(scenario, seed, explorer_factory)
     return SocsEnvironment(
-        physics,
+        physics or SocsPhysics.from_scenario(scenario),
         task,
         time_limit=2 * scenario.supervisor.t_max,
         n_sub_steps=scenario.sim.steps_per_control,
