@@ -142,22 +142,18 @@ def test_an_unknown_mode_is_refused():
 CONSISTENCY_CASES = ["paper_fig8", pytest.param("fishnet_3d", marks=pytest.mark.slow)]
 
 
+@pytest.mark.parametrize(
+    "control, policy",
+    [("supervisor", SupervisorPolicy), ("velocity", ControllerPolicy)],
+    ids=["supervisor-mode-fuzzy-supervisor", "velocity-mode-built-in-controller"],
+)
 @pytest.mark.parametrize("name", CONSISTENCY_CASES)
-def test_supervisor_mode_with_the_fuzzy_supervisor_is_the_auto_run(name, auto_runs):
+def test_the_built_in_model_as_a_policy_gives_the_auto_run(name, control, policy, auto_runs):
     auto, auto_return = auto_run(auto_runs, name)
-    env = make(name, "supervisor", **CONSISTENCY)
-    summary, total = roll(env, SupervisorPolicy(env))
+    env = make(name, control, **CONSISTENCY)
+    summary, total = roll(env, policy(env))
     assert summary == auto
     assert total == pytest.approx(auto_return) and total == pytest.approx(auto["net_score"])
-
-
-@pytest.mark.parametrize("name", CONSISTENCY_CASES)
-def test_velocity_mode_with_the_built_in_controller_is_the_auto_run(name, auto_runs):
-    auto, auto_return = auto_run(auto_runs, name)
-    env = make(name, "velocity", **CONSISTENCY)
-    summary, total = roll(env, ControllerPolicy(env))
-    assert summary == auto
-    assert total == pytest.approx(auto_return)
 
 
 def test_the_consistency_run_chooses_goals_and_switches_by_the_fuzzy_criterion(auto_runs):
