@@ -41,10 +41,14 @@ def _modules() -> dict[str, Path]:
 MODULES = _modules()
 
 
+ADAPTERS = ("socs_mj.gym", "socs_mj.marl")  # the optional RL adapters, atop the package
+
+
 def _layer(module: str) -> int:
-    """Position of a module's layer; the package's own __init__ sits on top."""
+    """Position of a module's layer; the package's own __init__ and the adapters sit on top."""
     parts = module.split(".")
-    return LAYERS.index(parts[1]) if len(parts) > 1 else len(LAYERS)
+    on_top = len(parts) == 1 or module in ADAPTERS
+    return len(LAYERS) if on_top else LAYERS.index(parts[1])
 
 
 def _imports(module: str) -> set[str]:
@@ -62,7 +66,9 @@ def _imports(module: str) -> set[str]:
 
 
 def test_every_module_is_in_a_layer():
-    assert all(name == "socs_mj" or name.split(".")[1] in LAYERS for name in MODULES)
+    assert all(
+        name == "socs_mj" or name in ADAPTERS or name.split(".")[1] in LAYERS for name in MODULES
+    )
 
 
 @pytest.mark.parametrize("module", sorted(MODULES), ids=str)
