@@ -53,6 +53,20 @@ def add_run(sub) -> None:
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--no-log", action="store_true", help="do not write the MCAP log run.mcap")
+    parser.add_argument(
+        "--control",
+        choices=("auto", "supervisor"),
+        default="auto",
+        help="auto: the built-in model decides; supervisor: --policy decides when to exploit "
+        "and which temporary goal to take (default auto)",
+    )
+    parser.add_argument(
+        "--policy",
+        metavar="MODULE:FACTORY",
+        help="the supervisor policy: FACTORY(env) in MODULE (importable, or a module in the "
+        "current folder) makes a callable from each dm_env TimeStep to the action "
+        "(default with --control supervisor: the scenario's own supervisor)",
+    )
     parser.set_defaults(handler=cmd_run)
 
 

@@ -44,6 +44,7 @@ def cmd_run(args) -> int:
     seed = scenario.seed if args.seed is None else args.seed
     if seed < 0:
         raise InputError("socs run: --seed: must be >= 0")
+    policy = _policy(args)
     out = args.out or _default_folder(scenario.name, seed)
     from socs_mj.env.task import initial_particles
 
@@ -51,13 +52,24 @@ def cmd_run(args) -> int:
     with output_folder(out, "socs run: --out") as outputs:
         print(_loaded(scenario, seed), file=sys.stderr)
         _warn_unreachable(scenario, start)
-        result = _simulate(scenario, seed, overrides, outputs.path("run.mcap"), args)
+        result = _simulate(scenario, seed, overrides, outputs.path("run.mcap"), args, policy)
         written = _write_results(result, outputs)
     if args.json:
         print(json.dumps(result.summary))
     else:
         _print_summary(result.summary, written)
     return _exit_status(result, written)
+
+
+def _policy(args):
+    """The --policy factory, imported before anything runs, so a wrong name costs no run."""
+    if args.policy is None:
+        return None
+    if args.control == "auto":
+        raise InputError("socs run: --policy: needs --control supervisor")
+    from socs_mj.cli.policy import import_factory
+
+    return import_factory(args.policy, "socs run: --policy")
 
 
 def _default_folder(name: str, seed: int) -> Path:
@@ -105,8 +117,9 @@ def _count(k: int, what: str) -> str:
     return f"{k} {what}" + ("" if k == 1 else "s")
 
 
-def _simulate(scenario, seed: int, overrides: dict, log_path: Path, args):
-    """The episode, logged unless --no-log; a signal stops it after its current tick."""
+def _simulate(scenario, seed: int, overrides: dict, log_path: Path, args, policy):
+    """The episode, logged unless --no-log; a signal stops it after its current tick
+    (after its current supervisor period with --control supervisor)."""
     from socs_mj.env.rollout import run_episode
 
     logger = None
@@ -121,6 +134,8 @@ def _simulate(scenario, seed: int, overrides: dict, log_path: Path, args):
             progress=not args.no_progress and sys.stderr.isatty(),
             observer=logger,
             stop=STOP,
+            control=args.control,
+            policy=policy,
         )
 
 
@@ -131,14 +146,24 @@ def _write_results(result, outputs) -> list[Path]:
     outputs.path("summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
     draw_run(RunPicture.of_run(result), outputs.path("run.png"))
     subfolder = None
-    if (result.interrupted or result.fault) and outputs.holds_results(RUN_FILES):
+    if (result.interrupted or result.fault or result.policy_error) and outputs.holds_results(
+        RUN_FILES
+    ):
         subfolder = "interrupted" if result.interrupted else "faulted"
     return outputs.commit(subfolder, replaces=RUN_FILES)
 
 
 def _exit_status(result, written: list[Path]) -> int:
-    """0, or why the run is no result: interrupted (128 + signal) or faulted (1)."""
+    """0, or why the run is no result: interrupted (128 + signal), its policy failed (2,
+    as bad input does) or faulted (1)."""
     where = written[0].parent
+    if result.policy_error:
+        t = result.summary["finish_time_s"]
+        print(
+            f"socs run: --policy: {result.policy_error} (at t={t} s); its files are in {where}",
+            file=sys.stderr,
+        )
+        return 2
     if result.interrupted:
         t = result.summary["finish_time_s"]
         print(f"socs run: interrupted at t={t} s; its files are in {where}", file=sys.stderr)

@@ -37,3 +37,9 @@ def number(value: float) -> str:
         short = f"{value:g}"
         return short if float(short) == value else repr(value)
     return shown(str(value))
+
+
+def error_line(error: BaseException) -> str:
+    """An exception as one line, its type first: what a user's code raised, reported."""
+    lines = str(error).splitlines()
+    return f"{type(error).__name__}: {shown(lines[0])}" if lines else type(error).__name__

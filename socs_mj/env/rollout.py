@@ -9,9 +9,14 @@ from dm_control.rl.control import PhysicsError
 from tqdm import tqdm
 
 from socs_mj.config import Scenario
+from socs_mj.core.text import error_line
 from socs_mj.env.metrics import EpisodeMetrics
-from socs_mj.env.task import environment
+from socs_mj.env.modes import PolicyError
+from socs_mj.env.policies import ControllerPolicy, SupervisorPolicy
+from socs_mj.env.suite import environment
 
+BUILT_IN = {"supervisor": SupervisorPolicy, "velocity": ControllerPolicy}
+"""The policy each action mode runs when none is given: the built-in model's own."""
 MAX_PENETRATION_M = 0.01
 """Deeper than this in an obstacle or wall, a robot's run is a fault, not a result."""
 
@@ -33,6 +38,7 @@ class RunResult:
     sensed_cells: np.ndarray  # (K, dims) centres of the mapped obstacle cells
     cell: float  # their size
     interrupted: bool = False  # Ctrl-C ended the run early; summary and log cover it so far
+    policy_error: str = ""  # why the outside policy failed, which ended the run early
 
     @property
     def fault(self) -> str | None:
@@ -57,6 +63,8 @@ def run_episode(
     observer=None,
     explorer_factory=None,
     stop=None,
+    control: str = "auto",
+    policy=None,
 ) -> RunResult:
     """Run the scenario to its end (goal or time cap) and summarise it.
 
@@ -69,15 +77,22 @@ def run_episode(
     its log and summary end on the same state. Ctrl-C ends it too, wherever it is.
     Either way the result, marked `interrupted`, covers the run so far. A run whose
     physics breaks down ends as well, its `fault` named in the summary.
+    `control` is the action mode (socs_mj.env.modes) and `policy` a factory,
+    `policy(env)`, of the callable from each TimeStep to its action; a policy that
+    fails (raises, or breaks the action spec) ends the run, its `policy_error` named
+    in the summary. Without a policy, a mode runs the built-in model's
+    (socs_mj.env.policies).
     """
-    env = environment(scenario, seed, explorer_factory)
-    env.reset()
+    env = environment(scenario, seed, explorer_factory, control=control)
+    if control != "auto":
+        policy = policy or BUILT_IN[control]
+    first = env.reset()
     task, physics = env.task, env.physics
     start = physics.particle_xy().copy()
     ending = _Ending()
     summary: dict | None = None
     try:
-        _roll(env, observer, progress, stop or _never, ending)
+        _roll(env, first, policy, observer, (progress, stop or _never), ending)
     finally:
         if observer is not None:
             try:
@@ -97,6 +112,7 @@ def run_episode(
         sensed_cells=shared_map.obstacle_points(),
         cell=shared_map.cell,
         interrupted=ending.interrupted,
+        policy_error=ending.policy_error,
     )
 
 
@@ -106,23 +122,30 @@ class _Ending:
 
     interrupted: bool = False
     physics_error: str = ""
+    policy_error: str = ""
 
 
 def _never() -> bool:
     return False
 
 
-def _roll(env, observer, progress: bool, stop, ending: _Ending) -> None:
-    """Step until the episode ends, `stop()`, Ctrl-C or a physics error."""
+def _roll(env, first, policy, observer, watch, ending: _Ending) -> None:
+    """Step until the episode ends, `stop()`, Ctrl-C, a physics error or a failed
+    policy; `watch` is (progress bar shown, stop)."""
     task, physics = env.task, env.physics
+    progress, stop = watch
     limit = 2 * task.scenario.supervisor.t_max
     try:
         if observer is not None:
             observer.on_tick(task, physics)
+            if policy is not None:
+                env.on_tick = observer.on_tick  # a step may take several ticks
+        act = None if policy is None else acting(policy, env)
+        step = first
         with tqdm(total=round(limit), unit="sim s", disable=not progress, leave=False) as bar:
             while not stop():
-                step = env.step()
-                if observer is not None:
+                step = env.step() if act is None else env.step(act(step))
+                if observer is not None and act is None:
                     observer.on_tick(task, physics)
                 if step.last():
                     return
@@ -132,6 +155,24 @@ def _roll(env, observer, progress: bool, stop, ending: _Ending) -> None:
         ending.interrupted = True
     except PhysicsError as error:
         ending.physics_error = str(error).splitlines()[0] if str(error) else "PhysicsError"
+    except PolicyError as error:
+        ending.policy_error = str(error).splitlines()[0] if str(error) else "PolicyError"
+
+
+def acting(policy, env):
+    """The policy `policy(env)` makes, whose every failure is a PolicyError naming it."""
+    try:
+        act = policy(env)
+    except Exception as error:
+        raise PolicyError(f"making the policy failed: {error_line(error)}") from error
+
+    def checked(step):
+        try:
+            return act(step)
+        except Exception as error:
+            raise PolicyError(f"the policy raised {error_line(error)}") from error
+
+    return checked
 
 
 def physics_fault(summary: dict, physics_error: str = "") -> str | None:
@@ -155,6 +196,8 @@ def _final_summary(task, physics, ending: _Ending) -> dict:
     summary = task.summary(physics)
     if ending.interrupted:
         summary["interrupted"] = True
+    if ending.policy_error:
+        summary["policy_error"] = ending.policy_error
     fault = physics_fault(summary, ending.physics_error)
     if fault:
         summary["fault"] = fault
