@@ -13,7 +13,7 @@ from dm_env import specs, test_utils
 
 import socs_mj
 from socs_mj.config import load_scenario
-from socs_mj.env.local import NEIGHBOURS, PARTICLES
+from socs_mj.env.local import NEIGHBOURS, PARTICLES, nearest
 from socs_mj.env.modes import PolicyError
 from socs_mj.env.outside import CANDIDATE_FEATURES, CANDIDATES
 from socs_mj.env.policies import ControllerPolicy, SupervisorPolicy
@@ -101,6 +101,7 @@ def test_velocity_observation_is_local():
     for _ in range(20):
         step = env.step(np.tile([0.0, 0.4], (11, 1)))  # all drive north, out of the depot
     obs, sensors = step.observation, env.task.scenario.robots.sensors
+    assert all(np.isfinite(value).all() for value in obs.values())
     reach = np.linalg.norm(obs["neighbours"], axis=2)
     assert np.all(reach[obs["neighbour_mask"] == 1] <= sensors.obstacle_range)
     assert np.all(obs["neighbours"][obs["neighbour_mask"] == 0] == 0)
@@ -203,3 +204,14 @@ def _contract(name: str, control: str) -> type:
 for _name in ("paper_fig8", "fishnet_3d"):
     for _control in ("auto", "supervisor", "velocity"):
         globals()[f"Contract_{_name}_{_control}"] = _contract(_name, _control)
+
+
+def test_nearest_pads_and_masks_what_is_out_of_reach():
+    xy = np.array([[0.0, 0.0], [1.0, 0.0], [5.0, 0.0]])
+    offsets = xy[None, :, :] - xy[:, None, :]
+    offsets[np.arange(3), np.arange(3)] = np.inf  # not its own neighbour
+    picked, mask = nearest(offsets, reach=2.0, count=4)
+    assert picked.shape == (3, 4, 2) and np.isfinite(picked).all()
+    np.testing.assert_array_equal(mask, [[1, 0, 0, 0], [1, 0, 0, 0], [0, 0, 0, 0]])
+    np.testing.assert_array_equal(picked[0, 0], [1.0, 0.0])
+    assert not picked[mask == 0].any()

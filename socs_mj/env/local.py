@@ -32,7 +32,7 @@ def nearest(offsets: np.ndarray, reach: float, count: int) -> tuple[np.ndarray, 
     taken = np.take_along_axis(distance, order, axis=1)
     picked = np.take_along_axis(offsets, order[:, :, None], axis=1)
     mask = np.isfinite(taken).astype(np.float64)
-    picked = picked * mask[:, :, None]
+    picked = np.where(mask[:, :, None] > 0, picked, 0.0)  # never inf * 0
     pad = count - picked.shape[1]
     if pad > 0:
         picked = np.concatenate([picked, np.zeros((n, pad, dims))], axis=1)
