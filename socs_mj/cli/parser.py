@@ -67,6 +67,15 @@ def add_run(sub) -> None:
         "current folder) makes a callable from each dm_env TimeStep to the action "
         "(default with --control supervisor: the scenario's own supervisor)",
     )
+    parser.add_argument(
+        "--live",
+        action="store_true",
+        help="serve the log's topics over the Foxglove WebSocket protocol while the run runs "
+        "(in the Foxglove app: Open connection, ws://127.0.0.1:PORT)",
+    )
+    parser.add_argument(
+        "--port", type=int, default=8765, help="the --live server's port (default 8765)"
+    )
     parser.set_defaults(handler=cmd_run)
 
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -45,14 +46,17 @@ def cmd_run(args) -> int:
     if seed < 0:
         raise InputError("socs run: --seed: must be >= 0")
     policy = _policy(args)
+    if args.live and args.no_log:
+        raise InputError("socs run: --live: serves the log's topics; it cannot go with --no-log")
     out = args.out or _default_folder(scenario.name, seed)
     from socs_mj.env.task import initial_particles
 
     start = initial_particles(scenario, seed)  # a cluster that cannot be laid out is bad input
-    with output_folder(out, "socs run: --out") as outputs:
+    with _live(args) as live, output_folder(out, "socs run: --out") as outputs:
         print(_loaded(scenario, seed), file=sys.stderr)
         _warn_unreachable(scenario, start)
-        result = _simulate(scenario, seed, overrides, outputs.path("run.mcap"), args, policy)
+        log = outputs.path("run.mcap")
+        result = _simulate(scenario, seed, overrides, log, args, (policy, live))
         written = _write_results(result, outputs)
     if args.json:
         print(json.dumps(result.summary))
@@ -117,16 +121,18 @@ def _count(k: int, what: str) -> str:
     return f"{k} {what}" + ("" if k == 1 else "s")
 
 
-def _simulate(scenario, seed: int, overrides: dict, log_path: Path, args, policy):
-    """The episode, logged unless --no-log; a signal stops it after its current tick
-    (after its current supervisor period with --control supervisor)."""
+def _simulate(scenario, seed: int, overrides: dict, log_path: Path, args, outside):
+    """The episode, logged unless --no-log, live too with --live; a signal stops it after
+    its current tick (its current supervisor period with --control supervisor).
+    `outside` is (the --policy factory or None, the live view or None)."""
+    policy, live = outside
     from socs_mj.env.rollout import run_episode
 
     logger = None
     if not args.no_log:
         from socs_mj.io.log import LogWriter
 
-        logger = LogWriter(log_path, scenario, seed, overrides)
+        logger = LogWriter(log_path, scenario, seed, overrides, mirror=live)
     with STOP.deferred_to_tick():
         return run_episode(
             scenario,
@@ -137,6 +143,28 @@ def _simulate(scenario, seed: int, overrides: dict, log_path: Path, args, policy
             control=args.control,
             policy=policy,
         )
+
+
+@contextlib.contextmanager
+def _live(args):
+    """The --live server for the run's duration, or None; a port it cannot take is bad
+    input."""
+    if not args.live:
+        yield None
+        return
+    from socs_mj.io.live import LiveView
+
+    try:
+        live = LiveView(args.port)
+    except Exception as error:  # foxglove raises its own error for a port in use
+        raise InputError(f"socs run: --port: cannot serve on {args.port}: {error}") from error
+    print(
+        f"socs run: live at ws://127.0.0.1:{live.port} (Foxglove: Open connection)", file=sys.stderr
+    )
+    try:
+        yield live
+    finally:
+        live.close()
 
 
 def _write_results(result, outputs) -> list[Path]:

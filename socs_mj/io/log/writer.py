@@ -51,8 +51,11 @@ class LogWriter:
         seed: int,
         overrides: dict | None = None,
         flush_every_s: float = 5.0,
+        mirror=None,
     ):
+        """`mirror` (socs_mj.io.live.LiveView) gets every channel and message too."""
         self.path = Path(path)
+        self.mirror = mirror
         self.scenario = scenario
         self.seed = int(seed)
         self.flush_every_s = flush_every_s
@@ -98,19 +101,19 @@ class LogWriter:
 
     def _register(self) -> dict[str, int]:
         """One schema and channel per topic, protobuf first, in the tables' order."""
+        topics = [
+            (topic, "protobuf", cls.DESCRIPTOR.full_name, "protobuf", _descriptor(cls))
+            for topic, cls in PROTO_TOPICS.items()
+        ] + [
+            (topic, "json", body["title"], "jsonschema", json.dumps(body).encode())
+            for topic, body in JSON_TOPICS.items()
+        ]
         channels = {}
-        for topic, cls in PROTO_TOPICS.items():
-            schema = self._writer.register_schema(
-                name=cls.DESCRIPTOR.full_name,
-                encoding="protobuf",
-                data=build_file_descriptor_set(cls).SerializeToString(),
-            )
-            channels[topic] = self._writer.register_channel(topic, "protobuf", schema)
-        for topic, body in JSON_TOPICS.items():
-            schema = self._writer.register_schema(
-                name=body["title"], encoding="jsonschema", data=json.dumps(body).encode()
-            )
-            channels[topic] = self._writer.register_channel(topic, "json", schema)
+        for topic, encoding, name, schema_encoding, data in topics:
+            schema = self._writer.register_schema(name=name, encoding=schema_encoding, data=data)
+            channels[topic] = self._writer.register_channel(topic, encoding, schema)
+            if self.mirror is not None:
+                self.mirror.add_channel(topic, encoding, name, schema_encoding, data)
         return channels
 
     def _init_tracking(self) -> None:
@@ -141,6 +144,8 @@ class LogWriter:
     # ---------------------------------------------------------------- encoding
     def _put(self, topic: str, ns: int, data: bytes) -> None:
         self._writer.add_message(self._channels[topic], ns, data, ns)
+        if self.mirror is not None:
+            self.mirror.log(topic, ns, data)
 
     def _put_json(self, topic: str, ns: int, body: dict) -> None:
         body["timestamp"] = json_stamp(ns)
@@ -269,6 +274,11 @@ class LogWriter:
             self._writer.finish()
         finally:
             self._file.close()
+
+
+def _descriptor(cls) -> bytes:
+    """A protobuf message class's schema: its serialized FileDescriptorSet."""
+    return build_file_descriptor_set(cls).SerializeToString()
 
 
 def _short(value) -> str:
