@@ -109,7 +109,7 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--train", type=int, default=6, help="training workspaces")
     parser.add_argument("--test", type=int, default=16, help="held-out workspaces")
     parser.add_argument("--iterations", type=int, default=4)
-    parser.add_argument("--population", type=int, default=10)
+    parser.add_argument("--population", type=int, default=8)
     parser.add_argument("--elite", type=int, default=3)
     parser.add_argument("--jobs", type=int, default=2, help="episodes at a time")
     parser.add_argument("--seed", type=int, default=0, help="seed of the search's sampling")
