@@ -10,16 +10,19 @@ import numpy as np
 import pytest
 from absl.testing import absltest
 from dm_env import specs, test_utils
+from scenarios import tiny
 
 import socs_mj
-from socs_mj.config import load_scenario
+from socs_mj.config import load_scenario, parse_scenario
 from socs_mj.env.local import NEIGHBOURS, PARTICLES, nearest
 from socs_mj.env.modes import PolicyError
 from socs_mj.env.outside import CANDIDATE_FEATURES, CANDIDATES
 from socs_mj.env.policies import ControllerPolicy, SupervisorPolicy
+from socs_mj.env.rollout import run_episode
 from socs_mj.env.suite import environment
 from socs_mj.sim.physics import SocsPhysics
 
+TINY = tiny("tiny_modes", 4, [(5.6, 2.4), (4.0, 5.0)], t_min=2.0, t_max=10.0, q_min=1)
 SHORT = {"supervisor__t_max": 4.0, "supervisor__t_min": 2.0}  # a time limit of 8 s
 # Long enough for the flock to choose temporary goals (5 on paper_fig8, 3 on fishnet_3d)
 # before the fuzzy criterion ends them (at 151 s and 99 s), short enough to run often.
@@ -215,3 +218,18 @@ def test_nearest_pads_and_masks_what_is_out_of_reach():
     np.testing.assert_array_equal(mask, [[1, 0, 0, 0], [1, 0, 0, 0], [0, 0, 0, 0]])
     np.testing.assert_array_equal(picked[0, 0], [1.0, 0.0])
     assert not picked[mask == 0].any()
+
+
+def test_a_run_in_either_mode_without_a_policy_runs_the_built_in_model():
+    scenario = parse_scenario(TINY, source="tiny.toml")
+    auto = run_episode(scenario, 4).summary
+    for control in ("supervisor", "velocity"):
+        assert run_episode(scenario, 4, control=control).summary == auto, control
+
+
+def test_a_velocity_run_under_a_policy_of_ones_own_has_a_summary():
+    scenario = parse_scenario(TINY, source="tiny.toml")
+    north = lambda env: lambda step: np.tile([0.0, 0.3], (3, 1))  # noqa: E731
+    result = run_episode(scenario, 4, control="velocity", policy=north)
+    assert result.summary["reached_goal"] is False and result.summary["finish_time_s"] == 20.0
+    assert result.summary["temporary_goals"] == 0 and len(result.sensed_cells) == 0

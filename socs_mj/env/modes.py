@@ -142,8 +142,9 @@ class VelocityTask(SocsTask):
     """One step per control period; the policy commands every robot's velocity.
 
     Without the built-in controller the flock is `LooseFlock` (the robots out of the
-    depot), unless a policy reports its own (`flock_source`, see
-    socs_mj.env.policies.ControllerPolicy), whose formations the summary then shows.
+    depot), unless a policy brings its own controller (`flock_source`, see
+    socs_mj.env.policies.ControllerPolicy), whose formations, map and goals the
+    summary and the log then show.
     """
 
     ticks_per_step = 1
@@ -156,9 +157,10 @@ class VelocityTask(SocsTask):
         self._command = np.zeros((scenario.robots.count, scenario.dims))
 
     def new_controller(self, rng):
-        source = self.flock_source
-        self._record = LooseFlock(self.scenario) if source is None else source.begin(self, rng)
-        return None
+        """The source's controller, whose state is the flock; else none, and LooseFlock."""
+        controller = None if self.flock_source is None else self.flock_source.begin(self, rng)
+        self._record = LooseFlock(self.scenario) if controller is None else controller.state
+        return controller
 
     @property
     def record(self):

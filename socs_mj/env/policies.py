@@ -46,8 +46,8 @@ class ControllerPolicy:
     """The built-in flock controller as a `velocity` mode policy.
 
     It reads the true positions and every rangefinder, as the controller does in
-    `auto`, so it is a reference, not a decentralised policy. It reports its flock to
-    the task (`flock_source`), so the summary shows its formations and goals.
+    `auto`, so it is a reference, not a decentralised policy. It lends its controller
+    to the task (`flock_source`), so the summary and the log show its formations.
     """
 
     def __init__(self, env):
@@ -58,7 +58,7 @@ class ControllerPolicy:
     def begin(self, task, rng: np.random.Generator):
         """A new episode's controller, on the episode's controller stream."""
         self.controller = make_controller(task.scenario, rng, task.explorer_factory, task.events)
-        return self.controller.state
+        return self.controller
 
     def __call__(self, timestep) -> np.ndarray:
         del timestep  # it senses the physics itself

@@ -84,15 +84,14 @@ def run_episode(
     (socs_mj.env.policies).
     """
     env = environment(scenario, seed, explorer_factory, control=control)
-    if control != "auto":
-        policy = policy or BUILT_IN[control]
-    first = env.reset()
+    ending = _Ending()
+    act = None if control == "auto" else _made(policy or BUILT_IN[control], env, ending)
+    first = env.reset()  # after the policy is made: it may report its flock to the task
     task, physics = env.task, env.physics
     start = physics.particle_xy().copy()
-    ending = _Ending()
     summary: dict | None = None
     try:
-        _roll(env, first, policy, observer, (progress, stop or _never), ending)
+        _roll(env, first, act, observer, (progress, stop or _never), ending)
     finally:
         if observer is not None:
             try:
@@ -101,7 +100,7 @@ def run_episode(
                 summary = None
             observer.close(summary)
     summary = summary or _final_summary(task, physics, ending)
-    shared_map = task.controller.map
+    cells, cell = _sensed(task)
     return RunResult(
         scenario=scenario,
         summary=summary,
@@ -109,11 +108,19 @@ def run_episode(
         particles_start=start,
         particles_end=physics.particle_xy().copy(),
         robots_end=physics.robot_xy().copy(),
-        sensed_cells=shared_map.obstacle_points(),
-        cell=shared_map.cell,
+        sensed_cells=cells,
+        cell=cell,
         interrupted=ending.interrupted,
         policy_error=ending.policy_error,
     )
+
+
+def _sensed(task) -> tuple[np.ndarray, float]:
+    """The mapped obstacle cells and their size; none without a controller to map them
+    (velocity mode under a policy of one's own)."""
+    if task.controller is None:
+        return np.zeros((0, task.scenario.dims)), 1.0
+    return task.controller.map.obstacle_points(), task.controller.map.cell
 
 
 @dataclass
@@ -129,18 +136,19 @@ def _never() -> bool:
     return False
 
 
-def _roll(env, first, policy, observer, watch, ending: _Ending) -> None:
+def _roll(env, first, act, observer, watch, ending: _Ending) -> None:
     """Step until the episode ends, `stop()`, Ctrl-C, a physics error or a failed
-    policy; `watch` is (progress bar shown, stop)."""
+    policy (`act`, None in auto mode); `watch` is (progress bar shown, stop)."""
     task, physics = env.task, env.physics
     progress, stop = watch
     limit = 2 * task.scenario.supervisor.t_max
     try:
         if observer is not None:
             observer.on_tick(task, physics)
-            if policy is not None:
+            if act is not None:
                 env.on_tick = observer.on_tick  # a step may take several ticks
-        act = None if policy is None else acting(policy, env)
+        if ending.policy_error:
+            return
         step = first
         with tqdm(total=round(limit), unit="sim s", disable=not progress, leave=False) as bar:
             while not stop():
@@ -157,6 +165,15 @@ def _roll(env, first, policy, observer, watch, ending: _Ending) -> None:
         ending.physics_error = str(error).splitlines()[0] if str(error) else "PhysicsError"
     except PolicyError as error:
         ending.policy_error = str(error).splitlines()[0] if str(error) else "PolicyError"
+
+
+def _made(policy, env, ending: _Ending):
+    """acting(policy, env), or None with the failure in `ending`."""
+    try:
+        return acting(policy, env)
+    except PolicyError as error:
+        ending.policy_error = str(error)
+        return None
 
 
 def acting(policy, env):
