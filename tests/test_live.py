@@ -3,6 +3,7 @@ topics with the log's schemas, and receives scene and point-cloud messages."""
 
 from __future__ import annotations
 
+import importlib
 import json
 import socket
 import struct
@@ -37,12 +38,12 @@ def advertised(ws) -> dict[str, dict]:
     return channels
 
 
-def received(ws, ids: dict[int, str]) -> dict[str, list[bytes]]:
-    """Message payloads by topic until the server falls silent for a second or closes."""
+def received(ws, ids: dict[int, str], silence_s: float = 1.0) -> dict[str, list[bytes]]:
+    """Message payloads by topic until the server falls silent or closes."""
     payloads: dict[str, list[bytes]] = {}
     try:
         while True:
-            message = ws.recv(timeout=1)
+            message = ws.recv(timeout=silence_s)
             if isinstance(message, bytes) and message[0] == 1:  # message data
                 (subscription,) = struct.unpack_from("<I", message, 1)
                 payloads.setdefault(ids[subscription], []).append(message[13:])
@@ -118,28 +119,52 @@ def free_port() -> int:
         return probe.getsockname()[1]
 
 
-def test_socs_run_live_streams_while_it_runs(tmp_path):
+WAITING = """
+import threading
+import numpy as np
+
+GO = threading.Event()
+
+def waiting(env):
+    def act(step):
+        GO.wait(60)  # until the test's client has subscribed
+        return np.array([0, 0])
+    return act
+"""
+
+
+def test_socs_run_live_streams_while_it_runs(tmp_path, monkeypatch):
+    name = f"live_policy_{tmp_path.name}"
+    (tmp_path / f"{name}.py").write_text(WAITING)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    gate = importlib.import_module(name).GO  # the module the run's policy comes from
     port = free_port()
     argv = ["run", "--live", "--port", str(port), "--out", str(tmp_path / "run"), "--no-progress"]
-    argv += ["--set", "supervisor.t_max=100", "--set", "supervisor.t_min=50"]  # ~100 s
+    argv += ["--set", "supervisor.t_max=4", "--set", "supervisor.t_min=2"]
+    argv += ["--control", "supervisor", "--policy", f"{name}:waiting"]
     codes = []
     run = threading.Thread(target=lambda: codes.append(main(argv)))
     run.start()
     try:
-        ws = _connect_soon(port)
-        with ws:
+        with _connect_soon(port) as ws:
             channels = advertised(ws)
-            wanted = ["/particles", "/scene/flock"]
+            wanted = ["/particles", "/scene/flock", "/scene/static"]
             subscriptions = [
                 {"id": i, "channelId": channels[t]["id"]} for i, t in enumerate(wanted)
             ]
             ws.send(json.dumps({"op": "subscribe", "subscriptions": subscriptions}))
-            payloads = received(ws, dict(enumerate(wanted)))
+            threading.Event().wait(0.3)  # the server takes the subscription
+            gate.set()
+            payloads = received(ws, dict(enumerate(wanted)), silence_s=30)  # until it closes
     finally:
+        gate.set()
         run.join()
     assert codes == [0]
+    assert len(payloads["/particles"]) == read_log(tmp_path / "run" / "run.mcap").ticks == 41
     assert PointCloud.FromString(payloads["/particles"][-1]).point_stride == 16
     assert SceneUpdate.FromString(payloads["/scene/flock"][-1]).entities
+    assert SceneUpdate.FromString(payloads["/scene/static"][0]).entities  # latched
 
 
 def _connect_soon(port: int, patience_s: float = 20.0):

@@ -9,8 +9,13 @@ that subscribes to /scene/static after the run began is sent it again: that scen
 
 from __future__ import annotations
 
+import time
+
 import foxglove
 
+LINGER_S = 0.5
+"""How long the server stays up after the run, so viewers get its last messages: stopping
+drops what is still queued for them."""
 LATCHED = ("/scene/static",)
 """Topics written once, whose last message every new subscriber gets."""
 
@@ -49,6 +54,7 @@ class LiveView:
         self.channels[topic].log(data, log_time=ns)
 
     def close(self) -> None:
+        time.sleep(LINGER_S)
         self.server.stop()
 
 
