@@ -5,6 +5,7 @@ keeping what was written."""
 from __future__ import annotations
 
 import json
+import sys
 import textwrap
 
 import pytest
@@ -59,17 +60,34 @@ def test_a_users_policy_runs_with_summary_picture_and_log(tmp_path, policies, ca
     assert run(out, "--control", "supervisor", "--policy", f"{policies}:late", "--json") == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["exploit_switch_time_s"] == 3.0  # the policy's time, not the built-in 0 s
+    assert summary["control"] == "supervisor" and summary["policy"] == f"{policies}:late"
     assert sorted(p.name for p in out.iterdir()) == ["run.mcap", "run.png", "summary.json"]
-    assert main(["replay", str(out / "run.mcap"), "--json"]) == 0
-    replayed = json.loads(capsys.readouterr().out)
-    assert replayed == summary  # the log has every control tick
+    assert main(["replay", str(out / "run.mcap"), "--json", "--verify"]) == 0
+    out_err = capsys.readouterr()
+    assert json.loads(out_err.out) == summary  # the log has every control tick
+    assert "verify passed" in out_err.err  # re-run with the same policy
+
+
+def test_verify_says_when_it_cannot_re_run_a_runs_policy(tmp_path, policies, capsys):
+    out = tmp_path / "late"
+    assert run(out, "--control", "supervisor", "--policy", f"{policies}:late") == 0
+    (tmp_path / f"{policies}.py").unlink()  # the policy is gone
+    sys.modules.pop(policies, None)
+    capsys.readouterr()
+    assert main(["replay", str(out / "run.mcap"), "--verify"]) == 1
+    err = capsys.readouterr().err
+    why = f"verify FAILED: cannot re-run the policy that drove the run: cannot import {policies!r}"
+    assert why in err
 
 
 def test_supervisor_mode_without_a_policy_is_the_built_in_supervisor(tmp_path, capsys):
     assert run(tmp_path / "auto", "--json") == 0
     auto = json.loads(capsys.readouterr().out)
     assert run(tmp_path / "mode", "--json", "--control", "supervisor") == 0
-    assert json.loads(capsys.readouterr().out) == auto
+    mode = json.loads(capsys.readouterr().out)
+    assert mode.pop("control") == "supervisor"
+    assert mode.pop("policy") == "socs_mj.env.policies:SupervisorPolicy"
+    assert mode == auto
 
 
 @pytest.mark.parametrize(

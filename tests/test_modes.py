@@ -223,8 +223,11 @@ def test_nearest_pads_and_masks_what_is_out_of_reach():
 def test_a_run_in_either_mode_without_a_policy_runs_the_built_in_model():
     scenario = parse_scenario(TINY, source="tiny.toml")
     auto = run_episode(scenario, 4).summary
-    for control in ("supervisor", "velocity"):
-        assert run_episode(scenario, 4, control=control).summary == auto, control
+    for control, policy in (("supervisor", "SupervisorPolicy"), ("velocity", "ControllerPolicy")):
+        summary = run_episode(scenario, 4, control=control).summary
+        assert summary.pop("control") == control
+        assert summary.pop("policy") == f"socs_mj.env.policies:{policy}"
+        assert summary == auto, control
 
 
 def test_a_velocity_run_under_a_policy_of_ones_own_has_a_summary():

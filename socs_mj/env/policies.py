@@ -7,9 +7,12 @@ environment (`factory(env) -> policy`), which is what `socs run --policy` loads.
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 
 from socs_mj.control.supervisor import Behaviour, SupervisorInput, make_supervisor
+from socs_mj.core.text import error_line
 from socs_mj.env.task import make_controller
 
 
@@ -66,3 +69,23 @@ class ControllerPolicy:
         return self.controller.tick(
             physics.time(), physics.robot_qpos, physics.range_data, physics.particle_qpos
         )
+
+
+def factory_name(factory) -> str:
+    """`module:name` of a policy factory, as a summary records what drove its run."""
+    return f"{factory.__module__}:{factory.__qualname__}"
+
+
+def factory_named(spec: str):
+    """The policy factory `module:name` names, or ValueError saying why there is none."""
+    module_name, colon, attribute = spec.partition(":")
+    if not colon or not module_name or not attribute:
+        raise ValueError(f"{spec!r} is not MODULE:FACTORY, e.g. my_policy:make")
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as error:
+        raise ValueError(f"cannot import {module_name!r}: {error_line(error)}") from error
+    factory = getattr(module, attribute, None)
+    if not callable(factory):
+        raise ValueError(f"{module_name!r} has no callable {attribute!r}")
+    return factory

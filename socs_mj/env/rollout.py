@@ -12,7 +12,7 @@ from socs_mj.config import Scenario
 from socs_mj.core.text import error_line
 from socs_mj.env.metrics import EpisodeMetrics
 from socs_mj.env.modes import PolicyError
-from socs_mj.env.policies import ControllerPolicy, SupervisorPolicy
+from socs_mj.env.policies import ControllerPolicy, SupervisorPolicy, factory_name
 from socs_mj.env.suite import environment
 
 BUILT_IN = {"supervisor": SupervisorPolicy, "velocity": ControllerPolicy}
@@ -85,7 +85,12 @@ def run_episode(
     """
     env = environment(scenario, seed, explorer_factory, control=control)
     ending = _Ending()
-    act = None if control == "auto" else _made(policy or BUILT_IN[control], env, ending)
+    driven = {}  # what drove the run, outside auto: the summary records it
+    act = None
+    if control != "auto":
+        policy = policy or BUILT_IN[control]
+        driven = {"control": control, "policy": factory_name(policy)}
+        act = _made(policy, env, ending)
     first = env.reset()  # after the policy is made: it may report its flock to the task
     task, physics = env.task, env.physics
     start = physics.particle_xy().copy()
@@ -95,11 +100,11 @@ def run_episode(
     finally:
         if observer is not None:
             try:
-                summary = _final_summary(task, physics, ending)
+                summary = _final_summary(task, physics, ending, driven)
             except Exception:  # the run failed too badly to summarise; still close the log
                 summary = None
             observer.close(summary)
-    summary = summary or _final_summary(task, physics, ending)
+    summary = summary or _final_summary(task, physics, ending, driven)
     cells, cell = _sensed(task)
     return RunResult(
         scenario=scenario,
@@ -209,8 +214,8 @@ def physics_fault(summary: dict, physics_error: str = "") -> str | None:
     return None
 
 
-def _final_summary(task, physics, ending: _Ending) -> dict:
-    summary = task.summary(physics)
+def _final_summary(task, physics, ending: _Ending, driven: dict) -> dict:
+    summary = {**task.summary(physics), **driven}
     if ending.interrupted:
         summary["interrupted"] = True
     if ending.policy_error:

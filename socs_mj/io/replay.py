@@ -14,6 +14,7 @@ from socs_mj.config import Scenario
 from socs_mj.control.state import FlockOutcome
 from socs_mj.core.events import Event
 from socs_mj.env.metrics import EpisodeMetrics, summary
+from socs_mj.env.policies import factory_named
 from socs_mj.env.rollout import RunResult, run_episode
 from socs_mj.io.log import LogError, RunLog
 
@@ -95,12 +96,22 @@ class _Comparer:
         self.summary = summary
 
 
+def _driver(summary: dict | None) -> tuple[str, object]:
+    """The action mode and policy factory of a logged run (auto, None for the built-in
+    model); ValueError if its policy cannot be imported here."""
+    if not summary or "control" not in summary:
+        return "auto", None
+    return summary["control"], factory_named(summary["policy"])
+
+
 def verify(log: RunLog) -> tuple[bool, str]:
     """Re-simulate the logged scenario and seed; (identical, one-line explanation).
 
-    A log that ends early (an interrupted run, or one cut short) is re-simulated only
-    up to its last tick, so its ticks, and an interrupted run's summary, are compared
-    with a re-simulation stopped at the same tick; the first difference stops it too.
+    A run an outside policy drove (`control` and `policy` in its summary) is re-run
+    with that policy, imported again by its name. A log that ends early (an
+    interrupted run, or one cut short) is re-simulated only up to its last tick, so
+    its ticks, and an interrupted run's summary, are compared with a re-simulation
+    stopped at the same tick; the first difference stops it too.
     """
     comparer = _Comparer(log)
     finished = log.complete and log.summary is not None and not log.summary.get("interrupted")
@@ -108,7 +119,13 @@ def verify(log: RunLog) -> tuple[bool, str]:
     def stop() -> bool:  # on the first difference, or at the last tick of a log ended early
         return comparer.mismatch is not None or (not finished and comparer.tick >= log.ticks)
 
-    result = run_episode(log.scenario(), log.seed, observer=comparer, stop=stop)
+    try:
+        control, policy = _driver(log.summary)
+    except ValueError as error:
+        return False, f"cannot re-run the policy that drove the run: {error}"
+    result = run_episode(
+        log.scenario(), log.seed, observer=comparer, stop=stop, control=control, policy=policy
+    )
     if comparer.mismatch:
         return False, comparer.mismatch
     if comparer.tick != log.ticks:
