@@ -85,12 +85,7 @@ def run_episode(
     """
     env = environment(scenario, seed, explorer_factory, control=control)
     ending = _Ending()
-    driven = {}  # what drove the run, outside auto: the summary records it
-    act = None
-    if control != "auto":
-        policy = policy or BUILT_IN[control]
-        driven = {"control": control, "policy": factory_name(policy)}
-        act = _made(policy, env, ending)
+    act, driven = _driver(control, policy, env, ending)
     first = env.reset()  # after the policy is made: it may report its flock to the task
     task, physics = env.task, env.physics
     start = physics.particle_xy().copy()
@@ -172,13 +167,18 @@ def _roll(env, first, act, observer, watch, ending: _Ending) -> None:
         ending.policy_error = str(error).splitlines()[0] if str(error) else "PolicyError"
 
 
-def _made(policy, env, ending: _Ending):
-    """acting(policy, env), or None with the failure in `ending`."""
+def _driver(control: str, policy, env, ending: _Ending) -> tuple:
+    """The mode's acting policy (None in auto, or if making it failed: `ending` says
+    why), and what drove the run for its summary (nothing in auto)."""
+    if control == "auto":
+        return None, {}
+    policy = policy or BUILT_IN[control]
+    driven = {"control": control, "policy": factory_name(policy)}
     try:
-        return acting(policy, env)
+        return acting(policy, env), driven
     except PolicyError as error:
         ending.policy_error = str(error)
-        return None
+        return None, driven
 
 
 def acting(policy, env):
