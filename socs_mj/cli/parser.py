@@ -53,6 +53,29 @@ def add_run(sub) -> None:
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--no-log", action="store_true", help="do not write the MCAP log run.mcap")
+    parser.add_argument(
+        "--control",
+        choices=("auto", "supervisor"),
+        default="auto",
+        help="auto: the built-in model decides; supervisor: --policy decides when to exploit "
+        "and which temporary goal to take (default auto)",
+    )
+    parser.add_argument(
+        "--policy",
+        metavar="MODULE:FACTORY",
+        help="the supervisor policy: FACTORY(env) in MODULE (importable, or a module in the "
+        "current folder) makes a callable from each dm_env TimeStep to the action "
+        "(default with --control supervisor: the scenario's own supervisor)",
+    )
+    parser.add_argument(
+        "--live",
+        action="store_true",
+        help="serve the log's topics over the Foxglove WebSocket protocol while the run runs "
+        "(in the Foxglove app: Open connection, ws://127.0.0.1:PORT)",
+    )
+    parser.add_argument(
+        "--port", type=int, default=8765, help="the --live server's port (default 8765)"
+    )
     parser.set_defaults(handler=cmd_run)
 
 

@@ -1,12 +1,13 @@
-"""The SOCS dm_control task and its suite-style `load()`.
+"""The SOCS dm_control task, in its `auto` mode.
 
-The environment steps itself: the task's `before_step` runs the flock controller
-and the particles' behaviour, so `env.step()` takes no action (the action spec is
-empty). Each control step the reward is the gain of particles newly inside the
-goal region (negative if some leave it) minus the time penalty past T_max, so an
-episode's return is its net score. The episode ends with discount 0 when the
-flock's centre enters the goal region; the time limit of 2·T_max ends it too and
-counts as a failure.
+In `auto` mode the environment steps itself: the task's `before_step` runs the flock
+controller and the particles' behaviour, so `env.step()` takes no action (the action
+spec is empty). The `supervisor` and `velocity` modes take an outside policy's
+actions instead (socs_mj.env.modes). Each control step the reward is the gain of
+particles newly inside the goal region (negative if some leave it) minus the time
+penalty past T_max, so an episode's return is its net score. The episode ends with
+discount 0 when the flock's centre enters the goal region; the time limit of 2·T_max
+ends it too and counts as a failure.
 
 Randomness: one seed makes an `np.random.SeedSequence` per episode, spawned into
 independent streams for the particle layout, the particles' motion and the
@@ -17,16 +18,16 @@ any non-negative integer (2**70 too): the SeedSequence hashes it whole.
 from __future__ import annotations
 
 import collections
-from collections.abc import Mapping
 
 import mujoco
 import numpy as np
-from dm_control.rl import control
+from dm_control.rl import control as control_lib
 from dm_control.suite import base
 from dm_env import specs
 
-from socs_mj.config import Scenario, load_scenario
+from socs_mj.config import Scenario
 from socs_mj.control.controller import FlockController
+from socs_mj.control.state import FlockState
 from socs_mj.core.events import EventLog
 from socs_mj.env.metrics import EpisodeMetrics, summary
 from socs_mj.sim.layout import depot_slots, sample_particles
@@ -74,12 +75,21 @@ class SocsTask(base.Task):
         physics.data.qfrc_applied[:] = 0.0
         mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
         self.events = EventLog()
-        self.controller = make_controller(scenario, control_rng, self.explorer_factory, self.events)
+        self.controller = self.new_controller(control_rng)
         self.swarm = ParticleSwarm(scenario, motion, walls=self.walls)
         self.metrics = EpisodeMetrics(scenario, self.seed, self.events)
         self._delivered_before = 0
         self._reward = 0.0
         self._observe(physics)
+
+    def new_controller(self, rng: np.random.Generator) -> FlockController | None:
+        """The episode's flock controller (the modes adapt it, or drive without one)."""
+        return make_controller(self.scenario, rng, self.explorer_factory, self.events)
+
+    @property
+    def record(self) -> FlockState:
+        """What the flock agrees on, which observations, metrics and summary read."""
+        return self.controller.state
 
     def before_step(self, action, physics: SocsPhysics) -> None:
         del action  # the flock is autonomous
@@ -89,6 +99,10 @@ class SocsTask(base.Task):
             physics.range_data,
             physics.particle_qpos,
         )
+        self.drive(command, physics)
+
+    def drive(self, command: np.ndarray, physics: SocsPhysics) -> None:
+        """The robots' velocity commands, and the particles' reply to the robots."""
         physics.set_robot_velocity(command)
         physics.drive_particles(
             self.swarm.velocities(
@@ -108,7 +122,7 @@ class SocsTask(base.Task):
         )
 
     def _observe(self, physics: SocsPhysics) -> None:
-        metrics, state = self.metrics, self.controller.state
+        metrics, state = self.metrics, self.record
         metrics.update(
             physics.time(),
             physics.robot_qpos,
@@ -150,7 +164,7 @@ class SocsTask(base.Task):
         )
 
     def get_observation(self, physics: SocsPhysics) -> collections.OrderedDict:
-        state = self.controller.state
+        state = self.record
         in_flock = np.zeros(self.scenario.robots.count)
         in_flock[state.members] = 1.0
         return collections.OrderedDict(
@@ -173,7 +187,7 @@ class SocsTask(base.Task):
         return 0.0 if self.metrics.reached_goal else None
 
     def summary(self, physics: SocsPhysics) -> dict:
-        outcome = self.controller.state.outcome()
+        outcome = self.record.outcome()
         return summary(self.metrics, outcome, self.events, physics.warnings())
 
 
@@ -194,39 +208,26 @@ def initial_particles(scenario: Scenario, seed: int, episode: int = 0) -> np.nda
     return sample_particles(scenario, episode_streams(seed, episode)[0])
 
 
-def load(
-    task_name_or_path: str = "paper_fig8",
-    seed: int | None = None,
-    overrides: Mapping[str, object] | None = None,
-    **kwargs,
-) -> control.Environment:
-    """Suite-style factory: a dm_control Environment for a bundled name or a TOML path.
-
-    Scenario keys are overridden with `overrides={"flock.split": False}` or as keyword
-    arguments with `__` for the dots (`supervisor__alpha=0.3`).
-    """
-    merged = dict(overrides or {})
-    merged.update({key.replace("__", "."): value for key, value in kwargs.items()})
-    scenario = load_scenario(task_name_or_path, merged or None)
-    return environment(scenario, seed)
-
-
 def environment(
-    scenario: Scenario, seed: int | None = None, explorer_factory=None
-) -> control.Environment:
-    """The Environment of an already loaded scenario; `explorer_factory` as in
-    socs_mj.control.controller.FlockController."""
-    physics = SocsPhysics.from_scenario(scenario)
+    scenario: Scenario,
+    seed: int | None = None,
+    explorer_factory=None,
+    physics: SocsPhysics | None = None,
+) -> control_lib.Environment:
+    """The `auto` mode Environment of an already loaded scenario (socs_mj.env.suite
+    has the others); `explorer_factory` as in socs_mj.control.controller.FlockController.
+    `physics`, the scenario's, saves building its model again (the slow part), as
+    every reset re-initialises it."""
     task = SocsTask(scenario, seed, explorer_factory)
     return SocsEnvironment(
-        physics,
+        physics or SocsPhysics.from_scenario(scenario),
         task,
         time_limit=2 * scenario.supervisor.t_max,
         n_sub_steps=scenario.sim.steps_per_control,
     )
 
 
-class SocsEnvironment(control.Environment):
+class SocsEnvironment(control_lib.Environment):
     """An Environment whose `step()` needs no action: the flock drives itself."""
 
     def step(self, action=None):
