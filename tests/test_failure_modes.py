@@ -8,14 +8,18 @@ particles a cage cannot lead.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
+from socs_mj.analysis.plots import RunPicture, draw_run
 from socs_mj.config import parse_scenario
 from socs_mj.control.controller import FlockController
 from socs_mj.control.stuck import PROGRESS_M, STUCK_S, StuckWatch
-from socs_mj.core.events import EventLog
+from socs_mj.core.events import EventLog, places
 from socs_mj.env.metrics import CARRY_M, EpisodeMetrics
+from socs_mj.env.rollout import run_episode
 from socs_mj.env.task import environment
 from socs_mj.sim.layout import depot_slots
 
@@ -207,3 +211,17 @@ def test_plans_keep_the_flock_off_the_robots_waiting_in_the_depot():
     among = parked.mean(axis=0)
     waypoint = planner.navigator.waypoint(among, np.array([10.5, 12.0]), planner.clearance(0.9))
     assert np.linalg.norm(parked - waypoint, axis=1).min() >= reach - 0.3
+
+
+def test_the_run_picture_marks_where_the_flock_got_stuck(tmp_path):
+    events = EventLog()
+    events.emit(10.0, "stuck", x=3.0, y=4.0, action="left its goal")
+    events.emit(12.0, "recovered", x=4.0, y=4.0)
+    assert places(events.of_kind("stuck"), "stuck").tolist() == [[3.0, 4.0]]
+    ticks = iter(range(25))
+    result = run_episode(parse_scenario(CLUTTER), 0, stop=lambda: next(ticks, None) is None)
+    picture = RunPicture.of_run(result)
+    assert picture.stuck_at.shape == (0, 2)  # nothing stuck in 25 ticks
+    draw_run(picture, tmp_path / "clear.png")
+    draw_run(replace(picture, stuck_at=np.array([[3.0, 4.0]])), tmp_path / "stuck.png")
+    assert (tmp_path / "clear.png").read_bytes() != (tmp_path / "stuck.png").read_bytes()

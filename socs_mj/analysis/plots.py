@@ -3,7 +3,7 @@ particles) and the time series of the supervisor's inputs, from a run or its log
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import matplotlib
@@ -34,6 +34,7 @@ class RunPicture:
     collected: np.ndarray  # (M,) bool, ever caged
     robots_end: np.ndarray  # (N, dims)
     title: str
+    stuck_at: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (S, 2)
 
     @classmethod
     def of_run(cls, result: RunResult) -> RunPicture:
@@ -53,6 +54,7 @@ class RunPicture:
             collected=metrics.ever_collected.copy(),
             robots_end=result.robots_end,
             title=run_title(scenario, summary),
+            stuck_at=np.zeros((0, 2)) if result.stuck_at is None else result.stuck_at,
         )
 
 
@@ -121,6 +123,19 @@ def _draw_view(ax, picture: RunPicture, axes: tuple[int, int]) -> None:
             zorder=7,
         )
     ax.scatter([], [], s=60, color="darkviolet", label="temporary goals (in order)")
+    if axes == (0, 1) and len(picture.stuck_at):
+        x, y = picture.stuck_at.T
+        ax.scatter(
+            x,
+            y,
+            s=70,
+            marker="X",
+            color="red",
+            edgecolor="k",
+            lw=0.5,
+            zorder=8,
+            label="found stuck",
+        )
     ax.set_xlim(0, s.arena.size[a[0]])
     ax.set_ylim(0, s.arena.size[a[1]])
     ax.set_aspect("equal")

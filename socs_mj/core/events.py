@@ -11,6 +11,8 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
+import numpy as np
+
 CONTROLLER_KINDS = (
     "formed",
     "behaviour",
@@ -28,6 +30,13 @@ CONTROLLER_KINDS = (
 METRICS_KINDS = ("collected", "delivered", "escaped_goal", "escaped_cage")
 KINDS = CONTROLLER_KINDS + METRICS_KINDS
 ACTION_KINDS = CONTROLLER_KINDS[3:10]  # the flock's Expansion, Deformation, Split and Merge
+
+
+def places(events, kind: str) -> np.ndarray:
+    """(K, 2) where the events of `kind` happened, from their `x` and `y` (a `stuck`
+    event's: where the flock's centre was), for pictures of the run."""
+    points = [(e.data["x"], e.data["y"]) for e in events if e.kind == kind]
+    return np.asarray(points, dtype=float).reshape(-1, 2)
 
 
 @dataclass(frozen=True)

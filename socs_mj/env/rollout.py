@@ -9,6 +9,7 @@ from dm_control.rl.control import PhysicsError
 from tqdm import tqdm
 
 from socs_mj.config import Scenario
+from socs_mj.core.events import places
 from socs_mj.core.text import error_line
 from socs_mj.env.metrics import EpisodeMetrics
 from socs_mj.env.modes import PolicyError
@@ -39,6 +40,7 @@ class RunResult:
     cell: float  # their size
     interrupted: bool = False  # Ctrl-C ended the run early; summary and log cover it so far
     policy_error: str = ""  # why the outside policy failed, which ended the run early
+    stuck_at: np.ndarray | None = None  # (S, 2) where the flock was found stuck
 
     @property
     def fault(self) -> str | None:
@@ -112,6 +114,7 @@ def run_episode(
         cell=cell,
         interrupted=ending.interrupted,
         policy_error=ending.policy_error,
+        stuck_at=places(task.events.of_kind("stuck"), "stuck"),
     )
 
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from socs_mj.config import Scenario
 from socs_mj.control.state import FlockOutcome
-from socs_mj.core.events import Event
+from socs_mj.core.events import Event, places
 from socs_mj.env.metrics import EpisodeMetrics, summary
 from socs_mj.env.policies import factory_named
 from socs_mj.env.rollout import RunResult, run_episode
@@ -33,7 +33,7 @@ def recompute(log: RunLog, scenario: Scenario | None = None) -> tuple[dict, Epis
         metrics.update(float(t), robots, groups, particles, tick["max_penetration_m"], holding)
     metrics.reached_goal = metrics.centre_in_goal()
     last = log.flock[-1]
-    events = [Event(e["t"], e["kind"], e["data"]) for e in log.events]
+    events = _events(log)
     goals = [e.data["origin"] for e in events if e.kind == "temporary_goal"]
     outcome = FlockOutcome(
         tuple(np.asarray(g, dtype=float) for g in goals),
@@ -42,6 +42,10 @@ def recompute(log: RunLog, scenario: Scenario | None = None) -> tuple[dict, Epis
         last["exploit_reason"],
     )
     return summary(metrics, outcome, events, dict(last["warnings"])), metrics
+
+
+def _events(log: RunLog) -> list[Event]:
+    return [Event(e["t"], e["kind"], e["data"]) for e in log.events]
 
 
 def log_summary(log: RunLog) -> dict:
@@ -63,6 +67,7 @@ def replayed_run(log: RunLog) -> RunResult:
         robots_end=log.robot_xy[-1],
         sensed_cells=(cells + 0.5) * cell,
         cell=cell,
+        stuck_at=places(_events(log), "stuck"),
     )
 
 
