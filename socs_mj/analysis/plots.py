@@ -110,32 +110,9 @@ def _draw_view(ax, picture: RunPicture, axes: tuple[int, int]) -> None:
         ax.plot(*track[:, a].T, color="navy", lw=1.6, label=label, zorder=4)
     _draw_particles(ax, picture, a)
     _outlined(ax, picture.robots_end[:, a], 28, "royalblue", 0.5, "robots (end)", 6)
-    for index, goal in enumerate(picture.temporary_goals[:, a], start=1):
-        ax.annotate(
-            str(index),
-            goal,
-            color="white",
-            ha="center",
-            va="center",
-            fontsize=8,
-            weight="bold",
-            bbox=dict(boxstyle="circle,pad=0.25", fc="darkviolet", ec="none"),
-            zorder=7,
-        )
-    ax.scatter([], [], s=60, color="darkviolet", label="temporary goals (in order)")
-    if axes == (0, 1) and len(picture.stuck_at):
-        x, y = picture.stuck_at.T
-        ax.scatter(
-            x,
-            y,
-            s=70,
-            marker="X",
-            color="red",
-            edgecolor="k",
-            lw=0.5,
-            zorder=8,
-            label="found stuck",
-        )
+    _draw_goals(ax, picture, a)
+    if axes == (0, 1):
+        _draw_stuck(ax, picture)
     ax.set_xlim(0, s.arena.size[a[0]])
     ax.set_ylim(0, s.arena.size[a[1]])
     ax.set_aspect("equal")
@@ -151,6 +128,40 @@ def _draw_view(ax, picture: RunPicture, axes: tuple[int, int]) -> None:
             fontsize=8,
             color="0.3",
             zorder=8,
+        )
+
+
+def _draw_goals(ax, picture: RunPicture, a: list[int]) -> None:
+    """The temporary goals, numbered in the order the flock chose them."""
+    for index, goal in enumerate(picture.temporary_goals[:, a], start=1):
+        ax.annotate(
+            str(index),
+            goal,
+            color="white",
+            ha="center",
+            va="center",
+            fontsize=8,
+            weight="bold",
+            bbox=dict(boxstyle="circle,pad=0.25", fc="darkviolet", ec="none"),
+            zorder=7,
+        )
+    ax.scatter([], [], s=60, color="darkviolet", label="temporary goals (in order)")
+
+
+def _draw_stuck(ax, picture: RunPicture) -> None:
+    """Where the flock was found stuck (control.stuck), from above."""
+    if len(picture.stuck_at):
+        x, y = picture.stuck_at.T
+        ax.scatter(
+            x,
+            y,
+            s=70,
+            marker="X",
+            color="red",
+            edgecolor="k",
+            lw=0.5,
+            zorder=8,
+            label="found stuck",
         )
 
 
