@@ -1,7 +1,8 @@
 """Exploration: choosing the flock's temporary goals (the paper's section 4.1).
 
-The sensed, uncaged particles are clustered (DBSCAN, socs_mj.control.perception); the
-cluster with the largest gain becomes the temporary goal. With no cluster worth
+The sensed, uncaged particles are clustered (chains of particles within 1 m of each
+other, as DBSCAN with one sample would: socs_mj.control.perception); the cluster with
+the largest gain becomes the temporary goal. With no cluster worth
 it, a random reachable cell the flock has not explored becomes the goal. A goal is
 kept until it is reached, emptied, given up on, or drifts next to the final goal,
 which exploring must not enter (the run would end).

@@ -12,10 +12,13 @@ within R_part of one of the flock's robots.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from sklearn.cluster import DBSCAN
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 from socs_mj.config import Scenario
 from socs_mj.core.geometry import distances
@@ -205,14 +208,14 @@ class ParticleMemory:
             return
         self.watched += 1
         step = np.linalg.norm(particle_xy[watched] - self.position[watched], axis=1)
-        self.top_speed = max(self.top_speed, float(np.percentile(step, 90)) / self.dt)
+        self.top_speed = max(self.top_speed, linear_quantile(step, 0.9) / self.dt)
 
     def clusters(self, exclude: np.ndarray) -> list[ParticleCluster]:
         """Clusters of known particles outside `exclude` (e.g. those already caged)."""
         ids = np.flatnonzero(self.known & ~exclude)
         if len(ids) == 0:
             return []
-        labels = DBSCAN(eps=CLUSTER_EPS, min_samples=1).fit_predict(self.position[ids])
+        labels = link_clusters(self.position[ids], CLUSTER_EPS)
         return [
             ParticleCluster(
                 self.position[ids[labels == k]].mean(axis=0),
@@ -221,3 +224,29 @@ class ParticleMemory:
             )
             for k in np.unique(labels)
         ]
+
+
+def linear_quantile(values: np.ndarray, q: float) -> float:
+    """np.quantile(values, q) bit for bit (its default, linear method), without the
+    tens of microseconds its generality costs on a few values every control tick."""
+    ordered = np.sort(values)
+    virtual = (len(ordered) - 1) * q
+    below = math.floor(virtual)
+    gamma = virtual - below
+    a, b = ordered[below], ordered[min(below + 1, len(ordered) - 1)]
+    diff = b - a
+    return float(b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma)
+
+
+def link_clusters(points: np.ndarray, eps: float) -> np.ndarray:
+    """Cluster label of each point: points within `eps` of each other share one, and so,
+    transitively, do their chains (DBSCAN with min_samples = 1, the same labels in the
+    same order: first by each cluster's lowest index).
+
+    A k-d tree's pairs and the graph's connected components, without scikit-learn's
+    DBSCAN, whose thread pools cost tens of milliseconds a call at a few dozen points.
+    """
+    n = len(points)
+    pairs = cKDTree(points).query_pairs(eps, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return connected_components(graph, directed=False)[1]

@@ -26,6 +26,8 @@ flock meets new obstacles on its way.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
@@ -68,6 +70,7 @@ class GridNavigator(CellGrid):
         self._versions = 0
         self._nearest: dict = {}  # grid version -> nearest open cell indices
         self._distances: dict = {}  # wavefront key -> travel costs
+        self._weights: dict = {}  # map state and clearances -> edge weights
 
     def blocked(self, clearance) -> np.ndarray:
         """Coarse cells within the inflation of a mapped obstacle, or in a keep-out disc."""
@@ -262,20 +265,33 @@ class GridNavigator(CellGrid):
         key = (goal_cell, version, self._clearance_version, round(inflation, 2))
         distance = self._distances.get(key)
         if distance is None:
-            graph, base = self._graph
-            rows, cols = self._edge_ends
-            side_a, side_b = self._edge_sides
-            cost = self._squeeze_cost(inflation, hard_clearance).ravel()
-            open_cells = ~hard.ravel()
-            graph.data = np.where(
-                open_cells[rows] & open_cells[cols] & open_cells[side_a] & open_cells[side_b],
-                base * np.maximum(cost[rows], cost[cols]),
-                np.inf,
-            )
+            graph = self._graph[0]
+            graph.data = self._edge_weights(hard, version, inflation, hard_clearance)
             source = np.ravel_multi_index(goal_cell, self.shape)
             distance = dijkstra(graph, indices=source).reshape(self.shape)
             remember(self._distances, key, distance)
         return distance
+
+    def _edge_weights(self, hard, version: int, inflation: float, least: float) -> np.ndarray:
+        """The graph's edge lengths times their squeeze cost, inf where an edge leaves the
+        open cells. They change only with the map and the clearances, not with the goal
+        or the start, so they are cached: the explorer asks for wavefronts from many
+        cells of one map."""
+        key = (version, self._clearance_version, inflation, least)
+        weights = self._weights.get(key)
+        if weights is None:
+            base = self._graph[1]
+            rows, cols = self._edge_ends
+            side_a, side_b = self._edge_sides
+            cost = self._squeeze_cost(inflation, least).ravel()
+            open_cells = ~hard.ravel()
+            weights = np.where(
+                open_cells[rows] & open_cells[cols] & open_cells[side_a] & open_cells[side_b],
+                base * np.maximum(cost[rows], cost[cols]),
+                np.inf,
+            )
+            remember(self._weights, key, weights)
+        return weights
 
     def _squeeze_cost(self, inflation: float, least: float) -> np.ndarray:
         """Cost factor per cell: 1 with the full clearance, up to 1 + SQUEEZE_COST at `least`."""
@@ -324,7 +340,7 @@ class GridNavigator(CellGrid):
         segment passes (a supercover line): no corner of a blocked cell is cut.
         """
         steps = int(np.ceil(np.linalg.norm(np.asarray(b) - a) / (0.5 * self.cell))) + 1
-        t = np.linspace(0.0, 1.0, steps)
+        t = _unit_steps(steps)
         ix, iy = self.cells_of(a[None, :] + t[:, None] * (np.asarray(b) - a)[None, :])
         return not (
             blocked[ix[1:], iy[1:]].any()
@@ -378,6 +394,19 @@ def _sides_in_graph_order(graph, rows, cols, sides) -> tuple[np.ndarray, np.ndar
     """The edges' side cells in the order of the CSR graph's data."""
     order = np.lexsort((cols, rows))  # CSR with sorted indices: by row, then column
     return sides[0][order], sides[1][order]
+
+
+@functools.lru_cache(maxsize=512)
+def _unit_steps(steps: int) -> np.ndarray:
+    """np.linspace(0, 1, steps), bit for bit, cached read-only: a line of sight is
+    sampled every control tick, and linspace costs more than the test itself."""
+    if steps == 1:
+        t = np.zeros(1)
+    else:
+        t = np.arange(steps) * (1.0 / (steps - 1))
+        t[-1] = 1.0
+    t.flags.writeable = False
+    return t
 
 
 def _disc_kernel(radius_cells: float) -> np.ndarray:
