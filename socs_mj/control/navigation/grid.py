@@ -26,13 +26,19 @@ flock meets new obstacles on its way.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from socs_mj.control.navigation.lattice import (
+    coarsen,
+    disc_kernel,
+    grid_edges,
+    open_edge_weights,
+    sides_in_graph_order,
+    unit_steps,
+)
 from socs_mj.control.navigation.protocol import CellGrid, Clearance, remember
 from socs_mj.control.perception import SharedMap
 
@@ -54,13 +60,13 @@ class GridNavigator(CellGrid):
         self.factor = max(int(round(cell / shared_map.cell)), 1)
         self.cell = shared_map.cell * self.factor
         self.shape = tuple(int(np.ceil(s / self.factor)) for s in shared_map.shape)
-        rows, cols, weights, sides = _grid_edges(self.shape, self.cell)
+        rows, cols, weights, sides = grid_edges(self.shape, self.cell)
         size = self.shape[0] * self.shape[1]
         graph = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
         graph.sort_indices()
         self._graph = (graph, graph.data.copy())
         self._edge_ends = (np.repeat(np.arange(size), np.diff(graph.indptr)), graph.indices)
-        self._edge_sides = _sides_in_graph_order(graph, rows, cols, sides)
+        self._edge_sides = sides_in_graph_order(graph, rows, cols, sides)
         self._keep_out: tuple = ()  # the discs `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._clearance_key = -1  # map version last looked at
@@ -190,7 +196,7 @@ class GridNavigator(CellGrid):
     def uncovered(self, unexplored: np.ndarray, footprint_cells: float) -> np.ndarray:
         """Unexplored cells a flock standing on each cell would uncover (its disc)."""
         return ndimage.convolve(
-            unexplored.astype(float), _disc_kernel(footprint_cells), mode="constant"
+            unexplored.astype(float), disc_kernel(footprint_cells), mode="constant"
         )
 
     def _grid(self, inflation: float, keep_out: tuple) -> tuple[np.ndarray, int]:
@@ -273,25 +279,17 @@ class GridNavigator(CellGrid):
         return distance
 
     def _edge_weights(self, hard, version: int, inflation: float, least: float) -> np.ndarray:
-        """The graph's edge lengths times their squeeze cost, inf where an edge leaves the
-        open cells. They change only with the map and the clearances, not with the goal
-        or the start, so they are cached: the explorer asks for wavefronts from many
-        cells of one map."""
+        """The graph's edge weights (lattice.open_edge_weights), cached: they change with
+        the map and the clearances, not with the goal, and the explorer asks for
+        wavefronts from many cells of one map."""
         key = (version, self._clearance_version, inflation, least)
-        weights = self._weights.get(key)
-        if weights is None:
-            base = self._graph[1]
-            rows, cols = self._edge_ends
-            side_a, side_b = self._edge_sides
-            cost = self._squeeze_cost(inflation, least).ravel()
-            open_cells = ~hard.ravel()
-            weights = np.where(
-                open_cells[rows] & open_cells[cols] & open_cells[side_a] & open_cells[side_b],
-                base * np.maximum(cost[rows], cost[cols]),
-                np.inf,
+        if key not in self._weights:
+            cost = self._squeeze_cost(inflation, least)
+            weights = open_edge_weights(
+                self._graph[1], self._edge_ends, self._edge_sides, hard, cost
             )
             remember(self._weights, key, weights)
-        return weights
+        return self._weights[key]
 
     def _squeeze_cost(self, inflation: float, least: float) -> np.ndarray:
         """Cost factor per cell: 1 with the full clearance, up to 1 + SQUEEZE_COST at `least`."""
@@ -340,76 +338,10 @@ class GridNavigator(CellGrid):
         segment passes (a supercover line): no corner of a blocked cell is cut.
         """
         steps = int(np.ceil(np.linalg.norm(np.asarray(b) - a) / (0.5 * self.cell))) + 1
-        t = _unit_steps(steps)
+        t = unit_steps(steps)
         ix, iy = self.cells_of(a[None, :] + t[:, None] * (np.asarray(b) - a)[None, :])
         return not (
             blocked[ix[1:], iy[1:]].any()
             or blocked[ix[1:], iy[:-1]].any()
             or blocked[ix[:-1], iy[1:]].any()
         )
-
-
-def coarsen(
-    fine: np.ndarray, factor: int, shape: tuple[int, int], fraction: float = 0.0
-) -> np.ndarray:
-    """Coarse cells in which more than `fraction` of the fine cells are set."""
-    padded = np.zeros((shape[0] * factor, shape[1] * factor), dtype=bool)
-    padded[: fine.shape[0], : fine.shape[1]] = fine
-    blocks = padded.reshape(shape[0], factor, shape[1], factor)
-    if fraction == 0.0:
-        return blocks.any(axis=(1, 3))
-    return np.count_nonzero(blocks, axis=(1, 3)) > fraction * factor * factor
-
-
-def _grid_edges(shape: tuple[int, int], cell: float):
-    """8-connected edges (both directions) of a grid, with their lengths in metres and
-    the two cells each one passes beside. A diagonal step is open only when both are:
-    a path cutting the corner between two blocked cells is one no straight line (the
-    waypoint's line of sight) can follow, and a flock planned through it stands still."""
-    index = np.arange(shape[0] * shape[1]).reshape(shape)
-    rows, cols, weights, side_a, side_b = [], [], [], [], []
-    for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
-        a = index[max(0, -dx) : shape[0] - max(0, dx), max(0, -dy) : shape[1] - max(0, dy)]
-        b = index[
-            max(0, dx) : shape[0] + min(0, dx) or None, max(0, dy) : shape[1] + min(0, dy) or None
-        ]
-        a, b = a.ravel(), b.ravel()
-        w = np.full(a.size, cell * np.hypot(dx, dy))
-        ax, ay = np.unravel_index(a, shape)
-        beside = (
-            np.ravel_multi_index((ax + dx, ay), shape),
-            np.ravel_multi_index((ax, ay + dy), shape),
-        )
-        rows += [a, b]
-        cols += [b, a]
-        weights += [w, w]
-        side_a += [beside[0], beside[0]]
-        side_b += [beside[1], beside[1]]
-    edges = rows, cols, weights, side_a, side_b
-    rows, cols, weights, side_a, side_b = (np.concatenate(e) for e in edges)
-    return rows, cols, weights, (side_a, side_b)
-
-
-def _sides_in_graph_order(graph, rows, cols, sides) -> tuple[np.ndarray, np.ndarray]:
-    """The edges' side cells in the order of the CSR graph's data."""
-    order = np.lexsort((cols, rows))  # CSR with sorted indices: by row, then column
-    return sides[0][order], sides[1][order]
-
-
-@functools.lru_cache(maxsize=512)
-def _unit_steps(steps: int) -> np.ndarray:
-    """np.linspace(0, 1, steps), bit for bit, cached read-only: a line of sight is
-    sampled every control tick, and linspace costs more than the test itself."""
-    if steps == 1:
-        t = np.zeros(1)
-    else:
-        t = np.arange(steps) * (1.0 / (steps - 1))
-        t[-1] = 1.0
-    t.flags.writeable = False
-    return t
-
-
-def _disc_kernel(radius_cells: float) -> np.ndarray:
-    r = int(np.ceil(radius_cells))
-    x, y = np.mgrid[-r : r + 1, -r : r + 1]
-    return (x * x + y * y <= radius_cells * radius_cells).astype(float)

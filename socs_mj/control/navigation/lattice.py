@@ -1,0 +1,88 @@
+"""The planar grid's building blocks (socs_mj.control.navigation.grid): its 8-connected
+graph, coarsening the shared map onto it, the flock's footprint as a kernel, and the
+sample steps of a line of sight."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+
+def coarsen(
+    fine: np.ndarray, factor: int, shape: tuple[int, int], fraction: float = 0.0
+) -> np.ndarray:
+    """Coarse cells in which more than `fraction` of the fine cells are set."""
+    padded = np.zeros((shape[0] * factor, shape[1] * factor), dtype=bool)
+    padded[: fine.shape[0], : fine.shape[1]] = fine
+    blocks = padded.reshape(shape[0], factor, shape[1], factor)
+    if fraction == 0.0:
+        return blocks.any(axis=(1, 3))
+    return np.count_nonzero(blocks, axis=(1, 3)) > fraction * factor * factor
+
+
+def grid_edges(shape: tuple[int, int], cell: float):
+    """8-connected edges (both directions) of a grid, with their lengths in metres and
+    the two cells each one passes beside. A diagonal step is open only when both are:
+    a path cutting the corner between two blocked cells is one no straight line (the
+    waypoint's line of sight) can follow, and a flock planned through it stands still."""
+    index = np.arange(shape[0] * shape[1]).reshape(shape)
+    rows, cols, weights, side_a, side_b = [], [], [], [], []
+    for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        a = index[max(0, -dx) : shape[0] - max(0, dx), max(0, -dy) : shape[1] - max(0, dy)]
+        b = index[
+            max(0, dx) : shape[0] + min(0, dx) or None, max(0, dy) : shape[1] + min(0, dy) or None
+        ]
+        a, b = a.ravel(), b.ravel()
+        w = np.full(a.size, cell * np.hypot(dx, dy))
+        ax, ay = np.unravel_index(a, shape)
+        beside = (
+            np.ravel_multi_index((ax + dx, ay), shape),
+            np.ravel_multi_index((ax, ay + dy), shape),
+        )
+        rows += [a, b]
+        cols += [b, a]
+        weights += [w, w]
+        side_a += [beside[0], beside[0]]
+        side_b += [beside[1], beside[1]]
+    edges = rows, cols, weights, side_a, side_b
+    rows, cols, weights, side_a, side_b = (np.concatenate(e) for e in edges)
+    return rows, cols, weights, (side_a, side_b)
+
+
+def open_edge_weights(base, ends, sides, blocked: np.ndarray, cost: np.ndarray) -> np.ndarray:
+    """Edge lengths (`base`) times the costlier end's squeeze `cost`; inf for an edge
+    that leaves the open cells or passes beside a blocked one (`ends`, `sides`: the
+    cells of each edge, in the graph's order)."""
+    rows, cols = ends
+    open_cells, cost = ~blocked.ravel(), cost.ravel()
+    return np.where(
+        open_cells[rows] & open_cells[cols] & open_cells[sides[0]] & open_cells[sides[1]],
+        base * np.maximum(cost[rows], cost[cols]),
+        np.inf,
+    )
+
+
+def sides_in_graph_order(graph, rows, cols, sides) -> tuple[np.ndarray, np.ndarray]:
+    """The edges' side cells in the order of the CSR graph's data."""
+    order = np.lexsort((cols, rows))  # CSR with sorted indices: by row, then column
+    return sides[0][order], sides[1][order]
+
+
+@functools.lru_cache(maxsize=512)
+def unit_steps(steps: int) -> np.ndarray:
+    """np.linspace(0, 1, steps), bit for bit, cached read-only: a line of sight is
+    sampled every control tick, and linspace costs more than the test itself."""
+    if steps == 1:
+        t = np.zeros(1)
+    else:
+        t = np.arange(steps) * (1.0 / (steps - 1))
+        t[-1] = 1.0
+    t.flags.writeable = False
+    return t
+
+
+def disc_kernel(radius_cells: float) -> np.ndarray:
+    r = int(np.ceil(radius_cells))
+    x, y = np.mgrid[-r : r + 1, -r : r + 1]
+    return (x * x + y * y <= radius_cells * radius_cells).astype(float)
