@@ -5,7 +5,7 @@
   <compiler angle="radian" autolimits="true" fusestatic="true"/>
   <option timestep="0.01" integrator="implicitfast" gravity="0 0 0" cone="pyramidal" solver="CG"
           iterations="30" ls_iterations="10"/>
-  <size memory="16M"/>
+  <size memory="16M"/>  <!-- socs_mj.sim.scene sizes it for the scene -->
   <visual>
     <headlight ambient="0.45 0.45 0.45" diffuse="0.6 0.6 0.6" specular="0 0 0"/>
     <quality shadowsize="0"/>

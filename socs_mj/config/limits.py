@@ -4,11 +4,13 @@ memory and time, its physics resolvable, and its name safe to put in a file path
 A consistent scenario can still ask for 146 TiB of grid (a 1e12 m arena), a run that
 never ends (a 1e-300 s physics step) or robots that cross an obstacle in one step;
 `check_limits` refuses those before anything is built, naming the key as the file
-writes it.
+writes it. `arena_bytes` sizes MuJoCo's memory for a scene (socs_mj.sim.scene), and
+a scene that would not fit this machine is refused too.
 """
 
 from __future__ import annotations
 
+import os
 import re
 
 from socs_mj.config.reader import Table
@@ -30,6 +32,36 @@ MAX_T_MAX_S = 100_000.0  # an episode may run to 2 T_max
 MAX_STEPS_PER_CONTROL = 10_000
 MAX_EPISODE_STEPS = 100_000_000  # physics steps in 2 T_max
 MIN_PLANAR_FLOCK = 2  # the 2D arc spaces its robots over n - 1 gaps
+ARENA_BASE_BYTES = 16 * 2**20  # the fixed arena every scene had: ample for the bundled tasks
+PAIR_BUFFERS = 3  # ints per body pair on MuJoCo's stack: its broadphase's buffers, their sort
+CONTACTS_PER_BODY = 4  # room for a particle pressed by robots against a wall, say
+CONTACT_BYTES = 4096  # one contact: mjContact, its constraint rows, the solver's share
+
+
+def arena_bytes(scenario: Scenario) -> int:
+    """MuJoCo memory (`<size memory>`) a scene needs to compile and step.
+
+    MuJoCo's collision broadphase takes two int buffers with room for every pair of
+    bodies from its stack at every step, and may sort as many: quadratic in the bodies
+    (17 MB at 40 robots and 2,000 particles), where the fixed 16 MB arena ran out.
+    Contacts and their constraint rows come on top, a few per body.
+    """
+    bodies = 1 + scenario.robots.count + scenario.particles_total  # the world, then each
+    pairs = bodies * (bodies - 1) // 2
+    contacts = CONTACTS_PER_BODY * bodies
+    return ARENA_BASE_BYTES + PAIR_BUFFERS * 4 * pairs + CONTACT_BYTES * contacts
+
+
+def machine_bytes() -> int:
+    """Memory available to a run on this machine (physical memory where /proc is not)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
 
 
 def is_plain_name(name: str) -> bool:
@@ -73,6 +105,19 @@ def _check_sizes(scenario: Scenario, top: Table) -> None:
         )
     if scenario.supervisor.q_min is not None:  # None is "auto"
         _at_most(top.table("supervisor"), "q_min", scenario.supervisor.q_min, MAX_Q_MIN)
+    _check_memory(scenario, particles)
+
+
+def _check_memory(scenario: Scenario, particles: Table) -> None:
+    """A scene whose physics would not fit this machine's memory, in one line."""
+    need, have = arena_bytes(scenario), machine_bytes()
+    if need > have:
+        particles.fail(
+            "clusters",
+            f"{scenario.particles_total} particles and {scenario.robots.count} robots need "
+            f"{need / 2**20:.0f} MiB of MuJoCo memory; this machine has {have / 2**20:.0f} MiB "
+            "available",
+        )
 
 
 def _check_time(scenario: Scenario, top: Table) -> None:

@@ -13,9 +13,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
+from dm_control.mujoco import wrapper
 
 from socs_mj.config import Scenario
-from socs_mj.sim.scene import build_model
+from socs_mj.sim.scene import scene_xml
 
 
 class SocsPhysics(dm_mujoco.Physics):
@@ -23,10 +24,23 @@ class SocsPhysics(dm_mujoco.Physics):
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> SocsPhysics:
-        root = build_model(scenario)
-        physics = cls.from_xml_string(root.to_xml_string(), assets=root.get_assets())
+        model = wrapper.MjModel.from_xml_string(*scene_xml(scenario))
+        with model.disable("contact"):  # see reset: every body starts at the origin
+            physics = cls.from_model(model)
         physics.bind_layout(scenario)
         return physics
+
+    def reset(self, keyframe_id=None) -> None:
+        """dm_control's reset, with contacts off for its forward pass.
+
+        After a reset every robot and particle sits at the origin, all overlapping:
+        that pass would make a contact for every robot-particle pair (85,000 with 40
+        robots and 2,000 particles, beyond any arena sized for a run) only for the
+        task to move them apart and compute the state again (SocsTask's
+        initialize_episode, then dm_control's after_reset).
+        """
+        with self.model.disable("contact"):
+            super().reset(keyframe_id)
 
     def bind_layout(self, scenario: Scenario) -> None:
         """Cache the block views; checks the builder's ordering once."""

@@ -19,6 +19,7 @@ import numpy as np
 from dm_control import mjcf
 
 from socs_mj.config import Scenario
+from socs_mj.config.limits import arena_bytes
 from socs_mj.core.geometry import convex_decomposition
 from socs_mj.core.rays import ray_directions
 from socs_mj.core.resources import models_dir
@@ -50,10 +51,42 @@ def arena_height(scenario: Scenario) -> float:
     return scenario.arena.size[2] if scenario.dims == 3 else OBSTACLE_HEIGHT
 
 
-def build_model(scenario: Scenario) -> mjcf.RootElement:
-    """The full MJCF scene of a scenario (particles start at the origin)."""
+def scene_xml(scenario: Scenario) -> tuple[str, dict]:
+    """The scene's MJCF text and assets: `build_model(scenario).to_xml_string()`, fast.
+
+    dm_control's MJCF object model costs milliseconds per attached model, half a minute
+    for 2,000 particles; every particle is the same but for its name, so one is built
+    and its lines (its default classes, its body) repeated under each particle's name.
+    """
+    count = scenario.particles_total
+    root = build_model(scenario, particles=min(count, 1))
+    lines = root.to_xml_string().splitlines(keepends=True)
+    for marker in ('<default class="particle0/">', 'name="particle0/">'):
+        first, last = _element(lines, marker)
+        block = "".join(lines[first:last])
+        copies = [block.replace("particle0/", f"particle{j}/") for j in range(1, count)]
+        lines[last:last] = copies
+    return "".join(lines), root.get_assets()
+
+
+def _element(lines: list[str], marker: str) -> tuple[int, int]:
+    """The span of lines of the element whose opening line holds `marker` (empty if
+    none does): up to its closing tag at the same indentation."""
+    starts = [k for k, line in enumerate(lines) if marker in line]
+    if not starts:
+        return 0, 0
+    first = starts[0]
+    indent = lines[first][: len(lines[first]) - len(lines[first].lstrip())]
+    last = next(k for k in range(first, len(lines)) if lines[k].startswith(indent + "</"))
+    return first, last + 1
+
+
+def build_model(scenario: Scenario, particles: int | None = None) -> mjcf.RootElement:
+    """The MJCF scene of a scenario (particles start at the origin); `particles` limits
+    how many of them it holds (all by default)."""
     root = mjcf.from_path(str(models_dir() / "arena.xml"))
     root.option.timestep = scenario.sim.timestep
+    root.size.memory = f"{math.ceil(arena_bytes(scenario) / 2**20)}M"
     _size_floor(root, scenario)
     _add_walls(root, scenario)
     if scenario.dims == 3:
@@ -62,7 +95,7 @@ def build_model(scenario: Scenario) -> mjcf.RootElement:
     _add_markers(root, scenario)
     for index in range(scenario.robots.count):
         _attach_robot(root, scenario, index)
-    for index in range(scenario.particles_total):
+    for index in range(scenario.particles_total if particles is None else particles):
         _attach_particle(root, scenario, index)
     return root
 
