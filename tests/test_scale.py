@@ -1,14 +1,15 @@
 """Scenes of any size the loader accepts compile and step (issue 13): MuJoCo's memory is
 sized from the scene (socs_mj.config.limits.arena_bytes), a reset makes no contacts
-between the bodies it piles up at the origin, and a scene too large for the machine is
-refused in one line."""
+between the bodies it piles up at the origin, a scene too large for the machine is
+refused in one line, and the scene's text, built fast, is what dm_control would write."""
 
 from __future__ import annotations
 
 import pytest
 
-from socs_mj.config import ScenarioError, limits, parse_scenario
+from socs_mj.config import ScenarioError, limits, load_scenario, parse_scenario
 from socs_mj.env.task import environment
+from socs_mj.sim.scene import build_model, scene_xml
 
 
 def crowd(particles: int, robots: int = 3) -> str:
@@ -71,3 +72,12 @@ def test_a_scene_too_large_for_the_machine_is_refused_in_one_line(monkeypatch):
     assert "\n" not in message
     assert "2000 particles and 3 robots need" in message and "32 MiB available" in message
     assert "[particles] clusters" in message
+
+
+@pytest.mark.parametrize("name", ["paper_fig8", "fishnet_3d"])
+def test_the_fast_scene_text_is_dm_controls_own(name):
+    scenario = load_scenario(name)
+    text, assets = scene_xml(scenario)
+    model = build_model(scenario)
+    assert text == model.to_xml_string()
+    assert assets.keys() == model.get_assets().keys()
