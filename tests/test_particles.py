@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from socs_mj.config import parse_scenario
+from socs_mj.sim import neighbours
+from socs_mj.sim.neighbours import DenseNeighbourhood, SparseNeighbourhood
 from socs_mj.sim.particles import ParticleSwarm
 
 MAX_SPEED = 0.3
@@ -122,3 +124,42 @@ def test_same_seed_same_velocities_different_seed_different():
         vc = c.velocities(pos, vel, robots, robot_vel)
         np.testing.assert_array_equal(va, vb)
         assert not np.allclose(va, vc)
+
+
+def _crowd(rng, m: int, n: int, dims: int, side: float):
+    """Particles and robots scattered densely enough that most have neighbours."""
+    pos, robots = rng.uniform(0.0, side, (m, dims)), rng.uniform(0.0, side, (n, dims))
+    return pos, rng.normal(0.0, 0.2, (m, dims)), robots, rng.normal(0.0, 0.3, (n, dims))
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+def test_the_sparse_neighbourhood_gives_the_dense_ones_sums(dims):
+    rng = np.random.default_rng(dims)
+    pos, vel, robots, robot_vel = _crowd(rng, 300, 12, dims, 8.0 if dims == 2 else 5.0)
+    radius = np.r_[np.full(300, 0.3), np.full(12, FLEE)]
+    speed = np.r_[np.full(300, 0.15), np.full(12, MAX_SPEED)]
+    dense = DenseNeighbourhood(pos, robots, 1.0)
+    sparse = SparseNeighbourhood(pos, robots, 1.0, (0.3, 2.0))
+    (mean_d, enclosed_d), (mean_s, enclosed_s) = (
+        dense.robots(robot_vel, 2.0),
+        sparse.robots(robot_vel, 2.0),
+    )
+    np.testing.assert_allclose(mean_s, mean_d, atol=1e-12)
+    np.testing.assert_allclose(enclosed_s, enclosed_d, atol=1e-12)
+    assert 0.1 < (enclosed_d > 0.25).mean() < 0.9  # both kinds of particle occur
+    values = np.concatenate([vel, pos], axis=1)
+    np.testing.assert_allclose(sparse.mean(values), dense.mean(values), atol=1e-12)
+    following = enclosed_d > 0.25
+    best = dense.best(vel, mean_d, following)
+    np.testing.assert_array_equal(sparse.best(vel, mean_d, following), best)
+    assert (best[following] != vel[following]).any()  # some follow a neighbour's velocity
+    np.testing.assert_allclose(sparse.push(radius, speed), dense.push(radius, speed), atol=1e-8)
+
+
+def test_a_large_swarm_moves_as_the_dense_sums_would_move_it(monkeypatch):
+    rng = np.random.default_rng(7)
+    pos, vel, robots, robot_vel = _crowd(rng, 2 * neighbours.DENSE_MAX_PARTICLES, 6, 2, 6.0)
+    pos += 2.0  # inside the arena, clear of its walls' push
+    large = swarm(8).velocities(pos, vel, robots, robot_vel)
+    monkeypatch.setattr(neighbours, "DENSE_MAX_PARTICLES", len(pos))
+    np.testing.assert_allclose(large, swarm(8).velocities(pos, vel, robots, robot_vel), atol=1e-8)

@@ -33,8 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from socs_mj.config import Obstacle, Scenario
-from socs_mj.core.geometry import distances, point_in_polygon
+from socs_mj.core.geometry import point_in_polygon
 from socs_mj.core.vec import clip_speed
+from socs_mj.sim.neighbours import neighbourhood
 
 
 @dataclass(frozen=True)
@@ -72,18 +73,6 @@ def closest_points_on_segments(points: np.ndarray, starts: np.ndarray, ends: np.
     closest = starts[None] + t[..., None] * edge[None]
     offset = points[:, None, :] - closest
     return closest, np.sqrt(np.einsum("mej,mej->me", offset, offset))
-
-
-def repulsion(a: np.ndarray, b: np.ndarray, dist: np.ndarray, radius, speed) -> np.ndarray:
-    """(A, 2) pushes of the rows of a away from the rows of b closer than `radius`.
-
-    Each push is linear in the intrusion, up to `speed` (radius and speed are scalars
-    or one value per row of b); the sum over b of scale * (a - b) is written as two
-    matrix products.
-    """
-    intrusion = np.maximum(1.0 - dist / radius, 0.0)
-    scale = np.where(dist > 1e-9, speed * intrusion / np.maximum(dist, 1e-9), 0.0)
-    return a * scale.sum(axis=1)[:, None] - scale @ b
 
 
 class WallField:
@@ -241,59 +230,22 @@ class ParticleSwarm:
             return np.zeros_like(pos)
         g, p = self.gains, self.params
         m = len(pos)
-        # One distance matrix for particles and robots: one matrix product, not two.
-        dist_all = distances(pos, np.concatenate([pos, robot_pos]))
-        dist, robot_dist = dist_all[:, :m], dist_all[:, m:]
-        neighbours = (dist < g.neighbour_radius).astype(float)
-        robot_mean, enclosed = _nearby_robots(pos, robot_pos, robot_vel, robot_dist, g.robot_radius)
+        push_radius, push_speed = self._push_profile(m, len(robot_pos))
+        reach = float(push_radius[:m].max()), max(g.robot_radius, float(push_radius[m:].max()))
+        hood = neighbourhood(pos, robot_pos, g.neighbour_radius, reach)
+        robot_mean, enclosed = hood.robots(robot_vel, g.robot_radius)
         follow = np.clip((enclosed - g.enclosure_start) / g.enclosure_span, 0.0, 1.0)
         weights = self.rng.random((m, 4)) * self.weight_scale
         weights[:, 0] *= follow
         weights[:, 2] *= follow
-        neighbour_mean = (neighbours @ np.concatenate([vel, pos], axis=1)) / neighbours.sum(
-            axis=1, keepdims=True
-        )
+        neighbour_mean = hood.mean(np.concatenate([vel, pos], axis=1))
         d = pos.shape[1]
         targets = (
-            weights[:, :1] * _best_velocity(vel, neighbours, robot_mean, follow > 0)
+            weights[:, :1] * hood.best(vel, robot_mean, follow > 0)
             + weights[:, 1:2] * neighbour_mean[:, :d]
             + weights[:, 2:3] * robot_mean
         ) / np.maximum(weights.sum(axis=1, keepdims=True), 1e-9)
         steer = (1.0 - g.inertia) * targets + g.cohesion * (neighbour_mean[:, d:] - pos)
-        push_radius, push_speed = self._push_profile(m, len(robot_pos))
-        push = repulsion(
-            pos, np.concatenate([pos, robot_pos]), dist_all, push_radius, push_speed
-        ) + self.walls.at(pos)
+        push = hood.push(push_radius, push_speed) + self.walls.at(pos)
         noise = self.rng.normal(0.0, g.noise, pos.shape)
         return clip_speed(g.inertia * vel + steer + push + noise, p.max_speed)
-
-
-def _nearby_robots(pos, robot_pos, robot_vel, robot_dist, radius: float):
-    """Mean velocity of the robots within `radius` of each particle, and how much they
-    surround it: from 0 (all on one side) to 1.
-
-    The enclosure is one minus the length of the mean offset to those robots over
-    their mean distance: 1 at the centre of a ring, about 0.6 inside a 240-degree
-    arc, near 0 in front of the arc's mouth. One matrix product gives both.
-    """
-    d = pos.shape[1]
-    near = (robot_dist < radius).astype(float)
-    sums = near @ np.concatenate([robot_pos, robot_vel, np.ones((len(robot_pos), 1))], axis=1)
-    count = sums[:, 2 * d :]
-    safe = np.maximum(count, 1.0)
-    mean_offset = sums[:, :d] / safe - pos
-    mean_dist = (near * robot_dist).sum(axis=1) / safe[:, 0]
-    ratio = np.sqrt((mean_offset * mean_offset).sum(axis=1)) / np.maximum(mean_dist, 1e-9)
-    return sums[:, d : 2 * d] / safe, np.where(count[:, 0] > 0, 1.0 - ratio, 0.0)
-
-
-def _best_velocity(vel, neighbours, robot_mean, following) -> np.ndarray:
-    """Per following particle, the neighbour velocity closest in direction to the nearby
-    robots' mean (the paper's "best" velocity); the others keep their own (unused)."""
-    best = vel.copy()
-    rows = np.flatnonzero(following)
-    if len(rows):
-        unit = vel / np.maximum(np.sqrt((vel * vel).sum(axis=1)), 1e-9)[:, None]
-        alignment = np.where(neighbours[rows] > 0, robot_mean[rows] @ unit.T, -np.inf)
-        best[rows] = vel[np.argmax(alignment, axis=1)]
-    return best
