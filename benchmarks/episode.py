@@ -17,7 +17,8 @@ scenario, seed.
 
     MUJOCO_GL=disable python benchmarks/episode.py [--scenario paper_fig8] [--seed 0]
 
-`--scenario fishnet_3d` times the 3D fishing-net variant the same way.
+`--scenario fishnet_3d` times the 3D fishing-net variant the same way; `--scaled N M`
+the Figure 8 workspace scaled to N robots and M particles (benchmarks/scenes.py).
 """
 
 from __future__ import annotations
@@ -30,8 +31,9 @@ import time
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 import mujoco  # noqa: E402
+from scenes import scaled_scenario  # noqa: E402  (beside this file)
 
-from socs_mj.config import load_scenario
+from socs_mj.config import load_scenario  # noqa: E402
 from socs_mj.env.task import SocsTask, environment  # noqa: E402
 from socs_mj.sim.physics import SocsPhysics  # noqa: E402
 
@@ -82,8 +84,11 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--scenario", default="paper_fig8", help="bundled name or TOML path")
     parser.add_argument("--seed", type=int, help="episode seed (default: the scenario's)")
     parser.add_argument("--repeat", type=int, default=3, help="repetitions; the fastest counts")
+    parser.add_argument(
+        "--scaled", type=int, nargs=2, metavar=("N", "M"), help="scaled paper_fig8 instead"
+    )
     args = parser.parse_args(argv)
-    scenario = load_scenario(args.scenario)
+    scenario = scaled_scenario(*args.scaled) if args.scaled else load_scenario(args.scenario)
     seed = scenario.seed if args.seed is None else args.seed
 
     runs = []
