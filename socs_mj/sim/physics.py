@@ -25,6 +25,12 @@ class SocsPhysics(dm_mujoco.Physics):
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> SocsPhysics:
         model = wrapper.MjModel.from_xml_string(*scene_xml(scenario))
+        # No midphase: the static world is a few walls and prisms, which every robot and
+        # particle is tested against each step, and testing them one by one is faster
+        # than walking their bounding-volume tree (20 % of paper_fig8's physics, 40 % at
+        # 2,000 particles, 10-15 % in a cluttered "large" workspace). MuJoCo sorts the
+        # contacts either way: the runs are bit-identical.
+        model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_MIDPHASE
         with model.disable("contact"):  # see reset: every body starts at the origin
             physics = cls.from_model(model)
         physics.bind_layout(scenario)
