@@ -317,18 +317,14 @@ class GridNavigator(CellGrid):
         return self.centre_of(cell)
 
     def _descend(self, cell, distance):
+        """The lowest of the 3 x 3 cells around `cell` if lower than it (the first in
+        row order on a tie), else None."""
         x, y = cell
-        best, best_value = None, distance[cell]
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                nx, ny = x + dx, y + dy
-                if (
-                    0 <= nx < self.shape[0]
-                    and 0 <= ny < self.shape[1]
-                    and distance[nx, ny] < best_value
-                ):
-                    best, best_value = (nx, ny), distance[nx, ny]
-        return best
+        x0, y0 = max(x - 1, 0), max(y - 1, 0)
+        window = distance[x0 : x + 2, y0 : y + 2]
+        k = int(np.argmin(window))
+        dx, dy = divmod(k, window.shape[1])
+        return (x0 + dx, y0 + dy) if window[dx, dy] < distance[cell] else None
 
     def _visible(self, a: np.ndarray, b: np.ndarray, blocked: np.ndarray) -> bool:
         """True when the segment a-b touches no blocked cell.
