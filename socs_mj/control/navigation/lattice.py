@@ -8,20 +8,17 @@ import functools
 
 import numpy as np
 
+from socs_mj.control.navigation.protocol import any_blocks
+
 
 def coarsen(
     fine: np.ndarray, factor: int, shape: tuple[int, int], fraction: float = 0.0
 ) -> np.ndarray:
-    """Coarse cells in which more than `fraction` of the fine cells are set.
-
-    Any-of-a-block reduces rows, then columns: two contiguous reductions are three
-    times faster than one over two strided axes (this runs whenever a hit is mapped).
-    """
+    """Coarse cells in which more than `fraction` of the fine cells are set."""
+    if fraction == 0.0:
+        return any_blocks(fine, factor, shape)
     padded = np.zeros((shape[0] * factor, shape[1] * factor), dtype=bool)
     padded[: fine.shape[0], : fine.shape[1]] = fine
-    if fraction == 0.0:
-        rows = padded.reshape(shape[0], factor, -1).any(axis=1)
-        return rows.reshape(shape[0], shape[1], factor).any(axis=2)
     blocks = padded.reshape(shape[0], factor, shape[1], factor)
     return np.count_nonzero(blocks, axis=(1, 3)) > fraction * factor * factor
 

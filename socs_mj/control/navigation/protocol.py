@@ -106,6 +106,21 @@ class CellGrid(ABC):
         """The open cell of `blocked` nearest to `cell` (itself when open)."""
 
 
+def any_blocks(fine: np.ndarray, factor: int, shape: tuple[int, ...]) -> np.ndarray:
+    """Coarse cells (or voxels) of `shape` holding any set fine one, `factor` fine a side.
+
+    One contiguous reduction per axis: three times faster than one over the strided
+    block axes, and than listing the set cells (this runs whenever a hit is mapped).
+    """
+    out = np.zeros(tuple(n * factor for n in shape), dtype=bool)
+    out[tuple(slice(0, n) for n in fine.shape)] = fine
+    for axis, n in enumerate(shape):
+        lead = out.shape[:axis]
+        reduced = out.reshape(*lead, n, factor, -1).any(axis=axis + 1)
+        out = reduced.reshape(*lead, n, *out.shape[axis + 1 :])
+    return out
+
+
 def remember(cache: dict, key, value, size: int = 4) -> None:
     """Keep `value` under `key`, dropping the oldest entries beyond `size`."""
     cache[key] = value

@@ -34,7 +34,7 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from socs_mj.control.navigation.protocol import CellGrid, Clearance, remember
+from socs_mj.control.navigation.protocol import CellGrid, Clearance, any_blocks, remember
 from socs_mj.control.perception import SharedMap
 
 VOXEL = 0.2  # m: fine voxel of the shared 3D map
@@ -86,10 +86,12 @@ class VoxelNavigator(CellGrid):
         self._keep_out: tuple = ()  # the balls `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._map_version = -1
+        self._coarse = np.zeros(self.shape, dtype=bool)  # mapped obstacle voxels, coarse
+        self._clearance_version = 0  # changes with them
         centres = self.centre_of(np.indices(self.shape).transpose(1, 2, 3, 0))
         self._face_clearance = np.minimum(centres, voxel_map.size - centres).min(axis=-1)
         self._clearance = self._face_clearance
-        self._grids: dict = {}  # inflation -> (map version, keep-out, blocked, grid key)
+        self._grids: dict = {}  # inflation -> (clearance version, keep-out, blocked, key)
         self._fields: dict = {}  # (grid key, source voxel) -> travel costs
         self._graphs: dict = {}  # grid key -> weighted graph over the passable voxels
         self._nearest: dict = {}  # grid key -> nearest open voxel of each voxel
@@ -182,8 +184,11 @@ class VoxelNavigator(CellGrid):
         if self._map_version == self.map.version:
             return
         self._map_version = self.map.version
-        coarse = np.zeros(self.shape, dtype=bool)
-        coarse[tuple(i // self.factor for i in np.nonzero(self.map.obstacle))] = True
+        coarse = any_blocks(self.map.obstacle, self.factor, self.shape)
+        if np.array_equal(coarse, self._coarse):
+            return  # new fine voxels inside known coarse ones: the same clearance
+        self._coarse = coarse
+        self._clearance_version += 1
         clearance = self._face_clearance
         if coarse.any():
             edt = ndimage.distance_transform_edt(~coarse)
@@ -206,7 +211,7 @@ class VoxelNavigator(CellGrid):
         self._refresh_clearance()
         step = round(max(inflation, 0.0) / INFLATION_STEP)
         entry = self._grids.get(step)
-        state = (self._map_version, keep_out)
+        state = (self._clearance_version, keep_out)
         if entry is not None and entry[0] == state:
             return entry[1], entry[2]
         blocked = (self._clearance < step * INFLATION_STEP) | self._keep_out_mask(keep_out)
