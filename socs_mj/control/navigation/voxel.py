@@ -225,12 +225,10 @@ class VoxelNavigator(CellGrid):
         graph = self._graphs.get(key)
         if graph is None:
             rows, cols = self._edge_ends
-            squeezed, stuck = blocked.ravel(), self._impassable().ravel()
-            factor = np.where(
-                stuck[rows] | stuck[cols],
-                IMPASSABLE_COST,
-                1.0 + SQUEEZE_COST * (squeezed[rows] | squeezed[cols]),
-            )
+            # An edge costs as its costlier end: per voxel first, two gathers, not four.
+            level = np.where(blocked.ravel(), 1.0 + SQUEEZE_COST, 1.0)
+            level[self._impassable().ravel()] = IMPASSABLE_COST
+            factor = np.maximum(level[rows], level[cols])
             graph = self._base.copy()
             graph.data = self._base.data * factor
             remember(self._graphs, key, graph, size=2)
