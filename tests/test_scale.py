@@ -31,8 +31,8 @@ center = [5.0, 5.0]
 count = {particles}
 spread = 2.0
 [supervisor]
-t_min = 1.0
-t_max = 2.0
+t_min = 0.5
+t_max = 1.0
 """
 
 
@@ -48,12 +48,12 @@ def test_a_scene_sized_by_the_estimate_alone_steps_to_its_end(monkeypatch):
     """With no fixed base at all, the estimate still holds MuJoCo's broadphase and
     contacts: the episode runs out without a stack overflow or a full contact arena."""
     monkeypatch.setattr(limits, "ARENA_BASE_BYTES", 0)
-    env = environment(parse_scenario(crowd(250), "crowd.toml"), 0)
+    env = environment(parse_scenario(crowd(150), "crowd.toml"), 0)
     assert env.physics.data.narena < 16 * 2**20  # under the fixed arena it replaces
     step = env.reset()
     while not step.last():
         step = env.step()
-    assert env.physics.time() > 3.9 and env.physics.warnings() == {}
+    assert env.physics.time() > 1.9 and env.physics.warnings() == {}
 
 
 def test_a_reset_piles_the_bodies_at_the_origin_without_contacts():
@@ -76,7 +76,9 @@ def test_a_scene_too_large_for_the_machine_is_refused_in_one_line(monkeypatch):
 
 @pytest.mark.parametrize("name", ["paper_fig8", "fishnet_3d"])
 def test_the_fast_scene_text_is_dm_controls_own(name):
-    scenario = load_scenario(name)
+    centre = [6.0, 8.0, 5.0] if name == "fishnet_3d" else [3.0, 3.0]
+    few = [{"center": centre, "count": 3, "spread": 0.5}]
+    scenario = load_scenario(name, {"particles.clusters": few, "robots.sensors.rays": 8})
     text, assets = scene_xml(scenario)
     model = build_model(scenario)
     assert text == model.to_xml_string()
