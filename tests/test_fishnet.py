@@ -123,7 +123,7 @@ def test_recruits_join_the_net_and_it_grows():
     controller, physics = env.task.controller, env.physics
     while physics.time() < 60.0:
         env.step()
-    recruits = controller.expansion.parked(controller.state)[:2]
+    recruits = controller.state.parked(controller.scenario.robots.count)[:2]
     controller.expansion.start(controller.state, physics.time(), physics.robot_qpos, recruits)
     while physics.time() < 120.0:
         env.step()
