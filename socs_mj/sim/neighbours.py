@@ -96,9 +96,10 @@ class SparseNeighbourhood:
         self.pos, self.robot_pos = pos, robot_pos
         tree = cKDTree(pos)
         lower = tree.query_pairs(max(neighbour_radius, reach[0]), output_type="ndarray")
+        d = _lengths(pos[lower[:, 0]] - pos[lower[:, 1]])
         self.i = np.concatenate([lower[:, 0], lower[:, 1]])  # both directions
         self.j = np.concatenate([lower[:, 1], lower[:, 0]])
-        self.d = _lengths(pos[self.i] - pos[self.j])
+        self.d = np.concatenate([d, d])
         self.close = self.d < neighbour_radius
         near = tree.sparse_distance_matrix(cKDTree(robot_pos), reach[1], output_type="ndarray")
         self.ri, self.rk, self.rd = near["i"], near["j"], near["v"]
@@ -138,9 +139,12 @@ class SparseNeighbourhood:
         i = np.concatenate([rows, self.i[keep]])
         j = np.concatenate([rows, self.j[keep]])
         score = (robot_mean[i] * unit[j]).sum(axis=1)
-        order = np.lexsort((j, -score, i))
-        first = order[np.r_[True, np.diff(i[order]) != 0]]
-        best[i[first]] = vel[j[first]]
+        top = np.full(len(vel), -np.inf)
+        np.maximum.at(top, i, score)
+        winner = score == top[i]
+        choice = np.full(len(vel), len(vel))
+        np.minimum.at(choice, i[winner], j[winner])
+        best[rows] = vel[choice[rows]]
         return best
 
     def push(self, radius: np.ndarray, speed: np.ndarray) -> np.ndarray:
