@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -44,20 +45,35 @@ def cmd_run(args) -> int:
     seed = scenario.seed if args.seed is None else args.seed
     if seed < 0:
         raise InputError("socs run: --seed: must be >= 0")
+    policy = _policy(args)
+    if args.live and args.no_log:
+        raise InputError("socs run: --live: serves the log's topics; it cannot go with --no-log")
     out = args.out or _default_folder(scenario.name, seed)
     from socs_mj.env.task import initial_particles
 
     start = initial_particles(scenario, seed)  # a cluster that cannot be laid out is bad input
-    with output_folder(out, "socs run: --out") as outputs:
+    with _live(args) as live, output_folder(out, "socs run: --out") as outputs:
         print(_loaded(scenario, seed), file=sys.stderr)
         _warn_unreachable(scenario, start)
-        result = _simulate(scenario, seed, overrides, outputs.path("run.mcap"), args)
+        log = outputs.path("run.mcap")
+        result = _simulate(scenario, seed, overrides, log, args, (policy, live))
         written = _write_results(result, outputs)
     if args.json:
         print(json.dumps(result.summary))
     else:
         _print_summary(result.summary, written)
     return _exit_status(result, written)
+
+
+def _policy(args):
+    """The --policy factory, imported before anything runs, so a wrong name costs no run."""
+    if args.policy is None:
+        return None
+    if args.control == "auto":
+        raise InputError("socs run: --policy: needs --control supervisor")
+    from socs_mj.cli.policy import import_factory
+
+    return import_factory(args.policy, "socs run: --policy")
 
 
 def _default_folder(name: str, seed: int) -> Path:
@@ -105,15 +121,18 @@ def _count(k: int, what: str) -> str:
     return f"{k} {what}" + ("" if k == 1 else "s")
 
 
-def _simulate(scenario, seed: int, overrides: dict, log_path: Path, args):
-    """The episode, logged unless --no-log; a signal stops it after its current tick."""
+def _simulate(scenario, seed: int, overrides: dict, log_path: Path, args, outside):
+    """The episode, logged unless --no-log, live too with --live; a signal stops it after
+    its current tick (its current supervisor period with --control supervisor).
+    `outside` is (the --policy factory or None, the live view or None)."""
+    policy, live = outside
     from socs_mj.env.rollout import run_episode
 
     logger = None
     if not args.no_log:
         from socs_mj.io.log import LogWriter
 
-        logger = LogWriter(log_path, scenario, seed, overrides)
+        logger = LogWriter(log_path, scenario, seed, overrides, mirror=live)
     with STOP.deferred_to_tick():
         return run_episode(
             scenario,
@@ -121,7 +140,31 @@ def _simulate(scenario, seed: int, overrides: dict, log_path: Path, args):
             progress=not args.no_progress and sys.stderr.isatty(),
             observer=logger,
             stop=STOP,
+            control=args.control,
+            policy=policy,
         )
+
+
+@contextlib.contextmanager
+def _live(args):
+    """The --live server for the run's duration, or None; a port it cannot take is bad
+    input."""
+    if not args.live:
+        yield None
+        return
+    from socs_mj.io.live import LiveView
+
+    try:
+        live = LiveView(args.port)
+    except Exception as error:  # foxglove raises its own error for a port in use
+        raise InputError(f"socs run: --port: cannot serve on {args.port}: {error}") from error
+    print(
+        f"socs run: live at ws://127.0.0.1:{live.port} (Foxglove: Open connection)", file=sys.stderr
+    )
+    try:
+        yield live
+    finally:
+        live.close()
 
 
 def _write_results(result, outputs) -> list[Path]:
@@ -131,14 +174,24 @@ def _write_results(result, outputs) -> list[Path]:
     outputs.path("summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
     draw_run(RunPicture.of_run(result), outputs.path("run.png"))
     subfolder = None
-    if (result.interrupted or result.fault) and outputs.holds_results(RUN_FILES):
+    if (result.interrupted or result.fault or result.policy_error) and outputs.holds_results(
+        RUN_FILES
+    ):
         subfolder = "interrupted" if result.interrupted else "faulted"
     return outputs.commit(subfolder, replaces=RUN_FILES)
 
 
 def _exit_status(result, written: list[Path]) -> int:
-    """0, or why the run is no result: interrupted (128 + signal) or faulted (1)."""
+    """0, or why the run is no result: interrupted (128 + signal), its policy failed (2,
+    as bad input does) or faulted (1)."""
     where = written[0].parent
+    if result.policy_error:
+        t = result.summary["finish_time_s"]
+        print(
+            f"socs run: --policy: {result.policy_error} (at t={t} s); its files are in {where}",
+            file=sys.stderr,
+        )
+        return 2
     if result.interrupted:
         t = result.summary["finish_time_s"]
         print(f"socs run: interrupted at t={t} s; its files are in {where}", file=sys.stderr)
