@@ -138,7 +138,7 @@ class SparseNeighbourhood:
         keep = self.close & following[self.i]
         i = np.concatenate([rows, self.i[keep]])
         j = np.concatenate([rows, self.j[keep]])
-        score = (robot_mean[i] * unit[j]).sum(axis=1)
+        score = np.einsum("ij,ij->i", robot_mean[i], unit[j])
         top = np.full(len(vel), -np.inf)
         np.maximum.at(top, i, score)
         winner = score == top[i]
@@ -162,4 +162,5 @@ class SparseNeighbourhood:
 
 
 def _lengths(vectors: np.ndarray) -> np.ndarray:
-    return np.sqrt((vectors * vectors).sum(axis=1))
+    """Row lengths: einsum, several times faster than a sum over a short last axis."""
+    return np.sqrt(np.einsum("ij,ij->i", vectors, vectors))
