@@ -217,7 +217,7 @@ def test_the_run_picture_marks_where_the_flock_got_stuck(tmp_path):
     events = EventLog()
     events.emit(10.0, "stuck", x=3.0, y=4.0, action="left its goal")
     events.emit(12.0, "recovered", x=4.0, y=4.0)
-    assert places(events.of_kind("stuck"), "stuck").tolist() == [[3.0, 4.0]]
+    assert places(events, "stuck").tolist() == [[3.0, 4.0]]
     ticks = iter(range(25))
     result = run_episode(parse_scenario(CLUTTER), 0, stop=lambda: next(ticks, None) is None)
     picture = RunPicture.of_run(result)

@@ -151,18 +151,7 @@ def _draw_goals(ax, picture: RunPicture, a: list[int]) -> None:
 def _draw_stuck(ax, picture: RunPicture) -> None:
     """Where the flock was found stuck (control.stuck), from above."""
     if len(picture.stuck_at):
-        x, y = picture.stuck_at.T
-        ax.scatter(
-            x,
-            y,
-            s=70,
-            marker="X",
-            color="red",
-            edgecolor="k",
-            lw=0.5,
-            zorder=8,
-            label="found stuck",
-        )
+        _outlined(ax, picture.stuck_at, 70, "red", 0.5, "found stuck", 8, marker="X")
 
 
 def _inner_cells(picture: RunPicture) -> np.ndarray:
@@ -214,9 +203,13 @@ def _draw_particles(ax, picture: RunPicture, a: list[int]) -> None:
     _outlined(ax, end[picture.delivered], 14, "forestgreen", 0.3, "delivered", 5)
 
 
-def _outlined(ax, points: np.ndarray, size: float, color: str, edge: float, label, z) -> None:
-    """Dots with a thin black outline, which keeps them visible on any background."""
-    ax.scatter(*points.T, s=size, color=color, edgecolor="k", lw=edge, label=label, zorder=z)
+def _outlined(
+    ax, points: np.ndarray, size: float, color: str, edge: float, label, z, marker="o"
+) -> None:
+    """Marks with a thin black outline, which keeps them visible on any background."""
+    ax.scatter(
+        *points.T, s=size, color=color, marker=marker, edgecolor="k", lw=edge, label=label, zorder=z
+    )
 
 
 def draw_timeseries(log: RunLog, path: str | Path) -> None:

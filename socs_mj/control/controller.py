@@ -259,8 +259,8 @@ class FlockController:
         state = self.state
         if state.recruits:
             self.expansion.plan_routes(state, robot_xy)
+        parked = self.parking[state.parked(self.scenario.robots.count)]
         for flock in reversed(state.formations):  # the first last: its clearance stays
-            parked = self.parking[state.parked(self.scenario.robots.count)]
             self.planner.keep_out_for(flock, state.exploring, parked)
             target = self._target(flock)
             if flock is state.first and self.stuck.watch(time_s, state, target, self.explorer):

@@ -114,7 +114,7 @@ def run_episode(
         cell=cell,
         interrupted=ending.interrupted,
         policy_error=ending.policy_error,
-        stuck_at=places(task.events.of_kind("stuck"), "stuck"),
+        stuck_at=places(task.events, "stuck"),
     )
 
 
