@@ -26,6 +26,7 @@ from socs_mj.core.geometry import distances
 CELL = 0.1
 CLUSTER_EPS = 1.0
 FREE_STEP = 1.0  # ray sample spacing in cells, for marking free cells
+FREE_BACKLOG = 1024  # scans kept (a few MB) before their free cells are marked anyway
 REACT_RANGE = 1.0  # m from a robot within which a particle that moves at all reacts to it
 CONTACT_MARGIN = 0.1  # m beyond touching within which a robot may be pushing a particle
 
@@ -44,12 +45,20 @@ class SharedMap:
         self.cell = cell
         self.shape = tuple(int(np.ceil(s / cell)) for s in size)
         self.obstacle = np.zeros(self.shape, dtype=bool)
-        self.free = np.zeros(self.shape, dtype=bool)
+        self._free = np.zeros(self.shape, dtype=bool)
+        self._unmarked: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # scans, for `free`
         self.explored = np.zeros(self.shape, dtype=bool)
         self.max_range = max_range
         self.version = 0  # bumps whenever a new obstacle cell appears
         self._fractions = np.arange(0.0, max_range, cell * FREE_STEP)
         self._disc_cache: dict[float, np.ndarray] = {}
+
+    @property
+    def free(self) -> np.ndarray:
+        """Cells some ray has passed through. Nothing the flock decides reads them, so a
+        scan's free cells are marked when they are asked for (or FREE_BACKLOG scans on)."""
+        self._mark_unmarked()
+        return self._free
 
     def cells_of(self, points: np.ndarray) -> tuple[np.ndarray, ...]:
         """Grid indices of points, one array per axis, clipped to the grid."""
@@ -61,15 +70,12 @@ class SharedMap:
         to the first mapped obstacle cell (or the arena's edge), each counted up to
         `reach`. A passage is narrow only where both sides are near."""
         steps = np.arange(1, int(np.ceil(reach / self.cell)) + 1) * self.cell
-        sides = np.zeros((len(points), 2))
-        size = np.array(self.shape) * self.cell
-        for column, side in enumerate((1.0, -1.0)):
-            probes = points[:, None, :] + side * steps[None, :, None] * normals[:, None, :]
-            outside = ((probes < 0.0) | (probes >= size)).any(axis=-1)
-            hit = self.obstacle[self.cells_of(probes)] | outside
-            first = np.where(hit.any(axis=1), hit.argmax(axis=1), len(steps) - 1)
-            sides[:, column] = steps[first]
-        return sides
+        along = np.concatenate([steps, -steps])  # both sides probed at once
+        probes = points[:, None, :] + along[None, :, None] * normals[:, None, :]
+        outside = ((probes < 0.0) | (probes >= np.array(self.shape) * self.cell)).any(axis=-1)
+        hit = (self.obstacle[self.cells_of(probes)] | outside).reshape(len(points), 2, len(steps))
+        first = np.where(hit.any(axis=2), hit.argmax(axis=2), len(steps) - 1)
+        return steps[first]
 
     def cell_centres(self, *index: np.ndarray) -> np.ndarray:
         return np.stack([(i + 0.5) * self.cell for i in index], axis=-1)
@@ -79,13 +85,16 @@ class SharedMap:
     ) -> int:
         """Add one scan: (R, dims) origins, (K, dims) unit directions, (R, K) distances.
 
-        Free cells change nothing the controller decides from tick to tick, so callers
-        may mark them at a lower rate (`mark_free`). Returns the number of new
-        obstacle cells.
+        Free cells change nothing the controller decides, so callers may mark them at
+        a lower rate (`mark_free`), and they are marked only once read (`free`).
+        Returns the number of new obstacle cells.
         """
         hit = (dists >= 0.0) & (dists < self.max_range - 1e-6)
         if mark_free:
-            self._mark_free(origins, directions, np.where(hit, dists, self.max_range))
+            reach = np.where(hit, dists, self.max_range)
+            self._unmarked.append((np.array(origins, dtype=float), np.array(directions), reach))
+            if len(self._unmarked) > FREE_BACKLOG:
+                self._mark_unmarked()
         if not hit.any():
             return 0
         hits = origins[:, None, :] + directions[None, :, :] * dists[..., None]
@@ -96,12 +105,17 @@ class SharedMap:
             self.version += 1
         return new
 
+    def _mark_unmarked(self) -> None:
+        for scan in self._unmarked:
+            self._mark_free(*scan)
+        self._unmarked.clear()
+
     def _mark_free(self, origins: np.ndarray, directions: np.ndarray, reach: np.ndarray) -> None:
         samples = self._fractions
         along = samples[None, None, :] < (reach[..., None] - 0.5 * self.cell)
         offsets = directions[:, None, :] * samples[None, :, None]
         points = origins[:, None, None, :] + offsets[None]
-        self.free[self.cells_of(points[along])] = True
+        self._free[self.cells_of(points[along])] = True
 
     def mark_explored(self, centres: np.ndarray, radius: float) -> None:
         """Mark the cells within `radius` of each centre as explored."""
