@@ -22,6 +22,7 @@ from scipy.spatial import cKDTree
 
 from socs_mj.config import Scenario
 from socs_mj.core.geometry import distances
+from socs_mj.core.vec import norms
 
 CELL = 0.1
 CLUSTER_EPS = 1.0
@@ -218,10 +219,10 @@ class ParticleMemory:
         watched = sensed & self._last_sensed & (nearest > self.contact)
         watched &= nearest < REACT_RANGE
         self._last_sensed = sensed
-        if watched.sum() < 3:
+        if np.count_nonzero(watched) < 3:
             return
         self.watched += 1
-        step = np.linalg.norm(particle_xy[watched] - self.position[watched], axis=1)
+        step = norms(particle_xy[watched] - self.position[watched])
         self.top_speed = max(self.top_speed, linear_quantile(step, 0.9) / self.dt)
 
     def clusters(self, exclude: np.ndarray) -> list[ParticleCluster]:

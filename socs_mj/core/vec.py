@@ -11,6 +11,18 @@ def clip_speed(velocity: np.ndarray, limit: float) -> np.ndarray:
     return velocity * np.minimum(1.0, limit / np.maximum(speed, 1e-12))
 
 
+def norms(vectors: np.ndarray) -> np.ndarray:
+    """np.linalg.norm(vectors, axis=-1) bit for bit, without its checks (several
+    microseconds a call, on the few rows the controller measures each tick)."""
+    return np.sqrt(np.add.reduce(vectors * vectors, axis=-1))
+
+
+def centroid(points: np.ndarray) -> np.ndarray:
+    """points.mean(axis=0) bit for bit (the same sum over the same count), without the
+    overhead of np.mean's generality."""
+    return np.add.reduce(points, axis=0) / len(points)
+
+
 def clamp(value: float, lo: float, hi: float) -> float:
     """Scalar clip: np.clip costs microseconds per call on Python floats."""
     return float(min(max(value, lo), hi))

@@ -16,6 +16,7 @@ from socs_mj.config.reach import unreachable_particles
 from socs_mj.control.geometry import FormationGeometry, geometry_for
 from socs_mj.control.state import FlockOutcome
 from socs_mj.core.events import ACTION_KINDS, Event, EventLog
+from socs_mj.core.vec import centroid
 
 CARRY_M = 1.0  # m a particle must be carried inside the flock to count as collected
 
@@ -83,13 +84,13 @@ class EpisodeMetrics:
         self.time_s = time_s
         members = np.concatenate(groups)
         xy = robot_xy[members]
-        centre = xy.mean(axis=0)
+        centre = centroid(xy)
         if self.last_centre is not None:
             self.path_length_m += math.hypot(*(centre - self.last_centre))
         self.last_centre = centre
         self.centre_path.append(centre.copy())
         self._extend_tracks(
-            [robot_xy[g].mean(axis=0) for g in groups] if len(groups) > 1 else [centre]
+            [centroid(robot_xy[g]) for g in groups] if len(groups) > 1 else [centre]
         )
         self.robots_used = max(self.robots_used, len(members))
         if spacing_applies:
@@ -99,7 +100,7 @@ class EpisodeMetrics:
         if slow:
             self._collect(robot_xy, groups, particle_xy)
         self.ticks += 1
-        self._deliver(int(self.in_goal(particle_xy).sum()))
+        self._deliver(int(np.count_nonzero(self.in_goal(particle_xy))))
         if slow and caged is not None:
             self._watch_cage(caged)
         self.max_penetration_m = max(self.max_penetration_m, penetration)
@@ -159,7 +160,9 @@ class EpisodeMetrics:
         flock = self.scenario.flock
         for group in groups:
             gaps = self.geometry.neighbour_gaps(robot_xy[group])
-            if len(gaps) and (gaps.min() < flock.d_rmin or gaps.max() > flock.d_rmax):
+            if len(gaps) and (
+                np.minimum.reduce(gaps) < flock.d_rmin or np.maximum.reduce(gaps) > flock.d_rmax
+            ):
                 return False
         return True
 

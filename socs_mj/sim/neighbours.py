@@ -40,7 +40,8 @@ class DenseNeighbourhood:
     def __init__(self, pos, robot_pos, neighbour_radius: float):
         self.pos, self.robot_pos = pos, robot_pos
         m = len(pos)
-        self.dist_all = distances(pos, np.concatenate([pos, robot_pos]))
+        self.others = np.concatenate([pos, robot_pos])
+        self.dist_all = distances(pos, self.others)
         self.robot_dist = self.dist_all[:, m:]
         self.neighbours = (self.dist_all[:, :m] < neighbour_radius).astype(float)
 
@@ -82,8 +83,7 @@ class DenseNeighbourhood:
         """(M, dims) pushes away from the particles, then the robots, closer than their
         `radius` (one value per particle, then per robot): linear in the intrusion, up
         to their `speed`; the sum of scale * (a - b) is written as two matrix products."""
-        dist = self.dist_all
-        others = np.concatenate([self.pos, self.robot_pos])
+        dist, others = self.dist_all, self.others
         intrusion = np.maximum(1.0 - dist / radius, 0.0)
         scale = np.where(dist > 1e-9, speed * intrusion / np.maximum(dist, 1e-9), 0.0)
         return self.pos * scale.sum(axis=1)[:, None] - scale @ others

@@ -208,10 +208,11 @@ class ParticleSwarm:
         if walls is None and not self.static:
             walls = wall_field(scenario, g)
         self.walls = walls
-        self._profiles: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+        self._profiles: dict[tuple[int, int], tuple] = {}
 
-    def _push_profile(self, m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Radius and speed of the push from each of m particles, then from each of n robots.
+    def _push_profile(self, m: int, n: int) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+        """Radius and speed of the push from each of m particles, then from each of n
+        robots, and the reach of a particle, then of a robot (for `neighbourhood`).
 
         Cached on the swarm, not the class: a class-level cache kept every episode's
         swarm, and its wall field, alive for the life of the process.
@@ -221,7 +222,8 @@ class ParticleSwarm:
             p = self.params
             radius = np.r_[np.full(m, 2 * p.safety_radius), np.full(n, p.flee_radius)]
             speed = np.r_[np.full(m, 0.5 * p.max_speed), np.full(n, p.max_speed)]
-            profile = self._profiles[(m, n)] = (radius, speed)
+            reach = float(radius[:m].max()), max(self.gains.robot_radius, float(radius[m:].max()))
+            profile = self._profiles[(m, n)] = (radius, speed, reach)
         return profile
 
     def velocities(self, pos, vel, robot_pos, robot_vel) -> np.ndarray:
@@ -230,8 +232,7 @@ class ParticleSwarm:
             return np.zeros_like(pos)
         g, p = self.gains, self.params
         m = len(pos)
-        push_radius, push_speed = self._push_profile(m, len(robot_pos))
-        reach = float(push_radius[:m].max()), max(g.robot_radius, float(push_radius[m:].max()))
+        push_radius, push_speed, reach = self._push_profile(m, len(robot_pos))
         hood = neighbourhood(pos, robot_pos, g.neighbour_radius, reach)
         robot_mean, enclosed = hood.robots(robot_vel, g.robot_radius)
         follow = np.clip((enclosed - g.enclosure_start) / g.enclosure_span, 0.0, 1.0)

@@ -40,7 +40,7 @@ from socs_mj.control.geometry.base import (
 )
 from socs_mj.control.state import Formation
 from socs_mj.core.geometry import point_in_polygon
-from socs_mj.core.vec import clamp
+from socs_mj.core.vec import clamp, norms
 
 SPACING_SLACK = 0.05  # m the widest arc's slots stay under D_Rmax: robots lag their slots
 
@@ -112,7 +112,9 @@ def _slot_offsets(n: int, span: float) -> np.ndarray:
 def arc_slots(center: np.ndarray, heading: float, radius: float, n: int, span: float) -> np.ndarray:
     """(n, 2) slot positions of an arc around `center` whose mouth faces `heading`."""
     angles = slot_angles(n, heading, span)
-    return np.asarray(center)[None, :2] + radius * np.stack([np.cos(angles), np.sin(angles)], 1)
+    unit = np.empty((len(angles), 2))  # np.stack's overhead is most of a small arc's cost
+    unit[:, 0], unit[:, 1] = np.cos(angles), np.sin(angles)
+    return np.asarray(center)[None, :2] + radius * unit
 
 
 def mouth_half_angle(span: float) -> float:
@@ -263,4 +265,4 @@ class ArcGeometry(FormationGeometry):
 
     def neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
         """Along the arc, robot to robot in slot order."""
-        return np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        return norms(xy[1:] - xy[:-1])

@@ -84,7 +84,12 @@ class CellGrid(ABC):
         return tuple(np.minimum(idx[..., a], n - 1) for a, n in enumerate(self.shape))
 
     def cell_of(self, point) -> tuple[int, ...]:
-        return tuple(int(i[0]) for i in self.cells_of(np.asarray(point, dtype=float)[None, :]))
+        """`cells_of` for one point, on plain floats (the same cell): it runs many times a
+        tick, and numpy's call overhead on one point is most of its cost."""
+        return tuple(
+            min(int(max(float(x), 0.0) / self.cell), n - 1)
+            for x, n in zip(point, self.shape, strict=False)
+        )
 
     def centre_of(self, cell) -> np.ndarray:
         return (np.asarray(cell, dtype=float) + 0.5) * self.cell
