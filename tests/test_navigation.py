@@ -1,12 +1,15 @@
-"""Waypoints around mapped obstacles (control.navigation.grid.GridNavigator)."""
+"""Waypoints around mapped obstacles (control.navigation.grid.GridNavigator), and the
+coarse obstacle cells and distances the planners keep (control.navigation.coarse)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
+from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.grid import GridNavigator as Navigator
-from socs_mj.control.navigation.protocol import Clearance
+from socs_mj.control.navigation.protocol import Clearance, any_blocks
 from socs_mj.control.perception import SharedMap
 
 SIZE = (10.0, 10.0)
@@ -151,3 +154,28 @@ def test_no_path_slips_between_cells_that_touch_at_a_corner():
     walked = walk(open_end, start, goal, 0.05)
     assert np.linalg.norm(walked[-1] - goal) < 0.2
     assert walked[:, 0].max() > 8.0  # round the open end, not through the staircase
+
+
+@pytest.mark.parametrize("size", [(10.0, 10.0), (6.0, 4.0, 3.0)])
+def test_coarse_distances_kept_up_to_date_are_the_full_transform(size):
+    """Hits a few at a time (folded in), many at once, and a direct edit of the map
+    (recomputed): always the transform of the coarse cells computed afresh."""
+    rng = np.random.default_rng(3)
+    shared = SharedMap(size, max_range=3.0)
+    shape = tuple(int(np.ceil(n / 3)) for n in shared.shape)
+    obstacles = CoarseObstacles(shared, 3, shape)
+    directions = rng.normal(size=(8, len(size)))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    for scan in range(30):
+        if scan == 20:
+            shared.obstacle[(slice(0, 5),) * len(size)] = True
+            shared.version += 1
+        robots = 1 + (scan % 10 == 5) * 20  # now and then many hits at once
+        origins = rng.uniform(0.5, np.asarray(size) - 0.5, size=(robots, len(size)))
+        shared.integrate_rays(origins, directions, rng.uniform(0.2, 2.9, (robots, 8)))
+        before = obstacles.cells
+        changed = obstacles.refresh()
+        cells = any_blocks(shared.obstacle, 3, shape)
+        assert np.array_equal(obstacles.cells, cells)
+        assert changed == (not np.array_equal(before, cells))
+        assert np.array_equal(obstacles.distance, ndimage.distance_transform_edt(~cells))

@@ -51,6 +51,7 @@ class SharedMap:
         self.explored = np.zeros(self.shape, dtype=bool)
         self.max_range = max_range
         self.version = 0  # bumps whenever a new obstacle cell appears
+        self.added: list[tuple[int, tuple[np.ndarray, ...]]] = []  # (version, its new cells)
         self._fractions = np.arange(0.0, max_range, cell * FREE_STEP)
         self._disc_cache: dict[float, np.ndarray] = {}
 
@@ -100,10 +101,12 @@ class SharedMap:
             return 0
         hits = origins[:, None, :] + directions[None, :, :] * dists[..., None]
         cells = self.cells_of(hits[hit])
-        new = int((~self.obstacle[cells]).sum())
+        fresh = ~self.obstacle[cells]
+        new = int(np.count_nonzero(fresh))
         if new:
             self.obstacle[cells] = True
             self.version += 1
+            self.added.append((self.version, tuple(axis[fresh] for axis in cells)))
         return new
 
     def _mark_unmarked(self) -> None:

@@ -95,11 +95,11 @@ class WallField:
         starts, ends = obstacle_segments(scenario)
         if len(starts):
             push += _nearest_edge_push(centres, starts, ends, margin, speed)
-        self.push = push.reshape(*self.shape, 2)
+        self.push = push  # cell by cell, x-major: looked up with `take`, the fast gather
 
     def at(self, pos: np.ndarray) -> np.ndarray:
         idx = np.minimum((np.maximum(pos, 0.0) / self.cell).astype(int), self.shape - 1)
-        return self.push[idx[:, 0], idx[:, 1]]
+        return self.push.take(idx[:, 0] * self.shape[1] + idx[:, 1], axis=0)
 
 
 def _nearest_edge_push(centres, starts, ends, margin: float, speed: float) -> np.ndarray:

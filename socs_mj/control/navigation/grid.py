@@ -31,6 +31,7 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.lattice import (
     coarsen,
     disc_kernel,
@@ -69,7 +70,7 @@ class GridNavigator(CellGrid):
         self._edge_sides = sides_in_graph_order(graph, rows, cols, sides)
         self._keep_out: tuple = ()  # the discs `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
-        self._clearance_key = -1  # map version last looked at
+        self._obstacles = CoarseObstacles(shared_map, self.factor, self.shape)
         self._clearance_version = 0  # changes with the coarse obstacle grid
         self._coarse_clearance = None
         self._grids: dict = {}  # clearance -> (map state, blocked grid, grid version)
@@ -228,15 +229,10 @@ class GridNavigator(CellGrid):
         map instead, gaps look up to two coarse cells wider; flocks then plan closer
         to obstacles, and paper_fig8 measured worse.)
         """
-        if self._clearance_key != self.map.version:
-            self._clearance_key = self.map.version
-            coarse = coarsen(self.map.obstacle, self.factor, self.shape)
-            if self._coarse_clearance is None or not np.array_equal(
-                coarse, self._coarse_clearance[0]
-            ):
-                clearance = ndimage.distance_transform_edt(~coarse) * self.cell
-                self._coarse_clearance = coarse, clearance
-                self._clearance_version += 1
+        obstacles = self._obstacles
+        if obstacles.refresh() or self._coarse_clearance is None:
+            self._coarse_clearance = obstacles.cells, obstacles.distance * self.cell
+            self._clearance_version += 1
         return self._coarse_clearance
 
     def _keep_out_mask(self, keep_out: tuple) -> np.ndarray:

@@ -34,7 +34,8 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from socs_mj.control.navigation.protocol import CellGrid, Clearance, any_blocks, remember
+from socs_mj.control.navigation.coarse import CoarseObstacles
+from socs_mj.control.navigation.protocol import CellGrid, Clearance, remember
 from socs_mj.control.perception import SharedMap
 
 VOXEL = 0.2  # m: fine voxel of the shared 3D map
@@ -85,8 +86,7 @@ class VoxelNavigator(CellGrid):
         )
         self._keep_out: tuple = ()  # the balls `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
-        self._map_version = -1
-        self._coarse = np.zeros(self.shape, dtype=bool)  # mapped obstacle voxels, coarse
+        self._obstacles = CoarseObstacles(voxel_map, self.factor, self.shape)
         self._clearance_version = 0  # changes with them
         centres = self.centre_of(np.indices(self.shape).transpose(1, 2, 3, 0))
         self._face_clearance = np.minimum(centres, voxel_map.size - centres).min(axis=-1)
@@ -181,17 +181,13 @@ class VoxelNavigator(CellGrid):
         The arena's faces count exactly (`_face_clearance`); mapped obstacles at voxel
         resolution.
         """
-        if self._map_version == self.map.version:
-            return
-        self._map_version = self.map.version
-        coarse = any_blocks(self.map.obstacle, self.factor, self.shape)
-        if np.array_equal(coarse, self._coarse):
+        obstacles = self._obstacles
+        if not obstacles.refresh():
             return  # new fine voxels inside known coarse ones: the same clearance
-        self._coarse = coarse
         self._clearance_version += 1
         clearance = self._face_clearance
-        if coarse.any():
-            edt = ndimage.distance_transform_edt(~coarse)
+        if obstacles.cells.any():
+            edt = obstacles.distance
             clearance = np.minimum(clearance, np.maximum(edt - 0.5, 0.0) * self.cell)
         self._clearance = clearance
 

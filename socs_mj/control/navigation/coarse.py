@@ -1,0 +1,74 @@
+"""The planners' coarse obstacle cells and their distance field, kept up to date.
+
+Each new rangefinder hit used to coarsen the whole map again and, if a coarse cell
+was new, run a Euclidean distance transform over the whole grid: in 3D most of the
+planner's time. Obstacle cells are only ever added, though, and the map logs the
+ones each version adds (SharedMap.added). A few new cells only bring some cells
+nearer: each cell's distance becomes the least of its old one and those to the new
+cells. scipy's transform is exact (the root of a whole number of squared cells), so
+that minimum is the very value a full transform gives. The full transform still runs
+when the map changed in a way it did not log, or many cells came at once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from socs_mj.control.navigation.protocol import any_blocks
+
+MAX_NEW_CELLS = 16  # new coarse cells beyond which one full transform is cheaper
+
+
+class CoarseObstacles:
+    """Coarse cells (`factor` map cells a side) holding a mapped obstacle, and
+    `distance`: scipy's distance transform of the others, in cells."""
+
+    def __init__(self, shared_map, factor: int, shape: tuple[int, ...]):
+        self.map, self.factor, self.shape = shared_map, factor, shape
+        self.cells = np.zeros(shape, dtype=bool)
+        self.distance: np.ndarray | None = None
+        self._version = -1  # the map version folded in
+        self._logged = 0  # entries of the map's log folded in
+
+    def refresh(self) -> bool:
+        """Fold in what the map added since; True when the coarse cells changed."""
+        version, log = self.map.version, self.map.added
+        if version == self._version:
+            return False
+        entries = log[self._logged :]
+        logged = [v for v, _ in entries] == list(range(self._version + 1, version + 1))
+        self._version, self._logged = version, len(log)
+        if not logged or self.distance is None or not self.cells.any():
+            return self._recompute()
+        return self._add([cells for _, cells in entries])
+
+    def _recompute(self) -> bool:
+        cells = any_blocks(self.map.obstacle, self.factor, self.shape)
+        changed = not np.array_equal(cells, self.cells)
+        if changed or self.distance is None:
+            self.cells = cells
+            self.distance = ndimage.distance_transform_edt(~cells)
+        return changed
+
+    def _add(self, added: list[tuple[np.ndarray, ...]]) -> bool:
+        coarse = tuple(np.concatenate(axis) // self.factor for axis in zip(*added, strict=True))
+        fresh = ~self.cells[coarse]
+        if not fresh.any():
+            return False
+        points = np.unique(np.stack([axis[fresh] for axis in coarse], axis=1), axis=0)
+        cells = self.cells.copy()
+        cells[tuple(points.T)] = True
+        self.cells = cells
+        if len(points) > MAX_NEW_CELLS:
+            self.distance = ndimage.distance_transform_edt(~cells)
+            return True
+        squared = None
+        for point in points:
+            offsets = np.ix_(
+                *((np.arange(n) - p) ** 2 for n, p in zip(self.shape, point, strict=True))
+            )
+            to_point = sum(offsets[1:], offsets[0])
+            squared = to_point if squared is None else np.minimum(squared, to_point)
+        self.distance = np.minimum(self.distance, np.sqrt(squared))
+        return True
