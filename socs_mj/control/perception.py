@@ -201,15 +201,17 @@ class ParticleMemory:
         """Update from the particles within R_part of any robot; returns the sensed mask.
 
         A remembered particle whose last position is in range but which is no
-        longer seen there has moved away; it is forgotten until sensed again.
+        longer seen there has moved away; it is forgotten until sensed again. (Rows
+        go through copyto and compress: boolean indexing of rows is several times
+        slower on thousands of particles.)
         """
         gaps = distances(particle_xy, robot_xy)
         sensed = (gaps < self.range).any(axis=1)
         self._measure_speed(sensed, particle_xy, gaps)
-        self.position[sensed] = particle_xy[sensed]
+        np.copyto(self.position, particle_xy, where=sensed[:, None])
         remembered = self.known & ~sensed
         if remembered.any():
-            stale = distances(self.position[remembered], robot_xy)
+            stale = distances(self.position.compress(remembered, axis=0), robot_xy)
             gone = (stale < 0.8 * self.range).any(axis=1)
             self.known[np.flatnonzero(remembered)[gone]] = False
         self.known |= sensed
@@ -225,7 +227,9 @@ class ParticleMemory:
         if np.count_nonzero(watched) < 3:
             return
         self.watched += 1
-        step = norms(particle_xy[watched] - self.position[watched])
+        step = norms(
+            particle_xy.compress(watched, axis=0) - self.position.compress(watched, axis=0)
+        )
         self.top_speed = max(self.top_speed, linear_quantile(step, 0.9) / self.dt)
 
     def clusters(self, exclude: np.ndarray) -> list[ParticleCluster]:

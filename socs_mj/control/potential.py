@@ -77,7 +77,7 @@ def obstacle_repulsion(
     """(n, 2) push of each robot away from the nearest obstacle its rays see."""
     seen = np.where(ranges >= 0.0, ranges, np.inf)
     nearest = np.argmin(seen, axis=1)
-    dist = seen[np.arange(len(seen)), nearest]
+    dist = np.minimum.reduce(seen, axis=1)  # the value at `nearest`
     magnitude = np.where(
         np.isfinite(dist), khatib(dist - radius, gains.obstacle_influence, gains.obstacle_gain), 0.0
     )
@@ -111,5 +111,5 @@ class Commands:
         return clip_speed(command, self.max_speed)
 
     def parked(self, parking: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
-        """Robots in the depot hold their slots."""
-        return self.gains.slot * np.clip(parking - robot_xy, -PARK_STEP, PARK_STEP)
+        """Robots in the depot hold their slots (np.clip's values, without its wrapper)."""
+        return self.gains.slot * np.minimum(np.maximum(parking - robot_xy, -PARK_STEP), PARK_STEP)

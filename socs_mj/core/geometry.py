@@ -248,7 +248,12 @@ def convex_decomposition(poly: Polygon) -> list[np.ndarray]:
 def distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(A, B) distances between the rows of a and b, through one matrix product.
 
-    Broadcasting (A, B, 2) offsets is several times slower at a flock's sizes.
+    Broadcasting (A, B, 2) offsets is several times slower at a flock's sizes; the
+    (A, B) steps run in place.
     """
-    squared = (a * a).sum(axis=1)[:, None] + (b * b).sum(axis=1)[None, :] - 2.0 * (a @ b.T)
-    return np.sqrt(np.maximum(squared, 0.0))
+    cross = a @ b.T
+    cross *= 2.0
+    squared = np.add.outer(np.add.reduce(a * a, axis=1), np.add.reduce(b * b, axis=1))
+    squared -= cross
+    np.maximum(squared, 0.0, out=squared)
+    return np.sqrt(squared, out=squared)

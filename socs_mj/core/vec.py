@@ -7,7 +7,7 @@ import numpy as np
 
 def clip_speed(velocity: np.ndarray, limit: float) -> np.ndarray:
     """Each row of `velocity` scaled down to at most `limit` in length."""
-    speed = np.sqrt((velocity * velocity).sum(axis=-1, keepdims=True))
+    speed = np.sqrt(np.add.reduce(velocity * velocity, axis=-1, keepdims=True))
     return velocity * np.minimum(1.0, limit / np.maximum(speed, 1e-12))
 
 
