@@ -249,9 +249,10 @@ def distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(A, B) distances between the rows of a and b, through one matrix product.
 
     Broadcasting (A, B, 2) offsets is several times slower at a flock's sizes; the
-    (A, B) steps run in place.
+    (A, B) steps run in place, and np.dot makes the same BLAS call as `@` with less
+    overhead.
     """
-    cross = a @ b.T
+    cross = np.dot(a, b.T)
     cross *= 2.0
     squared = np.add.outer(np.add.reduce(a * a, axis=1), np.add.reduce(b * b, axis=1))
     squared -= cross

@@ -56,9 +56,10 @@ class CoarseObstacles:
         fresh = ~self.cells[coarse]
         if not fresh.any():
             return False
-        points = np.unique(np.stack([axis[fresh] for axis in coarse], axis=1), axis=0)
+        flat = np.unique(np.ravel_multi_index(tuple(axis[fresh] for axis in coarse), self.shape))
+        points = np.stack(np.unravel_index(flat, self.shape), axis=1)
         cells = self.cells.copy()
-        cells[tuple(points.T)] = True
+        cells.flat[flat] = True
         self.cells = cells
         if len(points) > MAX_NEW_CELLS:
             self.distance = ndimage.distance_transform_edt(~cells)
