@@ -55,14 +55,12 @@ def grid_edges(shape: tuple[int, int], cell: float):
 def open_edge_weights(base, ends, sides, blocked: np.ndarray, cost: np.ndarray) -> np.ndarray:
     """Edge lengths (`base`) times the costlier end's squeeze `cost`; inf for an edge
     that leaves the open cells or passes beside a blocked one (`ends`, `sides`: the
-    cells of each edge, in the graph's order)."""
+    cells of each edge, in the graph's order). `take`: indexing's values, faster."""
     rows, cols = ends
     open_cells, cost = ~blocked.ravel(), cost.ravel()
-    return np.where(
-        open_cells[rows] & open_cells[cols] & open_cells[sides[0]] & open_cells[sides[1]],
-        base * np.maximum(cost[rows], cost[cols]),
-        np.inf,
-    )
+    open_edges = open_cells.take(rows) & open_cells.take(cols)
+    open_edges &= open_cells.take(sides[0]) & open_cells.take(sides[1])
+    return np.where(open_edges, base * np.maximum(cost.take(rows), cost.take(cols)), np.inf)
 
 
 def sides_in_graph_order(graph, rows, cols, sides) -> tuple[np.ndarray, np.ndarray]:

@@ -224,7 +224,7 @@ class VoxelNavigator(CellGrid):
             # An edge costs as its costlier end: per voxel first, two gathers, not four.
             level = np.where(blocked.ravel(), 1.0 + SQUEEZE_COST, 1.0)
             level[self._impassable().ravel()] = IMPASSABLE_COST
-            factor = np.maximum(level[rows], level[cols])
+            factor = np.maximum(level.take(rows), level.take(cols))
             graph = self._base.copy()
             graph.data = self._base.data * factor
             remember(self._graphs, key, graph, size=2)
