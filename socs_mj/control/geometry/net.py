@@ -175,11 +175,23 @@ def inside_net(points: np.ndarray, robots: np.ndarray) -> np.ndarray:
     """
     if len(robots) < 4 or len(points) == 0:
         return np.zeros(len(points), dtype=bool)
-    try:
-        faces = ConvexHull(robots).equations
-    except QhullError:
+    robots = np.ascontiguousarray(robots, dtype=float)
+    faces = _hull_faces(robots.tobytes(), robots.shape)
+    if faces is None:
         return np.zeros(len(points), dtype=bool)
     return np.all(points @ faces[:, :3].T + faces[:, 3] <= 0.0, axis=1)
+
+
+@functools.lru_cache(maxsize=2)
+def _hull_faces(robots: bytes, shape: tuple[int, int]) -> np.ndarray | None:
+    """The hull's face equations (None: flat), cached: the controller and the metrics
+    ask for the same robots' hull on the same tick."""
+    try:
+        faces = ConvexHull(np.frombuffer(robots).reshape(shape)).equations
+    except QhullError:
+        return None
+    faces.flags.writeable = False
+    return faces
 
 
 def turn_toward(current: np.ndarray, wanted: np.ndarray, max_angle: float) -> np.ndarray:
