@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         rows = compare(read_shares(args.base), read_shares(args.new))
-    except (OSError, ValueError, KeyError) as error:
+    except (OSError, ValueError) as error:
         print(f"generalization_diff: {error}", file=sys.stderr)
         return 2
     print(markdown_table(rows, COLUMNS), end="")

@@ -95,6 +95,7 @@ class SparseNeighbourhood:
 
     def __init__(self, pos, robot_pos, neighbour_radius: float, reach: tuple[float, float]):
         self.pos, self.robot_pos = pos, robot_pos
+        self.others = np.concatenate([pos, robot_pos])  # what `push` pushes from
         tree = cKDTree(pos)
         lower = tree.query_pairs(max(neighbour_radius, reach[0]), output_type="ndarray")
         first, second = lower[:, 0], lower[:, 1]
@@ -159,7 +160,7 @@ class SparseNeighbourhood:
         inside = (dist < radius[cols]) & (dist > 1e-9)
         rows, cols, dist = rows[inside], cols[inside], dist[inside]
         scale = speed[cols] * (1.0 - dist / radius[cols]) / dist
-        others = np.concatenate([self.pos, self.robot_pos]).take(cols, axis=0)
+        others = self.others.take(cols, axis=0)
         total = np.bincount(rows, scale, m)
         return self.pos * total[:, None] - self._sum(rows, scale[:, None] * others)
 
