@@ -21,6 +21,7 @@ from socs_mj.config import (
     parse_scenario,
     reach_map,
 )
+from socs_mj.control.geometry import geometry_for
 from socs_mj.core import geometry
 from socs_mj.env.rollout import run_episode
 from socs_mj.sim.layout import sample_particles
@@ -81,6 +82,7 @@ def test_every_workspace_loads_is_solvable_and_keeps_to_its_family(name):
         assert flock.touches(centres, width).all()
         particles = sample_particles(scenario, np.random.default_rng(seed))
         assert len(particles) == scenario.particles_total
+        assert geometry_for(scenario).capacity(scenario.robots.count) >= len(particles)
 
 
 @pytest.mark.parametrize("name", FAMILIES)
@@ -131,6 +133,19 @@ def test_solvable_needs_room_for_the_flock_not_just_a_robot():
     scenario = parse_scenario(tiny("gap", 0, [], 5.0, 10.0, 1, goal=(2.0, 6.5), obstacles=wall))
     assert goal_reachable(scenario, scenario.robots.radius)
     assert not solvable(scenario)
+
+
+def test_solvable_needs_robots_enough_to_cage_every_particle():
+    scenario = parse_scenario(generate("open", 0))
+    assert solvable(scenario)
+    capacity = geometry_for(scenario).capacity(scenario.robots.count)
+    clusters = [
+        {"center": list(c.center), "count": c.count, "spread": c.spread}
+        for c in scenario.particles.clusters
+    ]
+    clusters[0]["count"] += capacity - scenario.particles_total + 1
+    crowded = parse_scenario(generate("open", 0, {"particles.clusters": clusters}))
+    assert not solvable(crowded)
 
 
 def test_an_unknown_family_is_a_key_error():

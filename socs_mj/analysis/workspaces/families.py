@@ -28,6 +28,8 @@ surface in 3D) at least 55 % of the arena's diagonal from the depot; obstacles k
 from the depot and 0.8 m from the goal; the depot sits 0.2-1.2 m below the surface in 3D.
 T_max = 4 crossings of the arena's diagonal at the default cruise speed (0.25 m/s), times
 the family's detour (rooms 1.3, corridor 1.5, concave 1.2, otherwise 1), rounded up to 10 s.
+A draw whose robots cannot cage all its particles together (C(N) below the particle
+count) is drawn again, so the ranges above are those of the draws, not of every file.
 """
 
 from __future__ import annotations

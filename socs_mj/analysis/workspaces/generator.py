@@ -1,7 +1,8 @@
 """generate(family, seed): one workspace as commented TOML text, the same text for the
 same seed. A draw that the loader refuses, or that is not solvable (goal or a cluster out
-of reach of the flock at its narrowest, control.planning.narrowest_way), is thrown away
-and the next draw from the same generator is tried, at most MAX_ATTEMPTS times."""
+of reach of the flock at its narrowest, control.planning.narrowest_way, or more particles
+than all its robots can cage), is thrown away and the next draw from the same generator
+is tried, at most MAX_ATTEMPTS times."""
 
 from __future__ import annotations
 
@@ -31,6 +32,7 @@ from socs_mj.config import (
     parse_scenario,
     reach_map,
 )
+from socs_mj.control.geometry import geometry_for
 from socs_mj.control.planning import narrowest_way
 
 MAX_ATTEMPTS = 50
@@ -50,15 +52,26 @@ def flock_width(scenario: Scenario) -> float:
     return narrowest_way(scenario)
 
 
+def holds_every_particle(scenario: Scenario) -> bool:
+    """All the robots together cage every particle: C(N) >= the particles there are.
+
+    The flock delivers once, so a workspace with more particles than C(N) caps the
+    delivered share below one whatever the controller does (six robots cage 13).
+    """
+    return geometry_for(scenario).capacity(scenario.robots.count) >= scenario.particles_total
+
+
 def solvable(scenario: Scenario, width: float | None = None) -> bool:
-    """Every gap on some way from the depot to the goal is at least `width` wide (default:
-    the flock at its narrowest), and the flock's centre gets within `width` of every
-    cluster centre (its cage then reaches over it, or it is a cluster pressed into a
-    corner the flock may give up).
+    """All the robots can cage every particle, every gap on some way from the depot to
+    the goal is at least `width` wide (default: the flock at its narrowest), and the
+    flock's centre gets within `width` of every cluster centre (its cage then reaches
+    over it, or it is a cluster pressed into a corner the flock may give up).
 
     The reachability grid passes gaps down to PASSED_SHARE of its disc's diameter, so
     the disc is made that much wider: no gap narrower than `width` is counted open.
     """
+    if not holds_every_particle(scenario):
+        return False
     width = flock_width(scenario) if width is None else width
     rmap = reach_map(scenario, width / 2 / PASSED_SHARE)
     goal = scenario.goal
@@ -154,7 +167,8 @@ def _header(family: Family, seed: int, overrides, width: float) -> list[str]:
         f"Written by `socs generate {family.name} --seed {seed}` (socs_mj.analysis.workspaces)",
         "from a numpy Generator seeded with the family and the seed: the same command",
         "writes the same file. It holds only geometry, robots, particles, depot, goal and",
-        "T_max: every controller key keeps its default. Solvable by construction: a disc",
+        "T_max: every controller key keeps its default. Solvable by construction: all the",
+        "robots can cage every particle, and a disc",
         f"{width:.2f} m across (the flock at its narrowest: an empty deformed arc) can reach the",
         "goal and every cluster centre from the depot.",
     ]
