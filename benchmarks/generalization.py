@@ -1,6 +1,7 @@
 """Generalization: the flock on workspaces nobody tuned for.
 
-Generates K workspaces per family (`socs generate FAMILY --seed 0..K-1`) and runs each
+Generates K workspaces per family (`socs generate FAMILY --seed F..F+K-1`, F = --first,
+default 0) and runs each
 once, at one episode seed, through socs_mj.analysis.sweep.execute, every controller
 key at its default. A run that raises is kept as a row marked `crashed` (it counts as
 not reaching the goal and delivering nothing), so one crash does not end the sweep.
@@ -15,7 +16,10 @@ latest; re-run and drawn with socs_mj.analysis.plots). The last line printed is 
 JSON object with the per-family and overall figures and the wall time.
 
     MUJOCO_GL=disable python benchmarks/generalization.py [--per-family 8] [--jobs 2]
-        [--families open,rooms] [--episode-seed 0] [--out runs/generalization]
+        [--families open,rooms] [--first 0] [--episode-seed 0] [--out runs/generalization]
+
+`--first 8` runs workspaces the default run never shows: check a change there, on
+workspaces not looked at while making it, before trusting its figures on 0..7.
 """
 
 from __future__ import annotations
@@ -68,11 +72,13 @@ TABLE = ["family", "runs", "reached_goal", "delivered_median", "delivered_q1"]
 TABLE += ["hard_cap", "crashes", "stuck_events"]
 
 
-def workspace_runs(families: list[str], per_family: int, episode_seed: int) -> list[Run]:
-    """Workspaces 0..per_family-1 of each family, each at the one episode seed."""
+def workspace_runs(
+    families: list[str], per_family: int, episode_seed: int, first: int = 0
+) -> list[Run]:
+    """Workspaces first..first+per_family-1 of each family, each at the one episode seed."""
     runs = []
     for family in families:
-        for seed in range(per_family):
+        for seed in range(first, first + per_family):
             scenario = parse_scenario(generate(family, seed), f"{family}-{seed}.toml")
             values = (("family", family), ("workspace", seed))
             runs.append(Run(scenario, episode_seed, values=values))
@@ -159,6 +165,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--per-family", type=int, default=8, help="workspaces per family")
     parser.add_argument("--jobs", type=int, default=1, help="parallel runs (default 1)")
     parser.add_argument("--families", default=",".join(FAMILIES), help="comma-separated")
+    parser.add_argument("--first", type=int, default=0, help="first workspace seed (default 0)")
     parser.add_argument("--episode-seed", type=int, default=0, help="the runs' seed (default 0)")
     parser.add_argument("--out", type=Path, default=Path("runs/generalization"), help="dir")
     args = parser.parse_args(argv)
@@ -168,8 +175,10 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error(f"--families: unknown {', '.join(unknown)} (known: {', '.join(FAMILIES)})")
     if args.per_family < 1 or args.jobs < 1:
         parser.error("--per-family and --jobs must be at least 1")
+    if args.first < 0:
+        parser.error("--first must be at least 0")
     start = time.perf_counter()
-    runs = workspace_runs(families, args.per_family, args.episode_seed)
+    runs = workspace_runs(families, args.per_family, args.episode_seed, args.first)
     progress = sys.stderr.isatty()
     rows = [
         with_measures(row) for row in execute(runs, args.jobs, progress=progress, work=guarded_row)
@@ -187,7 +196,8 @@ def main(argv: list[str] | None = None) -> dict:
         f"{args.out / 'worst.png'}"
     )
     result = {"families": {row["family"]: row for row in table[:-1]}, "overall": table[-1]}
-    result |= {"wall_s": round(wall, 1), "per_family": args.per_family, "jobs": args.jobs}
+    result |= {"wall_s": round(wall, 1), "per_family": args.per_family, "first": args.first}
+    result |= {"jobs": args.jobs}
     print(json.dumps(result))
     return result
 

@@ -1,0 +1,34 @@
+"""benchmarks/generalization.py: which workspaces a run covers."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).parents[1] / "benchmarks" / "generalization.py"
+spec = importlib.util.spec_from_file_location("generalization", SCRIPT)
+generalization = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(generalization)
+
+
+def test_first_shifts_the_workspaces_to_ones_the_default_run_never_shows():
+    default = generalization.workspace_runs(["open"], 2, 0)
+    held_out = generalization.workspace_runs(["open", "walls"], 2, 3, first=8)
+    assert [dict(run.values)["workspace"] for run in default] == [0, 1]
+    assert [(dict(r.values)["family"], dict(r.values)["workspace"]) for r in held_out] == [
+        ("open", 8),
+        ("open", 9),
+        ("walls", 8),
+        ("walls", 9),
+    ]
+    assert {run.seed for run in held_out} == {3}
+    assert held_out[0].scenario.name == "open-8"
+
+
+def test_a_negative_first_is_refused_by_the_parser(capsys):
+    with pytest.raises(SystemExit) as info:
+        generalization.main(["--first", "-1"])
+    assert info.value.code == 2
+    assert "--first must be at least 0" in capsys.readouterr().err
