@@ -168,9 +168,9 @@ def _header(family: Family, seed: int, overrides, width: float) -> list[str]:
         "from a numpy Generator seeded with the family and the seed: the same command",
         "writes the same file. It holds only geometry, robots, particles, depot, goal and",
         "T_max: every controller key keeps its default. Solvable by construction: all the",
-        "robots can cage every particle, and a disc",
-        f"{width:.2f} m across (the flock at its narrowest: an empty deformed arc) can reach the",
-        "goal and every cluster centre from the depot.",
+        f"robots can cage every particle, and a disc {width:.2f} m across (the flock at its",
+        "narrowest: an empty deformed arc) can reach the goal and every cluster centre",
+        "from the depot.",
     ]
     if overrides:
         settings = ", ".join(f"{k}={toml_value(v)}" for k, v in overrides.items())
