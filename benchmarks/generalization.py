@@ -13,7 +13,10 @@ stuck_events (summed, 0 where the summary has no such key). Writes, into --out,
 generalization.csv (one row per run) and worst.png (the run picture of each family's
 worst run that did not crash: lowest delivered share, then not at the goal, then
 latest; re-run and drawn with socs_mj.analysis.plots). The last line printed is one
-JSON object with the per-family and overall figures and the wall time.
+JSON object with the per-family and overall figures and the wall time. A second table
+gives, per family, the share of all particles not delivered by where they ended
+(socs_mj.analysis.fates: lost after the cage collected them, left at walls and
+obstacles, left in the open), and the CSV has their counts per run.
 
     MUJOCO_GL=disable python benchmarks/generalization.py [--per-family 8] [--jobs 2]
         [--families open,rooms] [--first 0] [--episode-seed 0] [--out runs/generalization]
@@ -40,10 +43,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from socs_mj.analysis.fates import FATES, particle_fates  # noqa: E402
 from socs_mj.analysis.plots import RunPicture, draw_run  # noqa: E402
-from socs_mj.analysis.sweep import Run, episode_row, execute, markdown_table, write_csv  # noqa: E402
+from socs_mj.analysis.sweep import Run, execute, markdown_table, write_csv  # noqa: E402
 from socs_mj.analysis.workspaces import FAMILIES, generate  # noqa: E402
 from socs_mj.config import parse_scenario  # noqa: E402
+from socs_mj.core.memory import return_freed_memory  # noqa: E402
 from socs_mj.env.rollout import run_episode  # noqa: E402
 
 COLUMNS = [
@@ -68,6 +73,8 @@ COLUMNS = [
     "exploit_reason",
     "stuck_events",
 ]
+LOSSES = list(FATES[1:])  # where the particles not delivered ended (socs_mj.analysis.fates)
+COLUMNS += LOSSES
 TABLE = ["family", "runs", "reached_goal", "delivered_median", "delivered_q1"]
 TABLE += ["hard_cap", "crashes", "stuck_events"]
 
@@ -91,11 +98,25 @@ def guarded_row(run: Run) -> dict:
     base = {**dict(run.values), "episode_seed": run.seed, "t_max": scenario.supervisor.t_max}
     base["particles_total"] = scenario.particles_total
     try:
-        row = episode_row(run)
+        row = fated_row(run)
     except Exception as error:  # any failure of one run is a result, not the end of the sweep
         crash = {"crashed": True, "error": f"{type(error).__name__}: {error}"[:300]}
         return {**base, **crash, "reached_goal": False, "particles_delivered": 0}
     return {**base, **row, "crashed": False, "error": ""}
+
+
+def fated_row(run: Run) -> dict:
+    """The run's summary fields, and where its particles ended."""
+    result = run_episode(run.scenario, run.seed)
+    return_freed_memory()  # the episode's model and grids are gone: keep the sweep flat
+    return {**result.summary, **particle_fates(result)}
+
+
+def losses(rows: list[dict], name: str) -> dict:
+    """Of all the particles of a group of runs, the share in each class of loss."""
+    total = max(sum(row["particles_total"] for row in rows), 1)
+    shares = {fate: sum(int(row.get(fate) or 0) for row in rows) / total for fate in LOSSES}
+    return {"family": name, **shares}
 
 
 def with_measures(row: dict) -> dict:
@@ -191,11 +212,16 @@ def main(argv: list[str] | None = None) -> dict:
     draw_worst(pictures, args.out / "worst.png")
     wall = time.perf_counter() - start
     print(markdown_table(table, TABLE), end="")
+    lost = [losses([r for r in rows if r["family"] == f], f) for f in families]
+    lost.append(losses(rows, "overall"))
+    print("\nShare of all particles not delivered, by where they ended:")
+    print(markdown_table(lost, ["family", *LOSSES]), end="")
     print(
         f"{len(runs)} runs in {wall:.0f} s; written {args.out / 'generalization.csv'}, "
         f"{args.out / 'worst.png'}"
     )
     result = {"families": {row["family"]: row for row in table[:-1]}, "overall": table[-1]}
+    result["losses"] = {row["family"]: row for row in lost}
     result |= {"wall_s": round(wall, 1), "per_family": args.per_family, "first": args.first}
     result |= {"jobs": args.jobs}
     print(json.dumps(result))
