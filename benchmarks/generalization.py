@@ -16,7 +16,8 @@ latest; re-run and drawn with socs_mj.analysis.plots). The last line printed is 
 JSON object with the per-family and overall figures and the wall time. A second table
 gives, per family, the share of all particles not delivered by where they ended
 (socs_mj.analysis.fates: lost after the cage collected them, left at walls and
-obstacles, left in the open), and the CSV has their counts per run.
+obstacles, never sensed, sensed but not collected), and the CSV has their counts per
+run.
 
     MUJOCO_GL=disable python benchmarks/generalization.py [--per-family 8] [--jobs 2]
         [--families open,rooms] [--first 0] [--episode-seed 0] [--out runs/generalization]

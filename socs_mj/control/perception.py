@@ -188,6 +188,7 @@ class ParticleMemory:
         within which a robot touches a particle (its speed then is not its own)."""
         self.position = np.zeros((count, dims))
         self.known = np.zeros(count, dtype=bool)
+        self.ever_sensed = np.zeros(count, dtype=bool)  # for the run's record, not decisions
         self.range = sensing_range
         self.dt = dt
         self.contact = contact
@@ -226,6 +227,7 @@ class ParticleMemory:
             gone = (stale < 0.8 * self.range).any(axis=1)
             self.known[np.flatnonzero(remembered)[gone]] = False
         self.known |= sensed
+        self.ever_sensed |= sensed
         return sensed
 
     def _measure_speed(self, sensed: np.ndarray, particle_xy: np.ndarray, gaps) -> None:

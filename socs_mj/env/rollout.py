@@ -41,6 +41,7 @@ class RunResult:
     interrupted: bool = False  # Ctrl-C ended the run early; summary and log cover it so far
     policy_error: str = ""  # why the outside policy failed, which ended the run early
     stuck_at: np.ndarray | None = None  # (S, 2) where the flock was found stuck
+    particles_sensed: np.ndarray | None = None  # (M,) ever within R_part; None: not recorded
 
     @property
     def fault(self) -> str | None:
@@ -115,6 +116,7 @@ def run_episode(
         interrupted=ending.interrupted,
         policy_error=ending.policy_error,
         stuck_at=places(task.events, "stuck"),
+        particles_sensed=None if task.controller is None else task.controller.memory.ever_sensed,
     )
 
 
