@@ -46,10 +46,9 @@ import numpy as np  # noqa: E402
 
 from socs_mj.analysis.fates import FATES, particle_fates  # noqa: E402
 from socs_mj.analysis.plots import RunPicture, draw_run  # noqa: E402
-from socs_mj.analysis.sweep import Run, execute, markdown_table, write_csv  # noqa: E402
+from socs_mj.analysis.sweep import Run, episode_result, execute, markdown_table, write_csv  # noqa: E402
 from socs_mj.analysis.workspaces import FAMILIES, generate  # noqa: E402
 from socs_mj.config import parse_scenario  # noqa: E402
-from socs_mj.core.memory import return_freed_memory  # noqa: E402
 from socs_mj.env.rollout import run_episode  # noqa: E402
 
 COLUMNS = [
@@ -108,8 +107,7 @@ def guarded_row(run: Run) -> dict:
 
 def fated_row(run: Run) -> dict:
     """The run's summary fields, and where its particles ended."""
-    result = run_episode(run.scenario, run.seed)
-    return_freed_memory()  # the episode's model and grids are gone: keep the sweep flat
+    result = episode_result(run)
     return {**result.summary, **particle_fates(result)}
 
 
@@ -223,8 +221,8 @@ def main(argv: list[str] | None = None) -> dict:
     )
     result = {"families": {row["family"]: row for row in table[:-1]}, "overall": table[-1]}
     result["losses"] = {row["family"]: row for row in lost}
-    result |= {"wall_s": round(wall, 1), "per_family": args.per_family, "first": args.first}
-    result |= {"jobs": args.jobs}
+    result |= {"wall_s": round(wall, 1), "per_family": args.per_family}
+    result |= {"first": args.first, "jobs": args.jobs}
     print(json.dumps(result))
     return result
 

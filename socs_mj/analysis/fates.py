@@ -55,10 +55,10 @@ def particle_fates(result: RunResult) -> dict[str, int]:
         raise ValueError("the run does not record which particles its flock sensed")
     end = np.asarray(result.particles_end, dtype=float)
     delivered = result.metrics.in_goal(end)
-    collected = result.metrics.ever_collected & ~delivered
-    left = ~delivered & ~collected
+    lost = result.metrics.ever_collected & ~delivered
+    left = ~delivered & ~lost
     at_walls = left & (distance_to_walls(result, end) < WALL_BAND)
     in_open = left & ~at_walls
     sensed = np.asarray(result.particles_sensed, dtype=bool)
-    counts = (delivered, collected, at_walls, in_open & ~sensed, in_open & sensed)
+    counts = (delivered, lost, at_walls, in_open & ~sensed, in_open & sensed)
     return {fate: int(mask.sum()) for fate, mask in zip(FATES, counts, strict=True)}

@@ -31,7 +31,7 @@ from socs_mj.analysis.baselines import tsp as baseline_tsp
 from socs_mj.config import Scenario, load_scenario, parse_override
 from socs_mj.core.memory import return_freed_memory
 from socs_mj.core.text import shown
-from socs_mj.env.rollout import run_episode
+from socs_mj.env.rollout import RunResult, run_episode
 
 BACKENDS = ("loky", "dask")
 CONNECT_TIMEOUT = "10s"  # to reach a Dask scheduler before giving up
@@ -147,13 +147,19 @@ def sweep_runs(name_or_path: str, seeds: Sequence[int], grid) -> list[Run]:
 
 
 # -------------------------------------------------------------------- running
-def episode_row(run: Run) -> dict:
-    """Run one episode: its summary.json fields, plus sites visited when sites are set."""
+def episode_result(run: Run) -> RunResult:
+    """Run one episode with the run's model, and hand its freed memory back."""
     explorer = None  # the controller's own: the online Explorer, or NetExplorer in 3D
     if run.model == "tsp":
         explorer = baseline_tsp.tsp_explorer_factory(run.scenario, run.seed, run.sites)
     result = run_episode(run.scenario, run.seed, explorer_factory=explorer)
     return_freed_memory()  # the episode's model and grids are gone: keep a long sweep flat
+    return result
+
+
+def episode_row(run: Run) -> dict:
+    """Run one episode: its summary.json fields, plus sites visited when sites are set."""
+    result = episode_result(run)
     row = dict(result.summary)
     row["model"] = run.model
     if run.sites is not None:
