@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from socs_mj.config import parse_scenario
-from socs_mj.sim import neighbours
-from socs_mj.sim.neighbours import DenseNeighbourhood, SparseNeighbourhood
+from socs_mj.sim.neighbours import Reach, swarm_sums
 from socs_mj.sim.particles import ParticleSwarm
 
 MAX_SPEED = 0.3
@@ -132,34 +131,68 @@ def _crowd(rng, m: int, n: int, dims: int, side: float):
     return pos, rng.normal(0.0, 0.2, (m, dims)), robots, rng.normal(0.0, 0.3, (n, dims))
 
 
+REACH = Reach(1.0, 2.0, 0.3, 0.15, FLEE, MAX_SPEED, 0.25, 0.3)
+
+
+def _direct_sums(pos, vel, robots, robot_vel, reach: Reach):
+    """The sums from every pair's distance: what the cell lists must find."""
+    d = pos.shape[1]
+    gap = pos[:, None] - np.concatenate([pos, robots])[None]
+    dist = np.linalg.norm(gap, axis=2)
+    particle_dist, robot_dist = dist[:, : len(pos)], dist[:, len(pos) :]
+    close = particle_dist < reach.neighbour_radius
+    count = close.sum(axis=1, keepdims=True)
+    near = robot_dist < reach.robot_radius
+    safe = np.maximum(near.sum(axis=1, keepdims=True), 1)
+    robot_mean = near @ robot_vel / safe
+    offset = near @ robots / safe - pos
+    mean_dist = (near * robot_dist).sum(axis=1) / safe[:, 0]
+    ratio = np.linalg.norm(offset, axis=1) / np.maximum(mean_dist, 1e-9)
+    enclosure = np.where(near.any(axis=1), 1 - ratio, 0.0)
+    follow = np.clip((enclosure - reach.enclosure_start) / reach.enclosure_span, 0.0, 1.0)
+    unit = vel / np.linalg.norm(vel, axis=1, keepdims=True)
+    score = np.where(close, robot_mean @ unit.T, -np.inf)
+    best = np.where((follow > 0)[:, None], vel[np.argmax(score, axis=1)], vel)
+    radius = np.r_[np.full(len(pos), reach.particle_push_radius), np.full(len(robots), FLEE)]
+    speed = np.r_[np.full(len(pos), reach.particle_push_speed), np.full(len(robots), MAX_SPEED)]
+    inside = (dist < radius) & (dist > 1e-9)
+    scale = np.where(inside, speed * (1 - dist / radius) / np.maximum(dist, 1e-9), 0.0)
+    push = np.einsum("mk,mkd->md", scale, gap)
+    means = close @ np.concatenate([vel, pos], axis=1) / count
+    return best, means[:, :d], means[:, d:], robot_mean, follow, push
+
+
 @pytest.mark.parametrize("dims", [2, 3])
-def test_the_sparse_neighbourhood_gives_the_dense_ones_sums(dims):
+@pytest.mark.parametrize("shift", [0.0, 0.37])
+def test_the_swarm_sums_are_those_of_every_pair(dims, shift):
+    """The cell lists miss no pair within reach, wherever the grid's cells fall."""
     rng = np.random.default_rng(dims)
     pos, vel, robots, robot_vel = _crowd(rng, 300, 12, dims, 8.0 if dims == 2 else 5.0)
-    radius = np.r_[np.full(300, 0.3), np.full(12, FLEE)]
-    speed = np.r_[np.full(300, 0.15), np.full(12, MAX_SPEED)]
-    dense = DenseNeighbourhood(pos, robots, 1.0)
-    sparse = SparseNeighbourhood(pos, robots, 1.0, (0.3, 2.0))
-    (mean_d, enclosed_d), (mean_s, enclosed_s) = (
-        dense.robots(robot_vel, 2.0),
-        sparse.robots(robot_vel, 2.0),
+    pos, robots = pos + shift, robots + shift
+    sums = swarm_sums(pos, vel, robots, robot_vel, REACH)
+    best, velocity, centre, robot_mean, follow, push = _direct_sums(
+        pos, vel, robots, robot_vel, REACH
     )
-    np.testing.assert_allclose(mean_s, mean_d, atol=1e-12)
-    np.testing.assert_allclose(enclosed_s, enclosed_d, atol=1e-12)
-    assert 0.1 < (enclosed_d > 0.25).mean() < 0.9  # both kinds of particle occur
-    values = np.concatenate([vel, pos], axis=1)
-    np.testing.assert_allclose(sparse.mean(values), dense.mean(values), atol=1e-12)
-    following = enclosed_d > 0.25
-    best = dense.best(vel, mean_d, following)
-    np.testing.assert_array_equal(sparse.best(vel, mean_d, following), best)
-    assert (best[following] != vel[following]).any()  # some follow a neighbour's velocity
-    np.testing.assert_allclose(sparse.push(radius, speed), dense.push(radius, speed), atol=1e-8)
+    assert 0.1 < (follow > 0).mean() < 0.9  # both kinds of particle occur
+    np.testing.assert_array_equal(sums.best, best)
+    assert (best[follow > 0] != vel[follow > 0]).any()  # some follow a neighbour's velocity
+    for got, want in zip(
+        (sums.neighbour_velocity, sums.neighbour_centre, sums.robot_velocity, sums.follow),
+        (velocity, centre, robot_mean, follow),
+        strict=True,
+    ):
+        np.testing.assert_allclose(got, want, atol=1e-12)
+    np.testing.assert_allclose(sums.push, push, atol=1e-12)
 
 
-def test_a_large_swarm_moves_as_the_dense_sums_would_move_it(monkeypatch):
-    rng = np.random.default_rng(7)
-    pos, vel, robots, robot_vel = _crowd(rng, 2 * neighbours.DENSE_MAX_PARTICLES, 6, 2, 6.0)
-    pos += 2.0  # inside the arena, clear of its walls' push
-    large = swarm(8).velocities(pos, vel, robots, robot_vel)
-    monkeypatch.setattr(neighbours, "DENSE_MAX_PARTICLES", len(pos))
-    np.testing.assert_allclose(large, swarm(8).velocities(pos, vel, robots, robot_vel), atol=1e-8)
+def test_a_particle_strewn_far_off_leaves_the_others_sums_alone():
+    """One point a million cells away widens the grid's cells instead of allocating
+    them all; the sums stay those of every pair."""
+    rng = np.random.default_rng(9)
+    pos, vel, robots, robot_vel = _crowd(rng, 200, 6, 2, 6.0)
+    pos[0] = [1e6, 1e6]
+    sums = swarm_sums(pos, vel, robots, robot_vel, REACH)
+    want = _direct_sums(pos, vel, robots, robot_vel, REACH)
+    np.testing.assert_allclose(sums.neighbour_centre, want[2], atol=1e-9)
+    np.testing.assert_allclose(sums.push, want[5], atol=1e-12)
+    assert len(np.unique(sums.neighbour_centre[1:, 0])) > 100  # real neighbourhoods

@@ -1,170 +1,234 @@
-"""Who is near whom among the particles and the robots, for the particles' behaviour.
+"""Who is near whom among the particles and the robots, and the sums the particles'
+behaviour takes over them (socs_mj.sim.particles), in one compiled pass.
 
-A particle reacts to the particles within `neighbour_radius` (their mean motion, the
-best of their velocities), to the robots within `robot_radius` (their mean velocity,
-how much they surround it) and is pushed off particles and robots closer than their
-push radii (socs_mj.sim.particles). Two ways give the same sums:
-
-* `DenseNeighbourhood`: one distance matrix to every particle and robot, and matrix
-  products over it. Fastest for a few dozen particles, but quadratic in them: 2,000
-  particles take hundreds of milliseconds a tick.
-* `SparseNeighbourhood`: k-d trees (scipy's cKDTree) list only the pairs within
-  reach, and the sums run over those pairs: close to linear in particles and robots.
-
-`neighbourhood` picks by size. The two agree to rounding (tests/test_particles.py); the
-dense one is kept for the scenes it is faster on, and since it is what the bundled
-tasks' golden runs were recorded with. Rows are gathered with `take`, the same values
-as indexing with an index array, and ten times faster on tens of thousands of pairs.
+A particle reacts to the particles within `neighbour_radius` (their mean motion and
+centre, the best of their velocities), to the robots within `robot_radius` (their mean
+velocity, how much they surround it), and is pushed off particles and robots closer
+than their push radii. Pairs come from cell lists: the points sorted by the cell of a
+grid as wide as the reach, each particle looking in its own cell and the adjacent
+ones, so the cost follows the pairs within reach, close to linear in particles and
+robots. It is compiled (numba) because it runs every control tick: as numpy calls,
+a few dozen particles cost more in dispatch than in arithmetic, and thousands cost
+index arrays of every pair.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
-from scipy.spatial import cKDTree
-
-from socs_mj.core.geometry import distances
-
-DENSE_MAX_PARTICLES = 128  # measured: the sparse sums win above about 120 particles
+from numba import njit
 
 
-def neighbourhood(pos, robot_pos, neighbour_radius: float, reach: tuple[float, float]):
-    """The faster neighbourhood for this many particles; `reach` is the farthest a
-    particle, then a robot, acts on a particle (its push, or the robots' radius)."""
-    if len(pos) <= DENSE_MAX_PARTICLES:
-        return DenseNeighbourhood(pos, robot_pos, neighbour_radius)
-    return SparseNeighbourhood(pos, robot_pos, neighbour_radius, reach)
+@dataclass(frozen=True)
+class Reach:
+    """The radii and push speeds the sums use."""
+
+    neighbour_radius: float  # particles a particle moves with
+    robot_radius: float  # robots a particle follows, and is surrounded by
+    particle_push_radius: float
+    particle_push_speed: float
+    flee_radius: float  # robots a particle flees
+    flee_speed: float
+    enclosure_start: float  # enclosure at which a particle starts to follow robots
+    enclosure_span: float  # ... and follows them fully this much later
+
+    def packed(self) -> np.ndarray:
+        return np.array(
+            [
+                self.neighbour_radius,
+                self.robot_radius,
+                self.particle_push_radius,
+                self.particle_push_speed,
+                self.flee_radius,
+                self.flee_speed,
+                self.enclosure_start,
+                self.enclosure_span,
+            ]
+        )
 
 
-class DenseNeighbourhood:
-    """Every pair, through one (M, M + N) distance matrix (one matrix product)."""
+@dataclass(frozen=True)
+class SwarmSums:
+    """Per particle: what the PSO update blends (socs_mj.sim.particles.ParticleSwarm)."""
 
-    def __init__(self, pos, robot_pos, neighbour_radius: float):
-        self.pos, self.robot_pos = pos, robot_pos
-        m = len(pos)
-        self.others = np.concatenate([pos, robot_pos])
-        self.dist_all = distances(pos, self.others)
-        self.robot_dist = self.dist_all[:, m:]
-        self.neighbours = (self.dist_all[:, :m] < neighbour_radius).astype(float)
-
-    def mean(self, values: np.ndarray) -> np.ndarray:
-        """Mean of `values` over each particle's neighbours (itself included)."""
-        return (self.neighbours @ values) / self.neighbours.sum(axis=1, keepdims=True)
-
-    def robots(self, robot_vel, radius: float):
-        """Mean velocity of the robots within `radius` of each particle, and how much
-        they surround it, from 0 (all on one side) to 1.
-
-        The enclosure is one minus the length of the mean offset to those robots over
-        their mean distance: 1 at the centre of a ring, about 0.6 inside a 240-degree
-        arc, near 0 in front of the arc's mouth. One matrix product gives both.
-        """
-        pos, robot_pos, robot_dist = self.pos, self.robot_pos, self.robot_dist
-        d = pos.shape[1]
-        near = (robot_dist < radius).astype(float)
-        sums = near @ np.concatenate([robot_pos, robot_vel, np.ones((len(robot_pos), 1))], axis=1)
-        count = sums[:, 2 * d :]
-        safe = np.maximum(count, 1.0)
-        mean_offset = sums[:, :d] / safe - pos
-        mean_dist = (near * robot_dist).sum(axis=1) / safe[:, 0]
-        ratio = np.sqrt((mean_offset * mean_offset).sum(axis=1)) / np.maximum(mean_dist, 1e-9)
-        return sums[:, d : 2 * d] / safe, np.where(count[:, 0] > 0, 1.0 - ratio, 0.0)
-
-    def best(self, vel, robot_mean, following) -> np.ndarray:
-        """Per following particle, the neighbour velocity closest in direction to the
-        nearby robots' mean (the paper's "best" velocity); the others keep their own."""
-        best = vel.copy()
-        rows = np.flatnonzero(following)
-        if len(rows):
-            unit = vel / np.maximum(np.sqrt((vel * vel).sum(axis=1)), 1e-9)[:, None]
-            alignment = np.where(self.neighbours[rows] > 0, robot_mean[rows] @ unit.T, -np.inf)
-            best[rows] = vel[np.argmax(alignment, axis=1)]
-        return best
-
-    def push(self, radius: np.ndarray, speed: np.ndarray) -> np.ndarray:
-        """(M, dims) pushes away from the particles, then the robots, closer than their
-        `radius` (one value per particle, then per robot): linear in the intrusion, up
-        to their `speed`; the sum of scale * (a - b) is written as two matrix products."""
-        dist, others = self.dist_all, self.others
-        intrusion = np.maximum(1.0 - dist / radius, 0.0)
-        scale = np.where(dist > 1e-9, speed * intrusion / np.maximum(dist, 1e-9), 0.0)
-        return self.pos * scale.sum(axis=1)[:, None] - scale @ others
+    best: np.ndarray  # the neighbour velocity nearest in direction to the robots' mean
+    neighbour_velocity: np.ndarray  # mean over the neighbours, itself included
+    neighbour_centre: np.ndarray
+    robot_velocity: np.ndarray  # mean over the robots within robot_radius
+    follow: np.ndarray  # 0..1: how far the robots around it surround it
+    push: np.ndarray  # off particles and robots closer than their push radii
 
 
-class SparseNeighbourhood:
-    """Only the pairs within reach, from k-d trees, summed pair by pair."""
-
-    def __init__(self, pos, robot_pos, neighbour_radius: float, reach: tuple[float, float]):
-        self.pos, self.robot_pos = pos, robot_pos
-        self.others = np.concatenate([pos, robot_pos])  # what `push` pushes from
-        tree = cKDTree(pos)
-        lower = tree.query_pairs(max(neighbour_radius, reach[0]), output_type="ndarray")
-        first, second = lower[:, 0], lower[:, 1]
-        d = _lengths(pos.take(first, axis=0) - pos.take(second, axis=0))
-        self.i = np.concatenate([first, second])  # both directions
-        self.j = np.concatenate([second, first])
-        self.d = np.concatenate([d, d])
-        self.close = self.d < neighbour_radius
-        near = tree.sparse_distance_matrix(cKDTree(robot_pos), reach[1], output_type="ndarray")
-        self.ri, self.rk, self.rd = near["i"], near["j"], near["v"]
-
-    def _sum(self, rows: np.ndarray, values: np.ndarray) -> np.ndarray:
-        """Per particle, the sum of the `values` of its pairs (`rows`: their particle)."""
-        m = len(self.pos)
-        columns = [np.bincount(rows, values[:, c], m) for c in range(values.shape[1])]
-        return np.stack(columns, axis=1) if columns else np.zeros((m, 0))
-
-    def mean(self, values: np.ndarray) -> np.ndarray:
-        i, j = self.i[self.close], self.j[self.close]
-        count = 1.0 + np.bincount(i, minlength=len(self.pos))
-        return (values + self._sum(i, values.take(j, axis=0))) / count[:, None]
-
-    def robots(self, robot_vel, radius: float):
-        """As DenseNeighbourhood.robots, over the robot pairs within `radius`."""
-        inside = self.rd < radius
-        i, k, dist = self.ri[inside], self.rk[inside], self.rd[inside]
-        d = self.pos.shape[1]
-        near = [self.robot_pos.take(k, axis=0), robot_vel.take(k, axis=0), dist[:, None]]
-        sums = self._sum(i, np.concatenate(near, 1))
-        count = np.bincount(i, minlength=len(self.pos))[:, None].astype(float)
-        safe = np.maximum(count, 1.0)
-        mean_offset = sums[:, :d] / safe - self.pos
-        ratio = _lengths(mean_offset) / np.maximum(sums[:, 2 * d] / safe[:, 0], 1e-9)
-        return sums[:, d : 2 * d] / safe, np.where(count[:, 0] > 0, 1.0 - ratio, 0.0)
-
-    def best(self, vel, robot_mean, following) -> np.ndarray:
-        """As DenseNeighbourhood.best: among itself and its neighbours, ties to the
-        lowest index."""
-        best = vel.copy()
-        rows = np.flatnonzero(following)
-        if not len(rows):
-            return best
-        unit = vel / np.maximum(_lengths(vel), 1e-9)[:, None]
-        keep = self.close & following[self.i]
-        i = np.concatenate([rows, self.i[keep]])
-        j = np.concatenate([rows, self.j[keep]])
-        score = np.einsum("ij,ij->i", robot_mean.take(i, axis=0), unit.take(j, axis=0))
-        top = np.full(len(vel), -np.inf)
-        np.maximum.at(top, i, score)
-        winner = score == top[i]
-        choice = np.full(len(vel), len(vel))
-        np.minimum.at(choice, i[winner], j[winner])
-        best[rows] = vel.take(choice[rows], axis=0)
-        return best
-
-    def push(self, radius: np.ndarray, speed: np.ndarray) -> np.ndarray:
-        """As DenseNeighbourhood.push, over the pairs within reach."""
-        m = len(self.pos)
-        rows = np.concatenate([self.i, self.ri])
-        cols = np.concatenate([self.j, m + self.rk])
-        dist = np.concatenate([self.d, self.rd])
-        inside = (dist < radius[cols]) & (dist > 1e-9)
-        rows, cols, dist = rows[inside], cols[inside], dist[inside]
-        scale = speed[cols] * (1.0 - dist / radius[cols]) / dist
-        others = self.others.take(cols, axis=0)
-        total = np.bincount(rows, scale, m)
-        return self.pos * total[:, None] - self._sum(rows, scale[:, None] * others)
+def swarm_sums(pos, vel, robot_pos, robot_vel, reach: Reach) -> SwarmSums:
+    """The sums for particles at `pos` (M, dims) among robots at `robot_pos` (N, dims)."""
+    out = _swarm_sums(
+        np.ascontiguousarray(pos, dtype=float),
+        np.ascontiguousarray(vel, dtype=float),
+        np.ascontiguousarray(robot_pos, dtype=float),
+        np.ascontiguousarray(robot_vel, dtype=float),
+        reach.packed(),
+    )
+    return SwarmSums(*out)
 
 
-def _lengths(vectors: np.ndarray) -> np.ndarray:
-    """Row lengths: einsum, several times faster than a sum over a short last axis."""
-    return np.sqrt(np.einsum("ij,ij->i", vectors, vectors))
+MAX_CELLS = 1 << 22  # a grid with more cells (points strewn far apart) gets wider ones
+
+
+def warm_up() -> None:
+    """Compile the sums, or load them from numba's cache, now rather than on an
+    episode's first tick (the first call costs most of a second even when cached)."""
+    one = np.zeros((1, 2))
+    _swarm_sums(one, one, one, one, Reach(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0).packed())
+
+
+@njit(cache=True)
+def _grid(points, reach):
+    """A cell list: the grid's origin, cell width and shape, where each cell's run of
+    points starts, and the points ordered by cell (cells at least `reach` wide)."""
+    n, d = points.shape
+    low, high = np.full(d, np.inf), np.full(d, -np.inf)
+    for p in range(n):
+        for axis in range(d):
+            low[axis] = min(low[axis], points[p, axis])
+            high[axis] = max(high[axis], points[p, axis])
+    shape, cell, cells = np.ones(d, dtype=np.int64), reach, 1
+    while n:
+        cells = 1
+        for axis in range(d):
+            shape[axis] = int((high[axis] - low[axis]) / cell) + 1
+            cells *= shape[axis]
+        if cells <= MAX_CELLS:
+            break
+        cell *= 2.0
+    keys = np.empty(n, dtype=np.int64)
+    starts = np.zeros(cells + 1, dtype=np.int64)
+    for p in range(n):
+        key = 0
+        for axis in range(d):
+            key = key * shape[axis] + int((points[p, axis] - low[axis]) / cell)
+        keys[p] = key
+        starts[key + 1] += 1
+    for key in range(cells):
+        starts[key + 1] += starts[key]
+    order, filled = np.empty(n, dtype=np.int64), starts[:-1].copy()
+    for p in range(n):  # a counting sort: each cell's points in index order
+        order[filled[keys[p]]] = p
+        filled[keys[p]] += 1
+    return low, cell, shape, starts, order
+
+
+@njit(cache=True)
+def _near(points, row, grid, found):
+    """Write into `found` the points of `grid` in the cells around points[row]; return
+    how many."""
+    low, cell, shape, starts, order = grid
+    d = len(low)
+    count = 0
+    for offset in range(3**d):
+        key, inside, code = 0, True, offset
+        for axis in range(d):
+            c = int(np.floor((points[row, axis] - low[axis]) / cell)) + code % 3 - 1
+            code //= 3
+            inside &= 0 <= c < shape[axis]
+            key = key * shape[axis] + c
+        if inside:
+            for s in range(starts[key], starts[key + 1]):
+                found[count] = order[s]
+                count += 1
+    return count
+
+
+@njit(cache=True)
+def _swarm_sums(pos, vel, robot_pos, robot_vel, reach):
+    m, d = pos.shape
+    hood, robot_radius, push_radius, push_speed, flee_radius, flee_speed, start, span = reach
+    robot_mean, follow, push = np.zeros((m, d)), np.zeros(m), np.zeros((m, d))
+    found = np.empty(max(m, len(robot_pos)), dtype=np.int64)
+    _robot_sums(pos, robot_pos, robot_vel, reach, found, robot_mean, follow, push)
+    totals = np.zeros((m, 2 * d))  # velocities, then positions, of the neighbours
+    count, top, winner = np.zeros(m), np.empty(m), np.empty(m, dtype=np.int64)
+    unit = np.empty((m, d))
+    for p in range(m):
+        top[p], winner[p] = -np.inf, p
+        speed = 0.0
+        for axis in range(d):
+            speed += vel[p, axis] * vel[p, axis]
+        for axis in range(d):
+            unit[p, axis] = vel[p, axis] / max(np.sqrt(speed), 1e-9)
+    diff = np.empty(d)
+    grid = _grid(pos, max(hood, push_radius))
+    for p in range(m):
+        for s in range(_near(pos, p, grid, found)):
+            j = found[s]
+            if j < p:
+                continue  # each pair once, from its lower index
+            length2 = 0.0
+            for axis in range(d):
+                diff[axis] = pos[p, axis] - pos[j, axis]
+                length2 += diff[axis] * diff[axis]
+            dist = np.sqrt(length2)
+            if dist < hood:
+                for side in range(1 if j == p else 2):
+                    a, b = (p, j) if side == 0 else (j, p)
+                    count[a] += 1.0
+                    score = 0.0
+                    for axis in range(d):
+                        totals[a, axis] += vel[b, axis]
+                        totals[a, d + axis] += pos[b, axis]
+                        score += robot_mean[a, axis] * unit[b, axis]
+                    # ties to the lower index, as an argmax over all of them breaks them
+                    if score > top[a] or (score == top[a] and b < winner[a]):
+                        top[a], winner[a] = score, b
+            if 1e-9 < dist < push_radius:
+                scale = push_speed * (1.0 - dist / push_radius) / dist
+                for axis in range(d):
+                    push[p, axis] += scale * diff[axis]
+                    push[j, axis] -= scale * diff[axis]
+    best, mean_vel, mean_pos = np.empty((m, d)), np.empty((m, d)), np.empty((m, d))
+    for p in range(m):
+        chosen = winner[p] if follow[p] > 0.0 else p
+        for axis in range(d):
+            best[p, axis] = vel[chosen, axis]
+            mean_vel[p, axis] = totals[p, axis] / count[p]
+            mean_pos[p, axis] = totals[p, d + axis] / count[p]
+    return best, mean_vel, mean_pos, robot_mean, follow, push
+
+
+@njit(cache=True)
+def _robot_sums(pos, robot_pos, robot_vel, reach, found, robot_mean, follow, push):
+    """Per particle: the robots' mean velocity within robot_radius, how far they
+    surround it (`follow`, 0..1), and the push off those closer than flee_radius."""
+    m, d = pos.shape
+    _, robot_radius, _, _, flee_radius, flee_speed, start, span = reach
+    grid = _grid(robot_pos, max(robot_radius, flee_radius))
+    diff, offset = np.empty(d), np.empty(d)
+    for p in range(m):
+        count, dist_sum = 0, 0.0
+        offset[:] = 0.0
+        for s in range(_near(pos, p, grid, found)):
+            k = found[s]
+            length2 = 0.0
+            for axis in range(d):
+                diff[axis] = pos[p, axis] - robot_pos[k, axis]
+                length2 += diff[axis] * diff[axis]
+            dist = np.sqrt(length2)
+            if dist < robot_radius:
+                count += 1
+                dist_sum += dist
+                for axis in range(d):
+                    offset[axis] += robot_pos[k, axis]
+                    robot_mean[p, axis] += robot_vel[k, axis]
+            if 1e-9 < dist < flee_radius:
+                scale = flee_speed * (1.0 - dist / flee_radius) / dist
+                for axis in range(d):
+                    push[p, axis] += scale * diff[axis]
+        enclosure = 0.0
+        if count:
+            length2 = 0.0
+            for axis in range(d):
+                robot_mean[p, axis] /= count
+                offset[axis] = offset[axis] / count - pos[p, axis]
+                length2 += offset[axis] * offset[axis]
+            enclosure = 1.0 - np.sqrt(length2) / max(dist_sum / count, 1e-9)
+        follow[p] = min(max((enclosure - start) / span, 0.0), 1.0)

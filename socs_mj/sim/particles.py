@@ -35,7 +35,7 @@ import numpy as np
 from socs_mj.config import Obstacle, Scenario
 from socs_mj.core.geometry import point_in_polygon
 from socs_mj.core.vec import clip_speed
-from socs_mj.sim.neighbours import neighbourhood
+from socs_mj.sim.neighbours import Reach, swarm_sums, warm_up
 
 
 @dataclass(frozen=True)
@@ -182,7 +182,11 @@ class WaterField:
 
 
 def wall_field(scenario: Scenario, gains: SwarmGains | None = None) -> WallField | WaterField:
-    """The wall and obstacle push particles feel in `scenario` (in 3D, fish in water)."""
+    """The wall and obstacle push particles feel in `scenario` (in 3D, fish in water).
+
+    Built once per task for all its episodes, as are the compiled swarm sums, which
+    are readied here too, so that no episode's first tick pays for them."""
+    warm_up()
     gains = gains or SwarmGains()
     if scenario.dims == 3:
         return WaterField(scenario, gains.wall_margin, scenario.particles.max_speed)
@@ -208,45 +212,32 @@ class ParticleSwarm:
         if walls is None and not self.static:
             walls = wall_field(scenario, g)
         self.walls = walls
-        self._profiles: dict[tuple[int, int], tuple] = {}
-
-    def _push_profile(self, m: int, n: int) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
-        """Radius and speed of the push from each of m particles, then from each of n
-        robots, and the reach of a particle, then of a robot (for `neighbourhood`).
-
-        Cached on the swarm, not the class: a class-level cache kept every episode's
-        swarm, and its wall field, alive for the life of the process.
-        """
-        profile = self._profiles.get((m, n))
-        if profile is None:
-            p = self.params
-            radius = np.r_[np.full(m, 2 * p.safety_radius), np.full(n, p.flee_radius)]
-            speed = np.r_[np.full(m, 0.5 * p.max_speed), np.full(n, p.max_speed)]
-            reach = float(radius[:m].max()), max(self.gains.robot_radius, float(radius[m:].max()))
-            profile = self._profiles[(m, n)] = (radius, speed, reach)
-        return profile
+        self.reach = Reach(
+            g.neighbour_radius,
+            g.robot_radius,
+            2 * self.params.safety_radius,
+            0.5 * self.params.max_speed,
+            self.params.flee_radius,
+            self.params.max_speed,
+            g.enclosure_start,
+            g.enclosure_span,
+        )
 
     def velocities(self, pos, vel, robot_pos, robot_vel) -> np.ndarray:
         """(M, dims) desired velocities for this control tick."""
         if self.static or len(pos) == 0:
             return np.zeros_like(pos)
         g, p = self.gains, self.params
-        m = len(pos)
-        push_radius, push_speed, reach = self._push_profile(m, len(robot_pos))
-        hood = neighbourhood(pos, robot_pos, g.neighbour_radius, reach)
-        robot_mean, enclosed = hood.robots(robot_vel, g.robot_radius)
-        follow = np.clip((enclosed - g.enclosure_start) / g.enclosure_span, 0.0, 1.0)
-        weights = self.rng.random((m, 4)) * self.weight_scale
-        weights[:, 0] *= follow
-        weights[:, 2] *= follow
-        neighbour_mean = hood.mean(np.concatenate([vel, pos], axis=1))
-        d = pos.shape[1]
+        sums = swarm_sums(pos, vel, robot_pos, robot_vel, self.reach)
+        weights = self.rng.random((len(pos), 4)) * self.weight_scale
+        weights[:, 0] *= sums.follow
+        weights[:, 2] *= sums.follow
         targets = (
-            weights[:, :1] * hood.best(vel, robot_mean, follow > 0)
-            + weights[:, 1:2] * neighbour_mean[:, :d]
-            + weights[:, 2:3] * robot_mean
+            weights[:, :1] * sums.best
+            + weights[:, 1:2] * sums.neighbour_velocity
+            + weights[:, 2:3] * sums.robot_velocity
         ) / np.maximum(weights.sum(axis=1, keepdims=True), 1e-9)
-        steer = (1.0 - g.inertia) * targets + g.cohesion * (neighbour_mean[:, d:] - pos)
-        push = hood.push(push_radius, push_speed) + self.walls.at(pos)
+        steer = (1.0 - g.inertia) * targets + g.cohesion * (sums.neighbour_centre - pos)
+        push = sums.push + self.walls.at(pos)
         noise = self.rng.normal(0.0, g.noise, pos.shape)
         return clip_speed(g.inertia * vel + steer + push + noise, p.max_speed)
