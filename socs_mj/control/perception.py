@@ -21,7 +21,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from socs_mj.config import Scenario
-from socs_mj.core.geometry import distances
+from socs_mj.core.cells import nearest_distances
 from socs_mj.core.vec import norms
 
 CELL = 0.1
@@ -217,23 +217,25 @@ class ParticleMemory:
         go through copyto and compress: boolean indexing of rows is several times
         slower on thousands of particles.)
         """
-        gaps = distances(particle_xy, robot_xy)
-        sensed = (gaps < self.range).any(axis=1)
-        self._measure_speed(sensed, particle_xy, gaps)
+        nearest = nearest_distances(particle_xy, robot_xy, self.range)
+        sensed = nearest < self.range
+        self._measure_speed(sensed, particle_xy, nearest)
         np.copyto(self.position, particle_xy, where=sensed[:, None])
         remembered = self.known & ~sensed
         if remembered.any():
-            stale = distances(self.position.compress(remembered, axis=0), robot_xy)
-            gone = (stale < 0.8 * self.range).any(axis=1)
+            stale = nearest_distances(
+                self.position.compress(remembered, axis=0), robot_xy, self.range
+            )
+            gone = stale < 0.8 * self.range
             self.known[np.flatnonzero(remembered)[gone]] = False
         self.known |= sensed
         self.ever_sensed |= sensed
         return sensed
 
-    def _measure_speed(self, sensed: np.ndarray, particle_xy: np.ndarray, gaps) -> None:
+    def _measure_speed(self, sensed: np.ndarray, particle_xy: np.ndarray, nearest) -> None:
         """Fold this tick's speeds of the particles sensed twice in a row that a robot
-        is near enough to stir (REACT_RANGE) but does not touch."""
-        nearest = gaps.min(axis=1)
+        is near enough to stir (REACT_RANGE) but does not touch (`nearest`: each
+        particle's distance to the nearest robot, inf beyond R_part)."""
         watched = sensed & self._last_sensed & (nearest > self.contact)
         watched &= nearest < REACT_RANGE
         self._last_sensed = sensed

@@ -1,4 +1,4 @@
 """core: the lowest layer. Polygons and rays, small vector helpers, typed events and the
 bundled resource files: pure functions and records that know nothing of scenarios.
 
-May import: numpy, scipy and the standard library only."""
+May import: numpy, scipy, numba (compiled per-tick queries) and the standard library only."""

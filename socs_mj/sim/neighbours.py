@@ -4,12 +4,11 @@ behaviour takes over them (socs_mj.sim.particles), in one compiled pass.
 A particle reacts to the particles within `neighbour_radius` (their mean motion and
 centre, the best of their velocities), to the robots within `robot_radius` (their mean
 velocity, how much they surround it), and is pushed off particles and robots closer
-than their push radii. Pairs come from cell lists: the points sorted by the cell of a
-grid as wide as the reach, each particle looking in its own cell and the adjacent
-ones, so the cost follows the pairs within reach, close to linear in particles and
-robots. It is compiled (numba) because it runs every control tick: as numpy calls,
-a few dozen particles cost more in dispatch than in arithmetic, and thousands cost
-index arrays of every pair.
+than their push radii. Pairs come from cell lists (socs_mj.core.cells), so the cost
+follows the pairs within reach, close to linear in particles and robots. It is
+compiled (numba) because it runs every control tick: as numpy calls, a few dozen
+particles cost more in dispatch than in arithmetic, and thousands cost index arrays
+of every pair.
 """
 
 from __future__ import annotations
@@ -18,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
+from socs_mj.core.cells import grid, near
 
 
 @dataclass(frozen=True)
@@ -72,71 +73,11 @@ def swarm_sums(pos, vel, robot_pos, robot_vel, reach: Reach) -> SwarmSums:
     return SwarmSums(*out)
 
 
-MAX_CELLS = 1 << 22  # a grid with more cells (points strewn far apart) gets wider ones
-
-
 def warm_up() -> None:
     """Compile the sums, or load them from numba's cache, now rather than on an
     episode's first tick (the first call costs most of a second even when cached)."""
     one = np.zeros((1, 2))
     _swarm_sums(one, one, one, one, Reach(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0).packed())
-
-
-@njit(cache=True)
-def _grid(points, reach):
-    """A cell list: the grid's origin, cell width and shape, where each cell's run of
-    points starts, and the points ordered by cell (cells at least `reach` wide)."""
-    n, d = points.shape
-    low, high = np.full(d, np.inf), np.full(d, -np.inf)
-    for p in range(n):
-        for axis in range(d):
-            low[axis] = min(low[axis], points[p, axis])
-            high[axis] = max(high[axis], points[p, axis])
-    shape, cell, cells = np.ones(d, dtype=np.int64), reach, 1
-    while n:
-        cells = 1
-        for axis in range(d):
-            shape[axis] = int((high[axis] - low[axis]) / cell) + 1
-            cells *= shape[axis]
-        if cells <= MAX_CELLS:
-            break
-        cell *= 2.0
-    keys = np.empty(n, dtype=np.int64)
-    starts = np.zeros(cells + 1, dtype=np.int64)
-    for p in range(n):
-        key = 0
-        for axis in range(d):
-            key = key * shape[axis] + int((points[p, axis] - low[axis]) / cell)
-        keys[p] = key
-        starts[key + 1] += 1
-    for key in range(cells):
-        starts[key + 1] += starts[key]
-    order, filled = np.empty(n, dtype=np.int64), starts[:-1].copy()
-    for p in range(n):  # a counting sort: each cell's points in index order
-        order[filled[keys[p]]] = p
-        filled[keys[p]] += 1
-    return low, cell, shape, starts, order
-
-
-@njit(cache=True)
-def _near(points, row, grid, found):
-    """Write into `found` the points of `grid` in the cells around points[row]; return
-    how many."""
-    low, cell, shape, starts, order = grid
-    d = len(low)
-    count = 0
-    for offset in range(3**d):
-        key, inside, code = 0, True, offset
-        for axis in range(d):
-            c = int(np.floor((points[row, axis] - low[axis]) / cell)) + code % 3 - 1
-            code //= 3
-            inside &= 0 <= c < shape[axis]
-            key = key * shape[axis] + c
-        if inside:
-            for s in range(starts[key], starts[key + 1]):
-                found[count] = order[s]
-                count += 1
-    return count
 
 
 @njit(cache=True)
@@ -157,9 +98,9 @@ def _swarm_sums(pos, vel, robot_pos, robot_vel, reach):
         for axis in range(d):
             unit[p, axis] = vel[p, axis] / max(np.sqrt(speed), 1e-9)
     diff = np.empty(d)
-    grid = _grid(pos, max(hood, push_radius))
+    cells = grid(pos, max(hood, push_radius))
     for p in range(m):
-        for s in range(_near(pos, p, grid, found)):
+        for s in range(near(pos, p, cells, found)):
             j = found[s]
             if j < p:
                 continue  # each pair once, from its lower index
@@ -172,14 +113,16 @@ def _swarm_sums(pos, vel, robot_pos, robot_vel, reach):
                 for side in range(1 if j == p else 2):
                     a, b = (p, j) if side == 0 else (j, p)
                     count[a] += 1.0
-                    score = 0.0
                     for axis in range(d):
                         totals[a, axis] += vel[b, axis]
                         totals[a, d + axis] += pos[b, axis]
-                        score += robot_mean[a, axis] * unit[b, axis]
-                    # ties to the lower index, as an argmax over all of them breaks them
-                    if score > top[a] or (score == top[a] and b < winner[a]):
-                        top[a], winner[a] = score, b
+                    if follow[a] > 0.0:  # only a following particle takes the best
+                        score = 0.0
+                        for axis in range(d):
+                            score += robot_mean[a, axis] * unit[b, axis]
+                        # ties to the lower index, as an argmax over all of them would
+                        if score > top[a] or (score == top[a] and b < winner[a]):
+                            top[a], winner[a] = score, b
             if 1e-9 < dist < push_radius:
                 scale = push_speed * (1.0 - dist / push_radius) / dist
                 for axis in range(d):
@@ -201,12 +144,12 @@ def _robot_sums(pos, robot_pos, robot_vel, reach, found, robot_mean, follow, pus
     surround it (`follow`, 0..1), and the push off those closer than flee_radius."""
     m, d = pos.shape
     _, robot_radius, _, _, flee_radius, flee_speed, start, span = reach
-    grid = _grid(robot_pos, max(robot_radius, flee_radius))
+    robot_cells = grid(robot_pos, max(robot_radius, flee_radius))
     diff, offset = np.empty(d), np.empty(d)
     for p in range(m):
         count, dist_sum = 0, 0.0
         offset[:] = 0.0
-        for s in range(_near(pos, p, grid, found)):
+        for s in range(near(pos, p, robot_cells, found)):
             k = found[s]
             length2 = 0.0
             for axis in range(d):

@@ -1,0 +1,96 @@
+"""Cell lists: points sorted into the cells of a grid at least as wide as a reach,
+so that the points within that reach of any point lie in its own cell or the adjacent
+ones. Compiled (numba) for the queries that run every control tick (the particles'
+neighbours, the flock's sensing of particles), whose cost then follows the pairs
+within reach, close to linear in the points rather than their product.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+MAX_CELLS = 1 << 22  # a grid with more cells (points strewn far apart) gets wider ones
+
+
+def nearest_distances(points: np.ndarray, others: np.ndarray, reach: float) -> np.ndarray:
+    """(P,) distance from each point to the nearest of `others` within `reach`; inf
+    where none is that near."""
+    return _nearest_distances(
+        np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(others, dtype=float), reach
+    )
+
+
+@njit(cache=True)
+def grid(points, reach):
+    """A cell list: the grid's origin, cell width and shape, where each cell's run of
+    points starts, and the points ordered by cell (cells at least `reach` wide)."""
+    n, d = points.shape
+    low, high = np.full(d, np.inf), np.full(d, -np.inf)
+    for p in range(n):
+        for axis in range(d):
+            low[axis] = min(low[axis], points[p, axis])
+            high[axis] = max(high[axis], points[p, axis])
+    shape, cell, cells = np.ones(d, dtype=np.int64), reach, 1
+    while n:
+        cells = 1
+        for axis in range(d):
+            shape[axis] = int((high[axis] - low[axis]) / cell) + 1
+            cells *= shape[axis]
+        if cells <= MAX_CELLS:
+            break
+        cell *= 2.0
+    keys = np.empty(n, dtype=np.int64)
+    starts = np.zeros(cells + 1, dtype=np.int64)
+    for p in range(n):
+        key = 0
+        for axis in range(d):
+            key = key * shape[axis] + int((points[p, axis] - low[axis]) / cell)
+        keys[p] = key
+        starts[key + 1] += 1
+    for key in range(cells):
+        starts[key + 1] += starts[key]
+    order, filled = np.empty(n, dtype=np.int64), starts[:-1].copy()
+    for p in range(n):  # a counting sort: each cell's points in index order
+        order[filled[keys[p]]] = p
+        filled[keys[p]] += 1
+    return low, cell, shape, starts, order
+
+
+@njit(cache=True)
+def near(points, row, grid, found):
+    """Write into `found` the points of `grid` in the cells around points[row]; return
+    how many."""
+    low, cell, shape, starts, order = grid
+    d = len(low)
+    count = 0
+    for offset in range(3**d):
+        key, inside, code = 0, True, offset
+        for axis in range(d):
+            c = int(np.floor((points[row, axis] - low[axis]) / cell)) + code % 3 - 1
+            code //= 3
+            inside &= 0 <= c < shape[axis]
+            key = key * shape[axis] + c
+        if inside:
+            for s in range(starts[key], starts[key + 1]):
+                found[count] = order[s]
+                count += 1
+    return count
+
+
+@njit(cache=True)
+def _nearest_distances(points, others, reach):
+    nearest = np.full(len(points), np.inf)
+    cells = grid(others, reach)
+    found = np.empty(len(others), dtype=np.int64)
+    for p in range(len(points)):
+        for s in range(near(points, p, cells, found)):
+            k = found[s]
+            length2 = 0.0
+            for axis in range(points.shape[1]):
+                gap = points[p, axis] - others[k, axis]
+                length2 += gap * gap
+            dist = np.sqrt(length2)
+            if dist < reach and dist < nearest[p]:
+                nearest[p] = dist
+    return nearest
