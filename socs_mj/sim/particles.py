@@ -28,13 +28,13 @@ obstacle geometry.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass
 
 import numpy as np
+from numba import njit
 
 from socs_mj.config import Obstacle, Scenario
 from socs_mj.core.geometry import point_in_polygon
-from socs_mj.core.vec import clip_speed
 from socs_mj.sim.neighbours import Reach, swarm_sums, warm_up
 
 
@@ -140,21 +140,30 @@ class RockField:
         )
         self.over = point_in_polygon(centres, polygon).reshape(*self.shape)
 
-    def at(self, pos: np.ndarray) -> np.ndarray:
-        idx = ((pos[:, :2] - self.low) / self.cell).astype(int)
-        near = np.all((idx >= 0) & (idx < self.shape), axis=1)
-        push = np.zeros_like(pos)
-        if not near.any():
-            return push
-        ix, iy = idx[near, 0], idx[near, 1]
-        z = pos[near, 2]
-        beside = (z > self.bottom) & (z < self.top)
-        push[near, :2] = self.sides[ix, iy] * beside[:, None]
-        over = self.over[ix, iy]
-        above = np.clip(1.0 - (z - self.top) / self.margin, 0.0, 1.0) * (z >= self.top)
-        below = np.clip(1.0 - (self.bottom - z) / self.margin, 0.0, 1.0) * (z <= self.bottom)
-        push[near, 2] = self.speed * over * (above - below)
-        return push
+    def add_to(self, push: np.ndarray, pos: np.ndarray) -> None:
+        """Add this rock's push on fish at `pos` into `push`."""
+        _add_rock_push(
+            pos, push, self.low, self.cell, self.shape, self.bottom, self.top, self.margin,
+            self.speed, self.sides, self.over,
+        )  # fmt: skip
+
+
+@njit(cache=True)
+def _add_rock_push(pos, push, low, cell, shape, bottom, top, margin, speed, sides, over):
+    """RockField's table lookups, fish by fish (a few numpy calls per rock and tick
+    cost more than the lookups)."""
+    for p in range(len(pos)):
+        ix, iy = int((pos[p, 0] - low[0]) / cell), int((pos[p, 1] - low[1]) / cell)
+        if not (0 <= ix < shape[0] and 0 <= iy < shape[1]):
+            continue
+        z = pos[p, 2]
+        if bottom < z < top:
+            push[p, 0] += sides[ix, iy, 0]
+            push[p, 1] += sides[ix, iy, 1]
+        if over[ix, iy]:
+            above = min(max(1.0 - (z - top) / margin, 0.0), 1.0) if z >= top else 0.0
+            below = min(max(1.0 - (bottom - z) / margin, 0.0), 1.0) if z <= bottom else 0.0
+            push[p, 2] += speed * (above - below)
 
 
 class WaterField:
@@ -170,6 +179,8 @@ class WaterField:
         self.margin = np.array([margin, margin, DEPTH_MARGIN])
         self.speed = speed
         self.rocks = [RockField(obstacle, margin, speed) for obstacle in scenario.obstacles]
+        for rock in self.rocks[:1]:  # compiles (or loads) the lookup now, not on a tick
+            rock.add_to(np.zeros((1, 3)), np.zeros((1, 3)))
 
     def at(self, pos: np.ndarray) -> np.ndarray:
         push = self.speed * (
@@ -177,7 +188,7 @@ class WaterField:
             - np.clip(1.0 - (self.size - pos) / self.margin, 0.0, 1.0)
         )
         for rock in self.rocks:
-            push += rock.at(pos)
+            rock.add_to(push, pos)
         return push
 
 
@@ -187,6 +198,8 @@ def wall_field(scenario: Scenario, gains: SwarmGains | None = None) -> WallField
     Built once per task for all its episodes, as are the compiled swarm sums, which
     are readied here too, so that no episode's first tick pays for them."""
     warm_up()
+    one, four = np.zeros((1, 2)), np.zeros((1, 4))
+    _blend(one, one, one, one, one, one, np.zeros(1), one, one, four, one, np.ones(3))
     gains = gains or SwarmGains()
     if scenario.dims == 3:
         return WaterField(scenario, gains.wall_margin, scenario.particles.max_speed)
@@ -227,17 +240,38 @@ class ParticleSwarm:
         """(M, dims) desired velocities for this control tick."""
         if self.static or len(pos) == 0:
             return np.zeros_like(pos)
-        g, p = self.gains, self.params
+        g = self.gains
         sums = swarm_sums(pos, vel, robot_pos, robot_vel, self.reach)
         weights = self.rng.random((len(pos), 4)) * self.weight_scale
-        weights[:, 0] *= sums.follow
-        weights[:, 2] *= sums.follow
-        targets = (
-            weights[:, :1] * sums.best
-            + weights[:, 1:2] * sums.neighbour_velocity
-            + weights[:, 2:3] * sums.robot_velocity
-        ) / np.maximum(weights.sum(axis=1, keepdims=True), 1e-9)
-        steer = (1.0 - g.inertia) * targets + g.cohesion * (sums.neighbour_centre - pos)
-        push = sums.push + self.walls.at(pos)
+        walls = self.walls.at(pos)
         noise = self.rng.normal(0.0, g.noise, pos.shape)
-        return clip_speed(g.inertia * vel + steer + push + noise, p.max_speed)
+        blend = np.array([g.inertia, g.cohesion, self.params.max_speed])
+        return _blend(pos, vel, *astuple(sums), walls, weights, noise, blend)
+
+
+@njit(cache=True)
+def _blend(
+    pos, vel, best, mean_vel, mean_pos, robot_vel, follow, push, walls, weights, noise, gains
+):
+    """The PSO update, particle by particle: keep `inertia` of the velocity and steer
+    the rest toward the weighted mean of the best neighbour velocity, the neighbours'
+    and the robots' mean velocities and rest (the first and third weighted by `follow`),
+    plus cohesion, the pushes and noise; at most max_speed. The same operations in the
+    same order as the numpy expressions it replaced, so the same bits."""
+    inertia, cohesion, max_speed = gains
+    out = np.empty_like(vel)
+    m, d = vel.shape
+    for p in range(m):
+        w0, w1, w2 = weights[p, 0] * follow[p], weights[p, 1], weights[p, 2] * follow[p]
+        total = max(((w0 + w1) + w2) + weights[p, 3], 1e-9)
+        speed2 = 0.0
+        for axis in range(d):
+            target = (w0 * best[p, axis] + w1 * mean_vel[p, axis] + w2 * robot_vel[p, axis]) / total
+            steer = (1.0 - inertia) * target + cohesion * (mean_pos[p, axis] - pos[p, axis])
+            pushed = push[p, axis] + walls[p, axis]
+            out[p, axis] = inertia * vel[p, axis] + steer + pushed + noise[p, axis]
+            speed2 += out[p, axis] * out[p, axis]
+        scale = min(1.0, max_speed / max(np.sqrt(speed2), 1e-12))
+        for axis in range(d):
+            out[p, axis] *= scale
+    return out
