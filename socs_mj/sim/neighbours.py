@@ -13,7 +13,9 @@ of every pair.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -34,7 +36,9 @@ class Reach:
     enclosure_start: float  # enclosure at which a particle starts to follow robots
     enclosure_span: float  # ... and follows them fully this much later
 
+    @functools.cached_property
     def packed(self) -> np.ndarray:
+        """The radii and speeds as the kernel takes them (built once)."""
         return np.array(
             [
                 self.neighbour_radius,
@@ -49,8 +53,7 @@ class Reach:
         )
 
 
-@dataclass(frozen=True)
-class SwarmSums:
+class SwarmSums(NamedTuple):
     """Per particle: what the PSO update blends (socs_mj.sim.particles.ParticleSwarm)."""
 
     best: np.ndarray  # the neighbour velocity nearest in direction to the robots' mean
@@ -68,7 +71,7 @@ def swarm_sums(pos, vel, robot_pos, robot_vel, reach: Reach) -> SwarmSums:
         np.ascontiguousarray(vel, dtype=float),
         np.ascontiguousarray(robot_pos, dtype=float),
         np.ascontiguousarray(robot_vel, dtype=float),
-        reach.packed(),
+        reach.packed,
     )
     return SwarmSums(*out)
 
@@ -77,7 +80,7 @@ def warm_up() -> None:
     """Compile the sums, or load them from numba's cache, now rather than on an
     episode's first tick (the first call costs most of a second even when cached)."""
     one = np.zeros((1, 2))
-    _swarm_sums(one, one, one, one, Reach(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0).packed())
+    _swarm_sums(one, one, one, one, Reach(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0).packed)
 
 
 @njit(cache=True)

@@ -28,7 +28,7 @@ obstacle geometry.
 
 from __future__ import annotations
 
-from dataclasses import astuple, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -225,6 +225,7 @@ class ParticleSwarm:
         if walls is None and not self.static:
             walls = wall_field(scenario, g)
         self.walls = walls
+        self.blend_gains = np.array([g.inertia, g.cohesion, self.params.max_speed])
         self.reach = Reach(
             g.neighbour_radius,
             g.robot_radius,
@@ -245,8 +246,7 @@ class ParticleSwarm:
         weights = self.rng.random((len(pos), 4)) * self.weight_scale
         walls = self.walls.at(pos)
         noise = self.rng.normal(0.0, g.noise, pos.shape)
-        blend = np.array([g.inertia, g.cohesion, self.params.max_speed])
-        return _blend(pos, vel, *astuple(sums), walls, weights, noise, blend)
+        return _blend(pos, vel, *sums, walls, weights, noise, self.blend_gains)
 
 
 @njit(cache=True)
