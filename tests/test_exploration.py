@@ -81,3 +81,14 @@ def test_a_goal_is_given_up_after_its_patience(elapsed):
     later = explorer.update(state, elapsed, 1.0, capacity=50)
     assert later is not first
     assert (explorer.ignored_until[first.members] > elapsed).all()
+
+
+def test_a_random_goal_gives_way_to_a_cluster_sensed_on_the_way():
+    explorer, state = make_explorer(group((6, 4), 4))
+    explorer.memory.known[:] = False
+    state.temporary_goal = explorer.update(state, 0.0, 1.0, capacity=50)
+    assert state.temporary_goal.kind == "random"
+    assert explorer.update(state, 1.0, 1.0, capacity=50) is state.temporary_goal
+    explorer.memory.known[:] = True  # sensed on the way: worth 3*4/1.5 = 8
+    goal = explorer.update(state, 2.0, 1.0, capacity=50)
+    assert goal.kind == "cluster" and goal.count == 4 and goal.chosen_at == 2.0

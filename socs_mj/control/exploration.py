@@ -5,7 +5,8 @@ other, as DBSCAN with one sample would: socs_mj.control.perception); the cluster
 the largest gain becomes the temporary goal. With no cluster worth
 it, a random reachable cell the flock has not explored becomes the goal. A goal is
 kept until it is reached, emptied, given up on, or drifts next to the final goal,
-which exploring must not enter (the run would end).
+which exploring must not enter (the run would end); a random goal also gives way to
+the first cluster worth a goal that the flock senses on its way.
 """
 
 from __future__ import annotations
@@ -113,16 +114,25 @@ class Explorer:
         """The current temporary goal while it lasts, else the next; None: all explored.
 
         `state` is the formation's ExplorerView; `inflation` the clearance its centre
-        keeps from obstacles; `capacity` the flock's C(n).
+        keeps from obstacles; `capacity` the flock's C(n). A random goal gives way to a
+        cluster worth a goal as soon as one is sensed: a flock keeping its way to
+        unexplored area passed the clusters it sensed and scattered them, often into
+        a wall.
         """
         current = state.temporary_goal
         if current is not None and self.keep(current, state, time_s, inflation):
-            return current
-        clusters = self.open_clusters(state, time_s)
-        goal = (
-            self._best_cluster(clusters, state, time_s, capacity, inflation) if clusters else None
-        )
+            if current.kind != "random":
+                return current
+            return self._cluster_goal(state, time_s, capacity, inflation) or current
+        goal = self._cluster_goal(state, time_s, capacity, inflation)
         return goal or self._random_goal(state, time_s, inflation)
+
+    def _cluster_goal(self, state, time_s: float, capacity: int, inflation: float):
+        """The best open cluster worth a goal (_best_cluster), or None."""
+        clusters = self.open_clusters(state, time_s)
+        if not clusters:
+            return None
+        return self._best_cluster(clusters, state, time_s, capacity, inflation)
 
     def keep(self, goal: TemporaryGoal, state, time_s: float, inflation: float) -> bool:
         """Whether `goal` still holds (it then follows its particles); when it does
