@@ -9,6 +9,7 @@ from scipy import ndimage
 
 from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.grid import GridNavigator as Navigator
+from socs_mj.control.navigation.lattice import disc_kernel
 from socs_mj.control.navigation.protocol import Clearance, any_blocks
 from socs_mj.control.perception import SharedMap
 
@@ -179,3 +180,16 @@ def test_coarse_distances_kept_up_to_date_are_the_full_transform(size):
         assert np.array_equal(obstacles.cells, cells)
         assert changed == (not np.array_equal(before, cells))
         assert np.array_equal(obstacles.distance, ndimage.distance_transform_edt(~cells))
+
+
+@pytest.mark.parametrize("footprint_cells", [0.5, 3.2, 7.9])
+def test_uncovered_counts_the_disc_as_a_convolution_would(footprint_cells):
+    """Counted at the asked cells only, the values are the whole-grid convolution's,
+    bit for bit, at the arena's edges too."""
+    nav = Navigator(SharedMap(SIZE, max_range=3.0))
+    unexplored = np.random.default_rng(3).random(nav.shape) < 0.4
+    cells = np.argwhere(np.ones(nav.shape, dtype=bool))
+    full = ndimage.convolve(unexplored.astype(float), disc_kernel(footprint_cells), mode="constant")
+    counted = nav.uncovered(unexplored, footprint_cells, cells)
+    assert np.array_equal(counted, full[tuple(cells.T)])
+    assert counted.max() > counted.min()

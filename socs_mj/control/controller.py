@@ -36,7 +36,7 @@ from socs_mj.control.actions.split_merge import SplitMerge
 from socs_mj.control.deformation import Deformation
 from socs_mj.control.exploration import Explorer, ExplorerView, aim_point, announce_goal
 from socs_mj.control.geometry import FormationGeometry, geometry_for
-from socs_mj.control.navigation import Navigator, navigator_for
+from socs_mj.control.navigation import Navigator, lattice, navigator_for
 from socs_mj.control.odometer import Odometer
 from socs_mj.control.perception import ParticleMemory
 from socs_mj.control.planning import Planner
@@ -52,6 +52,13 @@ from socs_mj.sim.layout import depot_slots
 
 FORMED_ERROR = 0.25  # m: slot error under which a formation counts as formed (settled)
 FORM_PATIENCE = 30.0  # s after which a flock that has not formed moves off as it stands
+
+
+def warm_up(scenario: Scenario) -> None:
+    """Ready the controller's compiled kernels (numba) once per process, so that no
+    episode's first tick pays for loading them."""
+    del scenario
+    lattice.warm_up()
 
 
 class FlockController:

@@ -255,9 +255,9 @@ class Explorer:
         count = min(RANDOM_CANDIDATES, len(candidates))
         picks = candidates[self.rng.choice(len(candidates), count, replace=False)]
         footprint = state.radius + self.scenario.robots.sensors.particle_range
-        uncovered = nav.uncovered(unexplored, footprint / nav.cell)
+        uncovered = nav.uncovered(unexplored, footprint / nav.cell, picks)
         centres = (picks + 0.5) * nav.cell
         travel = self.planner.travel(state.centre, centres, inflation)
-        score = uncovered[tuple(picks.T)] / (travel + RANDOM_GOAL_SCALE)
+        score = uncovered / (travel + RANDOM_GOAL_SCALE)
         best = int(np.argmax(score))
         return TemporaryGoal(centres[best], "random", np.zeros(0, dtype=int), time_s, 0)

@@ -26,7 +26,7 @@ from dm_control.suite import base
 from dm_env import specs
 
 from socs_mj.config import Scenario
-from socs_mj.control.controller import FlockController
+from socs_mj.control.controller import FlockController, warm_up
 from socs_mj.control.state import FlockState
 from socs_mj.core.events import EventLog
 from socs_mj.env.metrics import EpisodeMetrics, summary
@@ -60,6 +60,7 @@ class SocsTask(base.Task):
         self.metrics: EpisodeMetrics | None = None
         self.events = EventLog()  # the episode's: the controller and the metrics emit into it
         self.walls = wall_field(scenario) if scenario.particles.motion == "pso" else None
+        warm_up(scenario)
         self._reward = 0.0
         super().__init__(random=legacy_random(self.seed))
 

@@ -27,6 +27,7 @@ flock meets new obstacles on its way.
 from __future__ import annotations
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -66,7 +67,10 @@ class GridNavigator(CellGrid):
         graph = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
         graph.sort_indices()
         self._graph = (graph, graph.data.copy())
-        self._edge_ends = (np.repeat(np.arange(size), np.diff(graph.indptr)), graph.indices)
+        self._edge_ends = (
+            np.repeat(np.arange(size), np.diff(graph.indptr)),
+            graph.indices.astype(np.int64),
+        )
         self._edge_sides = sides_in_graph_order(graph, rows, cols, sides)
         self._keep_out: tuple = ()  # the discs `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
@@ -194,11 +198,14 @@ class GridNavigator(CellGrid):
         """The planner's cells that count as explored: half their map cells are."""
         return coarsen(self.map.explored, self.factor, self.shape, fraction=0.5)
 
-    def uncovered(self, unexplored: np.ndarray, footprint_cells: float) -> np.ndarray:
-        """Unexplored cells a flock standing on each cell would uncover (its disc)."""
-        return ndimage.convolve(
-            unexplored.astype(float), disc_kernel(footprint_cells), mode="constant"
-        )
+    def uncovered(self, unexplored: np.ndarray, footprint_cells: float, cells) -> np.ndarray:
+        """Unexplored cells a flock standing on each of `cells` would uncover (its
+        disc): counted at those cells only, where a convolution of the whole grid cost
+        tens of milliseconds on large arenas."""
+        kernel = disc_kernel(footprint_cells).astype(bool)
+        r = kernel.shape[0] // 2
+        windows = sliding_window_view(np.pad(unexplored, r), kernel.shape)[tuple(cells.T)]
+        return np.count_nonzero(windows & kernel, axis=(1, 2)).astype(float)
 
     def _grid(self, inflation: float, keep_out: tuple) -> tuple[np.ndarray, int]:
         """Blocked grid at `inflation` and its version (new only when its cells change).

@@ -7,6 +7,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from numba import njit
 
 from socs_mj.control.navigation.protocol import any_blocks
 
@@ -55,12 +56,30 @@ def grid_edges(shape: tuple[int, int], cell: float):
 def open_edge_weights(base, ends, sides, blocked: np.ndarray, cost: np.ndarray) -> np.ndarray:
     """Edge lengths (`base`) times the costlier end's squeeze `cost`; inf for an edge
     that leaves the open cells or passes beside a blocked one (`ends`, `sides`: the
-    cells of each edge, in the graph's order). `take`: indexing's values, faster."""
-    rows, cols = ends
-    open_cells, cost = ~blocked.ravel(), cost.ravel()
-    open_edges = open_cells.take(rows) & open_cells.take(cols)
-    open_edges &= open_cells.take(sides[0]) & open_cells.take(sides[1])
-    return np.where(open_edges, base * np.maximum(cost.take(rows), cost.take(cols)), np.inf)
+    cells of each edge, in the graph's order). Compiled: a large arena's grid has a
+    hundred thousand edges, weighed again whenever the map gains an obstacle cell."""
+    blocked = np.ascontiguousarray(blocked).ravel()
+    cost = np.ascontiguousarray(cost, dtype=float).ravel()
+    return _open_edge_weights(base, ends[0], ends[1], sides[0], sides[1], blocked, cost)
+
+
+@njit(cache=True)
+def _open_edge_weights(base, rows, cols, side_a, side_b, blocked, cost):
+    weights = np.empty(len(base))
+    for e in range(len(base)):
+        a, b = rows[e], cols[e]
+        if blocked[a] or blocked[b] or blocked[side_a[e]] or blocked[side_b[e]]:
+            weights[e] = np.inf
+        else:
+            weights[e] = base[e] * max(cost[a], cost[b])
+    return weights
+
+
+def warm_up() -> None:
+    """Compile the edge weights, or load them from numba's cache, before an episode's
+    first plan."""
+    one, edge = np.zeros(1, dtype=np.int64), np.ones(1)
+    _open_edge_weights(edge, one, one, one, one, np.zeros(1, dtype=bool), edge)
 
 
 def sides_in_graph_order(graph, rows, cols, sides) -> tuple[np.ndarray, np.ndarray]:

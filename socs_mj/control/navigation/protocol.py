@@ -67,8 +67,8 @@ class Navigator(Protocol):
     def explored_cells(self) -> np.ndarray:
         """The planner's cells that count as explored."""
 
-    def uncovered(self, unexplored: np.ndarray, footprint_cells: float) -> np.ndarray:
-        """Unexplored cells a flock standing on each cell would uncover."""
+    def uncovered(self, unexplored: np.ndarray, footprint_cells: float, cells) -> np.ndarray:
+        """Unexplored cells a flock standing on each of `cells` (K, dims) would uncover."""
 
 
 class CellGrid(ABC):

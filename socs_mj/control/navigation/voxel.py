@@ -165,11 +165,12 @@ class VoxelNavigator(CellGrid):
         """The explored volume, kept on the planner's coarse voxels (VoxelMap)."""
         return self.map.explored
 
-    def uncovered(self, unexplored: np.ndarray, footprint_cells: float) -> np.ndarray:
-        """Unexplored voxels a net standing on each voxel would uncover (a box footprint:
-        a ball convolution costs too much on voxels)."""
+    def uncovered(self, unexplored: np.ndarray, footprint_cells: float, cells) -> np.ndarray:
+        """Unexplored voxels a net standing on each of `cells` would uncover (a box
+        footprint: a ball convolution costs too much on voxels)."""
         size = 2 * int(math.ceil(footprint_cells)) + 1
-        return ndimage.uniform_filter(unexplored.astype(float), size=size, mode="constant")
+        box = ndimage.uniform_filter(unexplored.astype(float), size=size, mode="constant")
+        return box[tuple(cells.T)]
 
     # ------------------------------------------------------------ internals
     def _impassable(self) -> np.ndarray:
