@@ -57,8 +57,9 @@ FORM_PATIENCE = 30.0  # s after which a flock that has not formed moves off as i
 def warm_up(scenario: Scenario) -> None:
     """Ready the controller's compiled kernels (numba) once per process, so that no
     episode's first tick pays for loading them."""
-    del scenario
     lattice.warm_up()
+    directions = ray_directions(scenario.robots.sensors.rays, scenario.dims)
+    Commands(scenario, FieldGains(), directions).warm_up()
 
 
 class FlockController:
