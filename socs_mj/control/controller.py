@@ -46,6 +46,7 @@ from socs_mj.control.shape import ShapeDynamics, expected_load
 from socs_mj.control.state import FlockState, Formation
 from socs_mj.control.stuck import StuckWatch
 from socs_mj.control.supervisor import Behaviour, SupervisorInput, make_supervisor
+from socs_mj.core import paths
 from socs_mj.core.events import EventLog
 from socs_mj.core.rays import ray_directions
 from socs_mj.sim.layout import depot_slots
@@ -58,6 +59,7 @@ def warm_up(scenario: Scenario) -> None:
     """Ready the controller's compiled kernels (numba) once per process, so that no
     episode's first tick pays for loading them."""
     lattice.warm_up()
+    paths.warm_up()
     directions = ray_directions(scenario.robots.sensors.rays, scenario.dims)
     Commands(scenario, FieldGains(), directions).warm_up()
 

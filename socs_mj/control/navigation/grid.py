@@ -9,10 +9,11 @@ therefore aims its attraction at a waypoint rather than at the goal itself:
    re-plans when it learns more).
 2. If the straight segment to the goal crosses no inflated cell, the waypoint is
    the goal: pure potential-field motion.
-3. Otherwise a Dijkstra wavefront from the goal (8-connected grid, scipy's
-   csgraph) gives every cell its travel cost to the goal, a navigation function
-   with no local minima. The waypoint is the farthest point along its descent that
-   the flock still sees in a straight line.
+3. Otherwise a Dijkstra wavefront from the goal (8-connected grid, searched only
+   as far as the flock's cell, socs_mj.core.paths) gives the cells their travel
+   cost to the goal, a navigation function with no local minima. The waypoint is
+   the farthest point along its descent that the flock still sees in a straight
+   line.
 
 Squeezing. With a `least` clearance (the Clearance's `least`: what a single robot
 needs), cells closer to an obstacle than the flock's half-width but farther than
@@ -20,8 +21,8 @@ needs), cells closer to an obstacle than the flock's half-width but farther than
 narrow gap then costs less than a long detour, and the robots' obstacle repulsion
 bends the arc through it.
 
-Wavefronts are cached per goal cell and map state, so they run again only when the
-flock meets new obstacles on its way.
+Wavefronts are cached per goal cell and map state, and resume where they stopped,
+so they run again only when the flock meets new obstacles on its way.
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from scipy import ndimage
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.lattice import (
@@ -43,6 +43,7 @@ from socs_mj.control.navigation.lattice import (
 )
 from socs_mj.control.navigation.protocol import CellGrid, Clearance, remember
 from socs_mj.control.perception import SharedMap
+from socs_mj.core.paths import Wavefront
 
 COARSE = 0.3
 SQUEEZE_COST = 3.0  # extra cost per metre through the tightest allowed clearance
@@ -66,11 +67,9 @@ class GridNavigator(CellGrid):
         size = self.shape[0] * self.shape[1]
         graph = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
         graph.sort_indices()
-        self._graph = (graph, graph.data.copy())
-        self._edge_ends = (
-            np.repeat(np.arange(size), np.diff(graph.indptr)),
-            graph.indices.astype(np.int64),
-        )
+        self._graph = (graph.indptr.astype(np.int64), graph.indices.astype(np.int64))
+        self._lengths = graph.data.copy()
+        self._edge_ends = (np.repeat(np.arange(size), np.diff(graph.indptr)), self._graph[1])
         self._edge_sides = sides_in_graph_order(graph, rows, cols, sides)
         self._keep_out: tuple = ()  # the discs `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
@@ -80,7 +79,7 @@ class GridNavigator(CellGrid):
         self._grids: dict = {}  # clearance -> (map state, blocked grid, grid version)
         self._versions = 0
         self._nearest: dict = {}  # grid version -> nearest open cell indices
-        self._distances: dict = {}  # wavefront key -> travel costs
+        self._wavefronts: dict = {}  # wavefront key -> its lazy search (core.paths)
         self._weights: dict = {}  # map state and clearances -> edge weights
 
     def blocked(self, clearance) -> np.ndarray:
@@ -110,9 +109,10 @@ class GridNavigator(CellGrid):
             return self.centre_of(self.nearest_open(start_cell, hard, hard_version))
         if not full[start_cell] and self._visible(start, goal, full):
             return np.asarray(goal, dtype=float)
-        distance = self._wavefront(goal, c)
-        if not np.isfinite(distance[start_cell]):
+        front = self._wavefront(goal, c)
+        if not np.isfinite(front.at(self._flat(start_cell))[0]):
             return self._towards(start, start_cell, goal, c)
+        distance = front.cost.reshape(self.shape)  # exact below the start's cost (paths)
         sight = hard if full[start_cell] else full
         best = self._first_step(start, start_cell, distance, hard)
         cell = start_cell
@@ -131,7 +131,7 @@ class GridNavigator(CellGrid):
     def _towards(self, start, start_cell, goal, clearance: Clearance) -> np.ndarray:
         """Where to head for a goal cut off from the start: the reachable cell nearest to
         it (the goal itself once there), not straight at it into what cuts it off."""
-        field = self._wavefront(start, clearance)
+        field = self._wavefront(start, clearance).full().reshape(self.shape)
         ix, iy = np.nonzero(np.isfinite(field))
         if not len(ix):
             return np.asarray(goal, dtype=float)
@@ -148,7 +148,7 @@ class GridNavigator(CellGrid):
             return True
         hard, version = self._grid(c.hard, c.keep_out)
         start_cell = self.nearest_open(self.cell_of(start), hard, version)
-        return bool(np.isfinite(self._wavefront(goal, c)[start_cell]))
+        return bool(np.isfinite(self._wavefront(goal, c).at(self._flat(start_cell))[0]))
 
     def path_length(self, start: np.ndarray, goal: np.ndarray, clearance) -> float:
         """Travel cost from start to goal around mapped obstacles (inf if cut off)."""
@@ -164,9 +164,9 @@ class GridNavigator(CellGrid):
         c = Clearance.of(clearance)
         hard, version = self._grid(c.hard, c.keep_out)
         open_start = self.nearest_open(self.cell_of(start), hard, version)
-        field = self._wavefront(start, c)
-        ix, iy = self.cells_of(np.asarray(points, dtype=float))
-        return field[ix, iy] + np.linalg.norm(self.centre_of(open_start) - start)
+        cells = self._flat(self.cells_of(np.asarray(points, dtype=float)))
+        front = self._wavefront(start, c)
+        return front.at(cells) + np.linalg.norm(self.centre_of(open_start) - start)
 
     def reachable(self, start: np.ndarray, clearance) -> np.ndarray:
         """Cells open at the inflation that the flock's centre can reach from `start`."""
@@ -266,20 +266,22 @@ class GridNavigator(CellGrid):
             remember(self._nearest, version, nearest)
         return int(nearest[0][cell]), int(nearest[1][cell])
 
-    def _wavefront(self, goal, clearance: Clearance) -> np.ndarray:
-        """Travel cost of every coarse cell to the goal's (nearest open) cell, cached."""
+    def _flat(self, cells) -> np.ndarray:
+        return np.ravel_multi_index(cells, self.shape)
+
+    def _wavefront(self, goal, clearance: Clearance) -> Wavefront:
+        """Travel costs of the coarse cells to the goal's (nearest open) cell, searched
+        as far as queries need (core.paths), cached."""
         inflation, hard_clearance = clearance.inflation, clearance.hard
         hard, version = self._grid(hard_clearance, clearance.keep_out)
         goal_cell = self.nearest_open(self.cell_of(goal), hard, version)
         key = (goal_cell, version, self._clearance_version, round(inflation, 2))
-        distance = self._distances.get(key)
-        if distance is None:
-            graph = self._graph[0]
-            graph.data = self._edge_weights(hard, version, inflation, hard_clearance)
-            source = np.ravel_multi_index(goal_cell, self.shape)
-            distance = dijkstra(graph, indices=source).reshape(self.shape)
-            remember(self._distances, key, distance)
-        return distance
+        front = self._wavefronts.get(key)
+        if front is None:
+            weights = self._edge_weights(hard, version, inflation, hard_clearance)
+            front = Wavefront(*self._graph, weights, self._flat(goal_cell))
+            remember(self._wavefronts, key, front)
+        return front
 
     def _edge_weights(self, hard, version: int, inflation: float, least: float) -> np.ndarray:
         """The graph's edge weights (lattice.open_edge_weights), cached: they change with
@@ -289,7 +291,7 @@ class GridNavigator(CellGrid):
         if key not in self._weights:
             cost = self._squeeze_cost(inflation, least)
             weights = open_edge_weights(
-                self._graph[1], self._edge_ends, self._edge_sides, hard, cost
+                self._lengths, self._edge_ends, self._edge_sides, hard, cost
             )
             remember(self._weights, key, weights)
         return self._weights[key]

@@ -32,11 +32,11 @@ import math
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.protocol import CellGrid, Clearance, remember
 from socs_mj.control.perception import SharedMap
+from socs_mj.core.paths import Wavefront
 
 VOXEL = 0.2  # m: fine voxel of the shared 3D map
 COARSE = 0.6  # m: the planner's voxel
@@ -80,6 +80,7 @@ class VoxelNavigator(CellGrid):
         size = int(np.prod(self.shape))
         self._base = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
         self._base.sort_indices()
+        self._csr = (self._base.indptr.astype(np.int64), self._base.indices.astype(np.int64))
         self._edge_ends = (
             np.repeat(np.arange(size), np.diff(self._base.indptr)),
             self._base.indices,
@@ -92,8 +93,8 @@ class VoxelNavigator(CellGrid):
         self._face_clearance = np.minimum(centres, voxel_map.size - centres).min(axis=-1)
         self._clearance = self._face_clearance
         self._grids: dict = {}  # inflation -> (clearance version, keep-out, blocked, key)
-        self._fields: dict = {}  # (grid key, source voxel) -> travel costs
-        self._graphs: dict = {}  # grid key -> weighted graph over the passable voxels
+        self._fields: dict = {}  # (grid key, source voxel) -> its lazy search (core.paths)
+        self._weights_by_grid: dict = {}  # grid key -> the graph's edge weights
         self._nearest: dict = {}  # grid key -> nearest open voxel of each voxel
 
     # ------------------------------------------------------------ interface
@@ -112,8 +113,10 @@ class VoxelNavigator(CellGrid):
         start_cell = self.cell_of(start)
         if not blocked[start_cell] and self._visible(start, goal, blocked):
             return goal
-        field = self._field(goal, blocked, key)
-        cell = self._descend(start_cell, field) if np.isfinite(field[start_cell]) else None
+        front = self._field(goal, blocked, key)
+        field = front.cost.reshape(self.shape)  # exact below the start's cost (core.paths)
+        reached = _reached(front.at(np.ravel_multi_index(start_cell, self.shape)))[0]
+        cell = self._descend(start_cell, field) if reached else None
         if cell is None:
             return goal
         best = self.centre_of(cell)  # one step down the wavefront, in sight or not
@@ -132,8 +135,9 @@ class VoxelNavigator(CellGrid):
     def travel(self, start: np.ndarray, points: np.ndarray, clearance) -> np.ndarray:
         """Travel cost from `start` to each of `points` around mapped obstacles (inf: cut off)."""
         blocked, key = self.blocked_grid(Clearance.of(clearance))
-        field = self._field(start, blocked, key)
-        return field[self.cells_of(np.asarray(points, dtype=float))]
+        cells = np.ravel_multi_index(self.cells_of(np.asarray(points, dtype=float)), self.shape)
+        costs = self._field(start, blocked, key).at(cells)
+        return np.where(_reached(costs), costs, np.inf)
 
     def reachable(self, start: np.ndarray, clearance) -> np.ndarray:
         """Voxels open at the inflation that the net's centre can reach from `start`
@@ -216,31 +220,30 @@ class VoxelNavigator(CellGrid):
         remember(self._grids, step, (state, blocked, key), size=8)
         return blocked, key
 
-    def _graph(self, blocked: np.ndarray, key: bytes):
-        """The 26-connected voxel graph, blocked voxels costly and impassable ones
-        prohibitive (cached; only the edge weights change)."""
-        graph = self._graphs.get(key)
-        if graph is None:
+    def _weights(self, blocked: np.ndarray, key: bytes) -> np.ndarray:
+        """The 26-connected voxel graph's edge weights, blocked voxels costly and
+        impassable ones prohibitive (cached)."""
+        weights = self._weights_by_grid.get(key)
+        if weights is None:
             rows, cols = self._edge_ends
             # An edge costs as its costlier end: per voxel first, two gathers, not four.
             level = np.where(blocked.ravel(), 1.0 + SQUEEZE_COST, 1.0)
             level[self._impassable().ravel()] = IMPASSABLE_COST
             factor = np.maximum(level.take(rows), level.take(cols))
-            graph = self._base.copy()
-            graph.data = self._base.data * factor
-            remember(self._graphs, key, graph, size=2)
-        return graph
+            weights = self._base.data * factor
+            remember(self._weights_by_grid, key, weights, size=2)
+        return weights
 
-    def _field(self, source: np.ndarray, blocked: np.ndarray, key: bytes) -> np.ndarray:
-        """Travel costs from the voxel of `source` to every voxel (cached)."""
+    def _field(self, source: np.ndarray, blocked: np.ndarray, key: bytes) -> Wavefront:
+        """Travel costs from the voxel of `source`, searched as far as queries need
+        (core.paths), cached."""
         cell = self.cell_of(source)
-        field = self._fields.get((key, cell))
-        if field is None:
+        front = self._fields.get((key, cell))
+        if front is None:
             index = np.ravel_multi_index(cell, self.shape)
-            field = dijkstra(self._graph(blocked, key), indices=index).reshape(self.shape)
-            field[field > UNREACHABLE] = np.inf
-            remember(self._fields, (key, cell), field, size=8)
-        return field
+            front = Wavefront(*self._csr, self._weights(blocked, key), index)
+            remember(self._fields, (key, cell), front, size=8)
+        return front
 
     def nearest_open(self, cell: tuple, blocked: np.ndarray, key: bytes) -> tuple:
         if not blocked[cell]:
@@ -284,3 +287,8 @@ def _grid_edges(shape: tuple[int, int, int], cell: float):
         cols += [b, a]
         weights += [w, w]
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+
+
+def _reached(costs: np.ndarray) -> np.ndarray:
+    """Costs within UNREACHABLE: a path through an impassable voxel is no path."""
+    return costs <= UNREACHABLE

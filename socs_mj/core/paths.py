@@ -1,0 +1,137 @@
+"""Shortest travel costs from one node of a sparse graph, settled only as far as asked:
+the planners' wavefronts.
+
+The planners ask for travel costs every supervisor tick, most often to a few nodes
+near the source (the clusters around the flock, the flock's own cell on a wavefront
+from its goal), and a full Dijkstra over a 3D voxel grid costs more than the physics
+of the step. A Wavefront runs Dijkstra's search until the nodes asked for are
+settled and keeps its heap, so a later query on the same wavefront resumes it.
+
+Bit for bit the costs are scipy.sparse.csgraph.dijkstra's: with positive weights a
+settled node's cost is the least of its neighbours' costs plus the edge, the same
+float sums whatever order the nodes settle in. Nodes not yet settled hold an upper
+bound (inf if not reached yet); the search settles nodes in order of cost, so every
+node cheaper than a settled one is settled too, and a descent down the costs from a
+settled node reads only exact values.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+class Wavefront:
+    """Dijkstra's search from `source` over a CSR graph (`indptr`, `indices`, edge
+    `weights`; inf closes an edge), run lazily."""
+
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray, source):
+        nodes = len(indptr) - 1
+        self._graph = (
+            np.asarray(indptr, dtype=np.int64),
+            np.asarray(indices, dtype=np.int64),
+            np.asarray(weights, dtype=float),
+        )
+        self.cost = np.full(nodes, np.inf)  # exact where settled, an upper bound elsewhere
+        self._settled = np.zeros(nodes, dtype=np.bool_)
+        self._heap = np.empty(nodes, dtype=np.int64)  # nodes reached, not settled
+        self._slot = np.full(nodes, -1, dtype=np.int64)  # each node's place in the heap
+        self._size = _start(self.cost, self._heap, self._slot, int(source))
+        self.complete = False
+
+    def at(self, nodes) -> np.ndarray:
+        """Exact travel costs to `nodes` (flat indices; inf if cut off)."""
+        nodes = np.asarray(nodes, dtype=np.int64).reshape(-1)
+        if not self.complete and not self._settled[nodes].all():
+            self._run(nodes)
+        return self.cost[nodes]
+
+    def full(self) -> np.ndarray:
+        """Exact travel costs to every node."""
+        if not self.complete:
+            self._run(None)
+        return self.cost
+
+    def _run(self, nodes) -> None:
+        wanted = np.zeros(len(self.cost), dtype=np.bool_)
+        if nodes is not None:
+            wanted[nodes] = True
+        self._size = _settle(
+            *self._graph, self.cost, self._settled, self._heap, self._slot, self._size,
+            wanted, nodes is None,
+        )  # fmt: skip
+        self.complete = self._size == 0
+
+
+def warm_up() -> None:
+    """Compile the search, or load it from numba's cache, before an episode's first plan."""
+    Wavefront(np.zeros(2, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), 0).full()
+
+
+@njit(cache=True)
+def _start(cost, heap, slot, source):
+    cost[source] = 0.0
+    heap[0], slot[source] = source, 0
+    return 1
+
+
+@njit(cache=True)
+def _settle(indptr, indices, weights, cost, settled, heap, slot, size, wanted, everything):
+    """Settle nodes until every `wanted` one is (or all, with `everything`); returns
+    the heap's new size."""
+    remaining = 0
+    for node in range(len(wanted)):
+        if wanted[node] and not settled[node]:
+            remaining += 1
+    while size and (everything or remaining):
+        node = heap[0]
+        size -= 1
+        slot[node] = -1
+        if size:
+            heap[0] = heap[size]
+            slot[heap[0]] = 0
+            _sift_down(heap, slot, cost, size, 0)
+        settled[node] = True
+        if wanted[node]:
+            remaining -= 1
+        here = cost[node]
+        for edge in range(indptr[node], indptr[node + 1]):
+            other = indices[edge]
+            there = here + weights[edge]
+            if there < cost[other]:
+                cost[other] = there
+                if slot[other] < 0:
+                    heap[size], slot[other] = other, size
+                    size += 1
+                _sift_up(heap, slot, cost, slot[other])
+    return size
+
+
+@njit(cache=True)
+def _sift_up(heap, slot, cost, place):
+    node = heap[place]
+    while place:
+        parent = (place - 1) // 2
+        if cost[heap[parent]] <= cost[node]:
+            break
+        heap[place] = heap[parent]
+        slot[heap[place]] = place
+        place = parent
+    heap[place], slot[node] = node, place
+
+
+@njit(cache=True)
+def _sift_down(heap, slot, cost, size, place):
+    node = heap[place]
+    while True:
+        child = 2 * place + 1
+        if child >= size:
+            break
+        if child + 1 < size and cost[heap[child + 1]] < cost[heap[child]]:
+            child += 1
+        if cost[heap[child]] >= cost[node]:
+            break
+        heap[place] = heap[child]
+        slot[heap[place]] = place
+        place = child
+    heap[place], slot[node] = node, place
