@@ -36,7 +36,7 @@ from socs_mj.control.actions.split_merge import SplitMerge
 from socs_mj.control.deformation import Deformation
 from socs_mj.control.exploration import Explorer, ExplorerView, aim_point, announce_goal
 from socs_mj.control.geometry import FormationGeometry, geometry_for
-from socs_mj.control.navigation import Navigator, lattice, navigator_for
+from socs_mj.control.navigation import Navigator, lattice, navigator_for, voxel
 from socs_mj.control.odometer import Odometer
 from socs_mj.control.perception import ParticleMemory
 from socs_mj.control.planning import Planner
@@ -59,6 +59,7 @@ def warm_up(scenario: Scenario) -> None:
     """Ready the controller's compiled kernels (numba) once per process, so that no
     episode's first tick pays for loading them."""
     lattice.warm_up()
+    voxel.warm_up()
     paths.warm_up()
     directions = ray_directions(scenario.robots.sensors.rays, scenario.dims)
     Commands(scenario, FieldGains(), directions).warm_up()

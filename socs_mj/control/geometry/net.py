@@ -42,6 +42,7 @@ from socs_mj.control.geometry.base import (
     within_spacing,
 )
 from socs_mj.control.state import Formation
+from socs_mj.core.vec import clamp
 
 
 def rim_angle(span: float) -> float:
@@ -198,7 +199,7 @@ def turn_toward(current: np.ndarray, wanted: np.ndarray, max_angle: float) -> np
     """Unit vector `current` rotated toward `wanted` by at most `max_angle` rad."""
     w = np.asarray(wanted, dtype=float)
     w = w / max(np.linalg.norm(w), 1e-12)
-    cos = float(np.clip(current @ w, -1.0, 1.0))
+    cos = clamp(current @ w, -1.0, 1.0)
     angle = math.acos(cos)
     if angle <= max_angle:
         return w

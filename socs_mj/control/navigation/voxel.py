@@ -30,6 +30,7 @@ import itertools
 import math
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 
@@ -81,10 +82,7 @@ class VoxelNavigator(CellGrid):
         self._base = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
         self._base.sort_indices()
         self._csr = (self._base.indptr.astype(np.int64), self._base.indices.astype(np.int64))
-        self._edge_ends = (
-            np.repeat(np.arange(size), np.diff(self._base.indptr)),
-            self._base.indices,
-        )
+        self._edge_ends = (np.repeat(np.arange(size), np.diff(self._base.indptr)), self._csr[1])
         self._keep_out: tuple = ()  # the balls `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._obstacles = CoarseObstacles(voxel_map, self.factor, self.shape)
@@ -225,12 +223,9 @@ class VoxelNavigator(CellGrid):
         impassable ones prohibitive (cached)."""
         weights = self._weights_by_grid.get(key)
         if weights is None:
-            rows, cols = self._edge_ends
-            # An edge costs as its costlier end: per voxel first, two gathers, not four.
             level = np.where(blocked.ravel(), 1.0 + SQUEEZE_COST, 1.0)
             level[self._impassable().ravel()] = IMPASSABLE_COST
-            factor = np.maximum(level.take(rows), level.take(cols))
-            weights = self._base.data * factor
+            weights = _costlier_end(self._base.data, *self._edge_ends, level)
             remember(self._weights_by_grid, key, weights, size=2)
         return weights
 
@@ -289,6 +284,22 @@ def _grid_edges(shape: tuple[int, int, int], cell: float):
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
 
 
+def warm_up() -> None:
+    """Compile the edge weights, or load them from numba's cache, before a plan."""
+    one = np.zeros(1, dtype=np.int64)
+    _costlier_end(np.ones(1), one, one, np.ones(1))
+
+
 def _reached(costs: np.ndarray) -> np.ndarray:
     """Costs within UNREACHABLE: a path through an impassable voxel is no path."""
     return costs <= UNREACHABLE
+
+
+@njit(cache=True)
+def _costlier_end(lengths, rows, cols, level):
+    """Each edge's length times the costlier level of its two ends (compiled: a voxel
+    grid has close to a million edges, weighed again with every new obstacle voxel)."""
+    weights = np.empty(len(lengths))
+    for e in range(len(lengths)):
+        weights[e] = lengths[e] * max(level[rows[e]], level[cols[e]])
+    return weights
