@@ -1,11 +1,15 @@
-"""Cell lists (socs_mj.core.cells): they find every point within reach, and no other."""
+"""Cell lists (socs_mj.core.cells): they find every point within reach, and no other,
+and link the chains of points within reach into clusters."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
-from socs_mj.core.cells import nearest_distances
+from socs_mj.core.cells import linked_labels, nearest_distances
 
 
 def _brute_nearest(points, others, reach):
@@ -31,3 +35,23 @@ def test_no_others_and_others_strewn_far_apart():
     assert np.isinf(nearest_distances(points, np.zeros((0, 2)), 1.0)).all()
     far = np.array([[0.5, 0.0], [1e7, 1e7]])  # a grid of reach-wide cells would not fit
     np.testing.assert_array_equal(nearest_distances(points, far, 1.0), [0.5, np.inf])
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+def test_linked_labels_are_the_connected_components_of_the_pairs_in_reach(dims):
+    """The labels scipy's components of a k-d tree's pairs give, in the same order
+    (by each group's lowest index), on clustered and scattered points."""
+    rng = np.random.default_rng(dims)
+    for _ in range(40):
+        points = rng.random((int(rng.integers(1, 150)), dims)) * rng.uniform(1.0, 15.0)
+        reach = rng.uniform(0.2, 2.0)
+        pairs = cKDTree(points).query_pairs(reach, output_type="ndarray")
+        n = len(points)
+        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        expected = connected_components(graph, directed=False)[1]
+        np.testing.assert_array_equal(linked_labels(points, reach), expected)
+
+
+def test_chains_link_points_farther_apart_than_the_reach():
+    points = np.array([[0.0, 0.0], [5.0, 5.0], [0.9, 0.0], [1.8, 0.0], [5.5, 5.0]])
+    np.testing.assert_array_equal(linked_labels(points, 1.0), [0, 1, 0, 0, 1])

@@ -47,7 +47,9 @@ from socs_mj.control.state import FlockState, Formation
 from socs_mj.control.stuck import StuckWatch
 from socs_mj.control.supervisor import Behaviour, SupervisorInput, make_supervisor
 from socs_mj.core import paths
+from socs_mj.core.cells import linked_labels, nearest_distances
 from socs_mj.core.events import EventLog
+from socs_mj.core.geometry import point_in_polygon
 from socs_mj.core.rays import ray_directions
 from socs_mj.sim.layout import depot_slots
 
@@ -61,6 +63,10 @@ def warm_up(scenario: Scenario) -> None:
     lattice.warm_up()
     voxel.warm_up()
     paths.warm_up()
+    one = np.zeros((1, scenario.dims))
+    nearest_distances(one, one, 1.0)
+    linked_labels(one, 1.0)
+    point_in_polygon(one[:, :2], [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
     directions = ray_directions(scenario.robots.sensors.rays, scenario.dims)
     Commands(scenario, FieldGains(), directions).warm_up()
 

@@ -16,12 +16,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from socs_mj.config import Scenario
-from socs_mj.core.cells import nearest_distances
+from socs_mj.core.cells import linked_labels, nearest_distances
 from socs_mj.core.vec import norms
 
 CELL = 0.1
@@ -252,14 +249,12 @@ class ParticleMemory:
         ids = np.flatnonzero(self.known & ~exclude)
         if len(ids) == 0:
             return []
-        labels = link_clusters(self.position[ids], CLUSTER_EPS)
+        labels = linked_labels(self.position[ids], CLUSTER_EPS)
+        order = np.argsort(labels, kind="stable")  # each cluster's members in index order
+        groups = np.split(ids[order], np.flatnonzero(np.diff(labels[order])) + 1)
         return [
-            ParticleCluster(
-                self.position[ids[labels == k]].mean(axis=0),
-                int((labels == k).sum()),
-                ids[labels == k],
-            )
-            for k in np.unique(labels)
+            ParticleCluster(self.position[members].mean(axis=0), len(members), members)
+            for members in groups
         ]
 
 
@@ -273,17 +268,3 @@ def linear_quantile(values: np.ndarray, q: float) -> float:
     a, b = ordered[below], ordered[min(below + 1, len(ordered) - 1)]
     diff = b - a
     return float(b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma)
-
-
-def link_clusters(points: np.ndarray, eps: float) -> np.ndarray:
-    """Cluster label of each point: points within `eps` of each other share one, and so,
-    transitively, do their chains (DBSCAN with min_samples = 1, the same labels in the
-    same order: first by each cluster's lowest index).
-
-    A k-d tree's pairs and the graph's connected components, without scikit-learn's
-    DBSCAN, whose thread pools cost tens of milliseconds a call at a few dozen points.
-    """
-    n = len(points)
-    pairs = cKDTree(points).query_pairs(eps, output_type="ndarray")
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    return connected_components(graph, directed=False)[1]

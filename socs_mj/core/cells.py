@@ -1,8 +1,9 @@
 """Cell lists: points sorted into the cells of a grid at least as wide as a reach,
 so that the points within that reach of any point lie in its own cell or the adjacent
 ones. Compiled (numba) for the queries that run every control tick (the particles'
-neighbours, the flock's sensing of particles), whose cost then follows the pairs
-within reach, close to linear in the points rather than their product.
+neighbours, the flock's sensing of particles, the clusters of what it sensed), whose
+cost then follows the pairs within reach, close to linear in the points rather than
+their product.
 """
 
 from __future__ import annotations
@@ -94,3 +95,46 @@ def _nearest_distances(points, others, reach):
             if dist < reach and dist < nearest[p]:
                 nearest[p] = dist
     return nearest
+
+
+def linked_labels(points: np.ndarray, reach: float) -> np.ndarray:
+    """Label of each point: points within `reach` of each other share one, and so,
+    transitively, do their chains; labels 0, 1, ... in the order of each group's
+    lowest index (scipy's connected components of the pairs a k-d tree finds)."""
+    return _linked_labels(np.ascontiguousarray(points, dtype=float), reach)
+
+
+@njit(cache=True)
+def _linked_labels(points, reach):
+    n, d = points.shape
+    parent = np.arange(n)
+    cells = grid(points, reach)
+    found = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        for s in range(near(points, p, cells, found)):
+            j = found[s]
+            length2 = 0.0
+            for axis in range(d):
+                gap = points[p, axis] - points[j, axis]
+                length2 += gap * gap
+            if j > p and length2 <= reach * reach:
+                a, b = _root(parent, p), _root(parent, j)
+                parent[max(a, b)] = min(a, b)
+    labels, named = np.empty(n, dtype=np.int64), np.full(n, -1)
+    count = 0
+    for p in range(n):
+        root = _root(parent, p)
+        if named[root] < 0:
+            named[root] = count
+            count += 1
+        labels[p] = named[root]
+    return labels
+
+
+@njit(cache=True)
+def _root(parent, node):
+    """The root of `node`'s tree, halving the path on the way."""
+    while parent[node] != node:
+        parent[node] = parent[parent[node]]
+        node = parent[node]
+    return node

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
 _EPS = 1e-12
 
@@ -124,20 +125,28 @@ def is_convex(poly: Polygon) -> bool:
 
 
 def point_in_polygon(points, poly: Polygon) -> np.ndarray:
-    """Even-odd ray casting, vectorised over points and edges; shape points.shape[:-1].
+    """Even-odd ray casting over points and edges; shape points.shape[:-1].
 
     Points exactly on the boundary may land on either side; use the distance
     functions when the boundary matters.
     """
     pts, shape = _points(points)
-    a = _vertices(poly)
-    b = np.roll(a, -1, axis=0)
-    px, py = pts[:, :1], pts[:, 1:]
-    straddles = (a[:, 1] > py) != (b[:, 1] > py)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x_cross = a[:, 0] + (py - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
-    crossings = np.count_nonzero(straddles & (px < x_cross), axis=1)
-    return (crossings % 2 == 1).reshape(shape)
+    return _even_odd(np.ascontiguousarray(pts), _vertices(poly)).reshape(shape)
+
+
+@njit(cache=True)
+def _even_odd(points, vertices):
+    """Compiled: the flock's cage and the particles' walls ask every control tick."""
+    inside = np.zeros(len(points), dtype=np.bool_)
+    n = len(vertices)
+    for p in range(len(points)):
+        px, py = points[p, 0], points[p, 1]
+        for i in range(n):
+            ax, ay = vertices[i, 0], vertices[i, 1]
+            bx, by = vertices[(i + 1) % n, 0], vertices[(i + 1) % n, 1]
+            if (ay > py) != (by > py) and px < ax + (py - ay) * (bx - ax) / (by - ay):
+                inside[p] = not inside[p]
+    return inside
 
 
 def distance_to_polygon(points, poly: Polygon) -> np.ndarray:
