@@ -39,7 +39,7 @@ class StuckWatch:
 
     def check(self, time_s: float, centre: np.ndarray, target: np.ndarray | None) -> bool:
         """True when the flock has just been found stuck (the caller recovers)."""
-        if target is None or self.target is None or not np.allclose(target, self.target):
+        if target is None or self.target is None or not _close(target, self.target):
             self.target = None if target is None else np.array(target, dtype=float)
             self.samples.clear()
         if target is None:
@@ -88,3 +88,8 @@ class StuckWatch:
         if self.stuck_at is not None and np.linalg.norm(centre - self.stuck_at) >= PROGRESS_M:
             self.events.emit(time_s, "recovered", x=float(centre[0]), y=float(centre[1]))
             self.stuck_at = None
+
+
+def _close(a: np.ndarray, b: np.ndarray) -> bool:
+    """np.allclose(a, b) for finite points, without its tens of microseconds a call."""
+    return bool((np.abs(a - b) <= 1e-8 + 1e-5 * np.abs(b)).all())
