@@ -60,8 +60,7 @@ FORM_PATIENCE = 30.0  # s after which a flock that has not formed moves off as i
 def warm_up(scenario: Scenario) -> None:
     """Ready the controller's compiled kernels (numba) once per process, so that no
     episode's first tick pays for loading them."""
-    lattice.warm_up()
-    voxel.warm_up()
+    (voxel if scenario.dims == 3 else lattice).warm_up()  # the navigator's edge weights
     paths.warm_up()
     one = np.zeros((1, scenario.dims))
     nearest_distances(one, one, 1.0)
