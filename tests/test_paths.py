@@ -8,7 +8,7 @@ from scipy.sparse import random as sparse_random
 from scipy.sparse.csgraph import dijkstra
 
 from socs_mj.control.navigation.lattice import grid_edges
-from socs_mj.core.paths import Wavefront
+from socs_mj.core.paths import Wavefront, csr_edges
 
 
 def _grid_graph(shape, rng, closed_share):
@@ -72,3 +72,12 @@ def test_a_lone_node_reaches_only_itself():
     graph = coo_matrix((np.array([1.0]), (np.array([1]), np.array([2]))), shape=(3, 3)).tocsr()
     assert np.array_equal(_wavefront(graph, 0).full(), [0.0, np.inf, np.inf])
     assert np.array_equal(_wavefront(graph, 1).at([2, 1]), [1.0, 0.0])
+
+
+def test_csr_edges_name_each_stored_edge_by_its_ends():
+    graph = _grid_graph((5, 7), np.random.default_rng(0), closed_share=0.0)
+    indptr, indices, tails = csr_edges(graph)
+    coo = graph.tocoo()
+    assert indptr.dtype == indices.dtype == np.int64
+    np.testing.assert_array_equal(tails, coo.row)
+    np.testing.assert_array_equal(indices, coo.col)

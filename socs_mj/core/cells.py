@@ -113,11 +113,13 @@ def _linked_labels(points, reach):
     for p in range(n):
         for s in range(near(points, p, cells, found)):
             j = found[s]
+            if j <= p:
+                continue  # each pair once, from its lower index
             length2 = 0.0
             for axis in range(d):
                 gap = points[p, axis] - points[j, axis]
                 length2 += gap * gap
-            if j > p and length2 <= reach * reach:
+            if length2 <= reach * reach:
                 a, b = _root(parent, p), _root(parent, j)
                 parent[max(a, b)] = min(a, b)
     labels, named = np.empty(n, dtype=np.int64), np.full(n, -1)

@@ -63,6 +63,13 @@ class Wavefront:
         self.complete = self._size == 0
 
 
+def csr_edges(graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A sorted CSR graph's `indptr` and `indices` as a Wavefront takes them, and each
+    edge's tail node (the row it is stored in), for weighing the edges by their ends."""
+    indptr, indices = (np.asarray(a, dtype=np.int64) for a in (graph.indptr, graph.indices))
+    return indptr, indices, np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
+
+
 def warm_up() -> None:
     """Compile the search, or load it from numba's cache, before an episode's first plan."""
     Wavefront(np.zeros(2, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), 0).full()

@@ -43,7 +43,7 @@ from socs_mj.control.navigation.lattice import (
 )
 from socs_mj.control.navigation.protocol import CellGrid, Clearance, remember
 from socs_mj.control.perception import SharedMap
-from socs_mj.core.paths import Wavefront
+from socs_mj.core.paths import Wavefront, csr_edges
 
 COARSE = 0.3
 SQUEEZE_COST = 3.0  # extra cost per metre through the tightest allowed clearance
@@ -67,9 +67,10 @@ class GridNavigator(CellGrid):
         size = self.shape[0] * self.shape[1]
         graph = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
         graph.sort_indices()
-        self._graph = (graph.indptr.astype(np.int64), graph.indices.astype(np.int64))
+        indptr, indices, tails = csr_edges(graph)
+        self._csr = (indptr, indices)
         self._lengths = graph.data.copy()
-        self._edge_ends = (np.repeat(np.arange(size), np.diff(graph.indptr)), self._graph[1])
+        self._edge_ends = (tails, indices)
         self._edge_sides = sides_in_graph_order(graph, rows, cols, sides)
         self._keep_out: tuple = ()  # the discs `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
@@ -110,7 +111,7 @@ class GridNavigator(CellGrid):
         if not full[start_cell] and self._visible(start, goal, full):
             return np.asarray(goal, dtype=float)
         front = self._wavefront(goal, c)
-        if not np.isfinite(front.at(self._flat(start_cell))[0]):
+        if not np.isfinite(front.at(self.flat_index(start_cell))[0]):
             return self._towards(start, start_cell, goal, c)
         distance = front.cost.reshape(self.shape)  # exact below the start's cost (paths)
         sight = hard if full[start_cell] else full
@@ -148,7 +149,7 @@ class GridNavigator(CellGrid):
             return True
         hard, version = self._grid(c.hard, c.keep_out)
         start_cell = self.nearest_open(self.cell_of(start), hard, version)
-        return bool(np.isfinite(self._wavefront(goal, c).at(self._flat(start_cell))[0]))
+        return bool(np.isfinite(self._wavefront(goal, c).at(self.flat_index(start_cell))[0]))
 
     def path_length(self, start: np.ndarray, goal: np.ndarray, clearance) -> float:
         """Travel cost from start to goal around mapped obstacles (inf if cut off)."""
@@ -164,7 +165,7 @@ class GridNavigator(CellGrid):
         c = Clearance.of(clearance)
         hard, version = self._grid(c.hard, c.keep_out)
         open_start = self.nearest_open(self.cell_of(start), hard, version)
-        cells = self._flat(self.cells_of(np.asarray(points, dtype=float)))
+        cells = self.flat_index(self.cells_of(np.asarray(points, dtype=float)))
         front = self._wavefront(start, c)
         return front.at(cells) + np.linalg.norm(self.centre_of(open_start) - start)
 
@@ -266,9 +267,6 @@ class GridNavigator(CellGrid):
             remember(self._nearest, version, nearest)
         return int(nearest[0][cell]), int(nearest[1][cell])
 
-    def _flat(self, cells) -> np.ndarray:
-        return np.ravel_multi_index(cells, self.shape)
-
     def _wavefront(self, goal, clearance: Clearance) -> Wavefront:
         """Travel costs of the coarse cells to the goal's (nearest open) cell, searched
         as far as queries need (core.paths), cached."""
@@ -279,7 +277,7 @@ class GridNavigator(CellGrid):
         front = self._wavefronts.get(key)
         if front is None:
             weights = self._edge_weights(hard, version, inflation, hard_clearance)
-            front = Wavefront(*self._graph, weights, self._flat(goal_cell))
+            front = Wavefront(*self._csr, weights, self.flat_index(goal_cell))
             remember(self._wavefronts, key, front)
         return front
 

@@ -91,6 +91,10 @@ class CellGrid(ABC):
             for x, n in zip(point, self.shape, strict=False)
         )
 
+    def flat_index(self, cells) -> np.ndarray:
+        """Flat indices of cells (a tuple of per-axis indices): the wavefronts' nodes."""
+        return np.ravel_multi_index(cells, self.shape)
+
     def centre_of(self, cell) -> np.ndarray:
         return (np.asarray(cell, dtype=float) + 0.5) * self.cell
 

@@ -37,7 +37,7 @@ from scipy.sparse import coo_matrix
 from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.protocol import CellGrid, Clearance, remember
 from socs_mj.control.perception import SharedMap
-from socs_mj.core.paths import Wavefront
+from socs_mj.core.paths import Wavefront, csr_edges
 
 VOXEL = 0.2  # m: fine voxel of the shared 3D map
 COARSE = 0.6  # m: the planner's voxel
@@ -81,8 +81,9 @@ class VoxelNavigator(CellGrid):
         size = int(np.prod(self.shape))
         self._base = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
         self._base.sort_indices()
-        self._csr = (self._base.indptr.astype(np.int64), self._base.indices.astype(np.int64))
-        self._edge_ends = (np.repeat(np.arange(size), np.diff(self._base.indptr)), self._csr[1])
+        indptr, indices, tails = csr_edges(self._base)
+        self._csr = (indptr, indices)
+        self._edge_ends = (tails, indices)
         self._keep_out: tuple = ()  # the balls `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._obstacles = CoarseObstacles(voxel_map, self.factor, self.shape)
@@ -113,7 +114,7 @@ class VoxelNavigator(CellGrid):
             return goal
         front = self._field(goal, blocked, key)
         field = front.cost.reshape(self.shape)  # exact below the start's cost (core.paths)
-        reached = _reached(front.at(np.ravel_multi_index(start_cell, self.shape)))[0]
+        reached = _reached(front.at(self.flat_index(start_cell)))[0]
         cell = self._descend(start_cell, field) if reached else None
         if cell is None:
             return goal
@@ -133,7 +134,7 @@ class VoxelNavigator(CellGrid):
     def travel(self, start: np.ndarray, points: np.ndarray, clearance) -> np.ndarray:
         """Travel cost from `start` to each of `points` around mapped obstacles (inf: cut off)."""
         blocked, key = self.blocked_grid(Clearance.of(clearance))
-        cells = np.ravel_multi_index(self.cells_of(np.asarray(points, dtype=float)), self.shape)
+        cells = self.flat_index(self.cells_of(np.asarray(points, dtype=float)))
         costs = self._field(start, blocked, key).at(cells)
         return np.where(_reached(costs), costs, np.inf)
 
@@ -235,8 +236,7 @@ class VoxelNavigator(CellGrid):
         cell = self.cell_of(source)
         front = self._fields.get((key, cell))
         if front is None:
-            index = np.ravel_multi_index(cell, self.shape)
-            front = Wavefront(*self._csr, self._weights(blocked, key), index)
+            front = Wavefront(*self._csr, self._weights(blocked, key), self.flat_index(cell))
             remember(self._fields, (key, cell), front, size=8)
         return front
 
