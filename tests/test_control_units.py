@@ -20,7 +20,7 @@ def test_khatib_is_gain_times_inverse_gap_over_rho_squared():
     rho = np.array([0.0, 0.25, 0.4, 0.5, 2.0])
     # 2 (1/rho - 1/0.5) / rho^2; rho is floored at 1 mm; nothing at or beyond 0.5
     expected = [2 * (1e3 - 2) / 1e-6, 2 * (4 - 2) / 0.0625, 2 * (2.5 - 2) / 0.16, 0.0, 0.0]
-    np.testing.assert_allclose(khatib(rho, 0.5, 2.0), expected)
+    np.testing.assert_allclose([khatib(r, 0.5, 2.0) for r in rho], expected)
 
 
 def test_repulsion_pushes_each_robot_straight_away_from_the_other():

@@ -66,6 +66,8 @@ def warm_up(scenario: Scenario) -> None:
     nearest_distances(one, one, 1.0)
     linked_labels(one, 1.0)
     point_in_polygon(one[:, :2], [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    directions = ray_directions(scenario.robots.sensors.rays, scenario.dims)
+    Commands(scenario, FieldGains(), directions).warm_up()
 
 
 class FlockController:

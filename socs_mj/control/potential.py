@@ -18,10 +18,9 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from socs_mj.config import Scenario
-from socs_mj.core.geometry import distances
-from socs_mj.core.vec import clip_speed
 
 
 @dataclass(frozen=True)
@@ -35,53 +34,129 @@ class FieldGains:
     particle_influence: float = 0.08
 
 
-def khatib(rho: np.ndarray, influence: float, gain: float) -> np.ndarray:
+@njit(cache=True)
+def khatib(rho: float, influence: float, gain: float) -> float:
     """Magnitude of Khatib's repulsion at clearance `rho` (0 beyond `influence`)."""
-    safe = np.maximum(rho, 1e-3)
-    return np.where(rho < influence, gain * (1.0 / safe - 1.0 / influence) / safe**2, 0.0)
+    if rho >= influence:
+        return 0.0
+    safe = max(rho, 1e-3)
+    return gain * (1.0 / safe - 1.0 / influence) / (safe * safe)
 
 
 def repulsion_from(xy: np.ndarray, others: np.ndarray, contact, influence, gain) -> np.ndarray:
-    """(n, 2) Khatib push of each robot away from every one of `others`.
+    """(n, dims) Khatib push of each robot away from every one of `others`.
 
     The clearance is the centre distance minus `contact` (the sum of the two radii);
     `contact`, `influence` and `gain` are scalars or one value per row of `others`,
-    so robots and caged particles are handled in one matrix.
+    so robots and caged particles are handled in one pass.
     """
-    dist = distances(xy, others)
-    rho = np.where(dist > 1e-9, dist - contact, np.inf)
-    scale = khatib(rho, influence, gain) / np.maximum(dist, 1e-9)
-    return xy * scale.sum(axis=1)[:, None] - scale @ others
+    profile = [
+        np.broadcast_to(np.asarray(v, dtype=float), len(others)) for v in (contact, influence, gain)
+    ]
+    push = np.zeros(np.shape(xy))
+    _add_repulsion(_rows(xy), _rows(others), *(np.ascontiguousarray(v) for v in profile), push)
+    return push
 
 
 def neighbour_repulsion(xy, robot_xy, caged_xy, robot_radius, particle_radius, gains: FieldGains):
-    """(n, 2) push away from the other robots (flock or parked) and the caged particles."""
-    contact, influence, gain = _neighbour_profile(
-        len(robot_xy), len(caged_xy), robot_radius, particle_radius, gains
-    )
-    return repulsion_from(xy, np.concatenate([robot_xy, caged_xy]), contact, influence, gain)
+    """(n, dims) push away from the other robots (flock or parked) and the caged particles."""
+    profile = _neighbour_profile(len(robot_xy), len(caged_xy), robot_radius, particle_radius, gains)
+    return repulsion_from(xy, np.concatenate([robot_xy, caged_xy]), *profile)
 
 
 @functools.lru_cache(maxsize=256)
 def _neighbour_profile(n: int, k: int, robot_radius: float, particle_radius: float, gains):
-    """Contact distance, influence and gain for n robots then k particles (cached)."""
-    contact = np.r_[np.full(n, 2 * robot_radius), np.full(k, robot_radius + particle_radius)]
-    influence = np.r_[np.full(n, gains.robot_influence), np.full(k, gains.particle_influence)]
-    gain = np.r_[np.full(n, gains.robot_gain), np.full(k, gains.particle_gain)]
-    return contact, influence, gain
+    """Rows of contact distance, influence and gain for n robots then k particles
+    (cached, read-only)."""
+    profile = np.array(
+        [
+            np.r_[np.full(n, 2 * robot_radius), np.full(k, robot_radius + particle_radius)],
+            np.r_[np.full(n, gains.robot_influence), np.full(k, gains.particle_influence)],
+            np.r_[np.full(n, gains.robot_gain), np.full(k, gains.particle_gain)],
+        ]
+    )
+    profile.flags.writeable = False
+    return profile
 
 
 def obstacle_repulsion(
     ranges: np.ndarray, directions: np.ndarray, radius: float, gains: FieldGains
 ):
-    """(n, 2) push of each robot away from the nearest obstacle its rays see."""
-    seen = np.where(ranges >= 0.0, ranges, np.inf)
-    nearest = np.argmin(seen, axis=1)
-    dist = np.minimum.reduce(seen, axis=1)  # the value at `nearest`
-    magnitude = np.where(
-        np.isfinite(dist), khatib(dist - radius, gains.obstacle_influence, gains.obstacle_gain), 0.0
+    """(n, dims) push of each robot away from the nearest obstacle its rays see."""
+    push = np.zeros((len(ranges), directions.shape[1]))
+    _add_obstacle_push(
+        _rows(ranges),
+        _rows(directions),
+        radius,
+        gains.obstacle_influence,
+        gains.obstacle_gain,
+        push,
     )
-    return -magnitude[:, None] * directions[nearest]
+    return push
+
+
+def _rows(array) -> np.ndarray:
+    return np.ascontiguousarray(array, dtype=float)
+
+
+@functools.lru_cache(maxsize=64)
+def _obstacle_profile(radius: float, gains: FieldGains) -> np.ndarray:
+    """The robot's radius, and the obstacle influence and gain, as the kernel takes them."""
+    return np.array([radius, gains.obstacle_influence, gains.obstacle_gain])
+
+
+@njit(cache=True)
+def _add_repulsion(xy, others, contact, influence, gain, push):
+    """Add to `push` each robot's Khatib push off `others` (itself, at distance 0, not)."""
+    n, d = xy.shape
+    for i in range(n):
+        for j in range(len(others)):
+            length2 = 0.0
+            for axis in range(d):
+                gap = xy[i, axis] - others[j, axis]
+                length2 += gap * gap
+            dist = np.sqrt(length2)
+            if dist <= 1e-9:
+                continue
+            scale = khatib(dist - contact[j], influence[j], gain[j]) / dist
+            if scale != 0.0:
+                for axis in range(d):
+                    push[i, axis] += scale * (xy[i, axis] - others[j, axis])
+
+
+@njit(cache=True)
+def _add_obstacle_push(ranges, directions, radius, influence, gain, push):
+    """Add to `push` each robot's push off the nearest hit of its rays (-1: no hit)."""
+    for i in range(len(ranges)):
+        nearest, dist = -1, np.inf
+        for k in range(ranges.shape[1]):
+            if 0.0 <= ranges[i, k] < dist:
+                nearest, dist = k, ranges[i, k]
+        if nearest >= 0:
+            magnitude = khatib(dist - radius, influence, gain)
+            for axis in range(directions.shape[1]):
+                push[i, axis] -= magnitude * directions[nearest, axis]
+
+
+@njit(cache=True)
+def _formation_commands(
+    velocity, slot_gain, slots, xy, others, profile, ranges, directions, obstacle, max_speed
+):
+    """The formation's commands: common velocity, slot attraction and the pushes,
+    each row clipped to `max_speed` (core.vec.clip_speed)."""
+    n, d = xy.shape
+    command = np.zeros((n, d))
+    _add_repulsion(xy, others, profile[0], profile[1], profile[2], command)
+    _add_obstacle_push(ranges, directions, obstacle[0], obstacle[1], obstacle[2], command)
+    for i in range(n):
+        length2 = 0.0
+        for axis in range(d):
+            command[i, axis] += velocity[axis] + slot_gain * (slots[i, axis] - xy[i, axis])
+            length2 += command[i, axis] * command[i, axis]
+        scale = min(1.0, max_speed / max(np.sqrt(length2), 1e-12))
+        for axis in range(d):
+            command[i, axis] *= scale
+    return command
 
 
 PARK_STEP = 0.3  # m: largest slot error a parked robot corrects at full gain
@@ -92,7 +167,7 @@ class Commands:
 
     def __init__(self, scenario: Scenario, gains: FieldGains, directions: np.ndarray):
         self.gains = gains
-        self.directions = directions
+        self.directions = _rows(directions)
         self.robot_radius = scenario.robots.radius
         self.particle_radius = scenario.particles.radius
         self.max_speed = scenario.robots.max_speed
@@ -102,13 +177,26 @@ class Commands:
         push from other robots, the caged particles and the obstacles they see."""
         gains = gains or self.gains
         r = self.robot_radius
-        command = (
-            velocity
-            + gains.slot * (slots - xy)
-            + neighbour_repulsion(xy, robot_xy, caged_xy, r, self.particle_radius, gains)
-            + obstacle_repulsion(ranges, self.directions, r, gains)
+        return _formation_commands(
+            _rows(velocity),
+            gains.slot,
+            _rows(slots),
+            _rows(xy),
+            np.concatenate([robot_xy, caged_xy]),
+            _neighbour_profile(len(robot_xy), len(caged_xy), r, self.particle_radius, gains),
+            _rows(ranges),
+            self.directions,
+            _obstacle_profile(r, gains),
+            self.max_speed,
         )
-        return clip_speed(command, self.max_speed)
+
+    def warm_up(self) -> None:
+        """Compile the fields, or load them from numba's cache, before an episode's
+        first tick: a formation's commands and a recruit's pushes (actions.expansion)."""
+        one, none = np.zeros((1, self.directions.shape[1])), -np.ones((1, len(self.directions)))
+        self.formation(one[0], one, one, one, none, one[:0])
+        neighbour_repulsion(one, one, one[:0], self.robot_radius, self.particle_radius, self.gains)
+        obstacle_repulsion(none, self.directions, self.robot_radius, self.gains)
 
     def parked(self, parking: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
         """Robots in the depot hold their slots (np.clip's values, without its wrapper)."""
