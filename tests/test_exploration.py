@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 from socs_mj.config import load_scenario
-from socs_mj.control.exploration import Explorer
+from socs_mj.control.exploration import Explorer, report_given_up
 from socs_mj.control.geometry import ArcGeometry
 from socs_mj.control.navigation.grid import GridNavigator
 from socs_mj.control.perception import ParticleMemory, SharedMap
 from socs_mj.control.planning import Planner
+from socs_mj.core.events import EventLog
 
 START = np.array([4.0, 4.0])
 
@@ -92,3 +93,48 @@ def test_a_random_goal_gives_way_to_a_cluster_sensed_on_the_way():
     explorer.memory.known[:] = True  # sensed on the way: worth 3*4/1.5 = 8
     goal = explorer.update(state, 2.0, 1.0, capacity=50)
     assert goal.kind == "cluster" and goal.count == 4 and goal.chosen_at == 2.0
+
+
+def explorer_by_a_wall():
+    """Five particles 0.4 m from a mapped wall at x = 10, beyond the least clearance
+    (1 m) the flock's centre keeps from it."""
+    explorer, state = make_explorer(np.column_stack([np.full(5, 9.6), 4.0 + 0.1 * np.arange(5)]))
+    shared = explorer.planner.map
+    ix, iy = int(10.0 / shared.cell), int(20.0 / shared.cell)
+    shared.obstacle[ix : ix + 5, :iy] = True
+    shared.version += 1
+    explorer.planner.least = 1.0
+    return explorer, state
+
+
+def test_a_cluster_pressed_against_a_wall_is_a_goal():
+    # Its own cell is inside the hard margin, so its travel was inf: it never had a value.
+    explorer, state = explorer_by_a_wall()
+    goal = explorer.update(state, 0.0, 1.5, capacity=50)
+    assert goal.kind == "cluster" and goal.count == 5
+    stand = explorer.stand_point(goal.position)
+    assert 8.8 < stand[0] < 9.1  # as near the wall as the least clearance lets it
+
+
+def test_a_wall_cluster_left_uncaged_at_its_stand_point_is_given_up_for_good():
+    explorer, state = explorer_by_a_wall()
+    goal = state.temporary_goal = explorer.update(state, 0.0, 1.5, capacity=50)
+    state.centre = explorer.stand_point(goal.position)
+    assert explorer.update(state, 5.0, 1.5, capacity=50) is not goal
+    assert np.isinf(explorer.ignored_until[goal.members]).all()
+    events = EventLog()
+    report_given_up(explorer, events, 5.0)
+    [event] = list(events)
+    assert event.kind == "given_up" and event.data["particles"] == 5
+    assert event.data["reason"] == "formation_cannot_fit"
+    np.testing.assert_allclose([event.data["x"], event.data["y"]], goal.position)
+    assert explorer.given_up == []
+
+
+def test_a_cluster_the_flock_stands_on_is_let_be_only_for_a_while():
+    explorer, state = make_explorer(group((6, 4), 4))
+    goal = state.temporary_goal = explorer.update(state, 0.0, 1.0, capacity=50)
+    state.centre = goal.position.copy()
+    explorer.update(state, 5.0, 1.0, capacity=50)
+    assert (explorer.ignored_until[goal.members] == 5.0 + 60.0).all()
+    assert explorer.given_up == []

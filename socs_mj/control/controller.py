@@ -34,7 +34,13 @@ from socs_mj.config import Scenario
 from socs_mj.control.actions.expansion import Expansion
 from socs_mj.control.actions.split_merge import SplitMerge
 from socs_mj.control.deformation import Deformation
-from socs_mj.control.exploration import Explorer, ExplorerView, aim_point, announce_goal
+from socs_mj.control.exploration import (
+    Explorer,
+    ExplorerView,
+    aim_point,
+    announce_goal,
+    report_given_up,
+)
 from socs_mj.control.geometry import FormationGeometry, geometry_for
 from socs_mj.control.navigation import Navigator, lattice, navigator_for, voxel
 from socs_mj.control.odometer import Odometer
@@ -263,6 +269,7 @@ class FlockController:
         flock.critical_distance = state.critical_distance
         view = ExplorerView.of(flock, state.caged)
         goal = self.explorer.update(view, time_s, self.planner.inflation(flock), state.capacity)
+        report_given_up(self.explorer, self.events, time_s)
         if goal is None:
             self._start_exploitation(time_s, "explored")
         elif goal is not flock.temporary_goal:

@@ -31,6 +31,8 @@ RANDOM_GOAL_SCALE = 4.0  # m: travel that halves a random temporary goal's appea
 RANDOM_CANDIDATES = 32  # random cells weighed when choosing a random temporary goal
 AIM_THROUGH = 0.5  # of R_F: how far beyond a cluster's centroid the flock aims
 AVOID_RADIUS = 2.0  # m around a goal the flock got stuck at, kept away from
+OUT_OF_REACH = 0.5  # of R_F: a cluster this far beyond its stand point lies where the
+# flock's centre cannot stand
 
 
 @dataclass(frozen=True)
@@ -85,6 +87,15 @@ def announce_goal(goal: TemporaryGoal, state: FlockState, events: EventLog, time
     )
 
 
+def report_given_up(explorer, events: EventLog, time_s: float) -> None:
+    """Log each cluster the explorer gave up on since it was last asked, and why."""
+    for where, left in explorer.given_up:
+        x, y = (float(v) for v in where[:2])
+        reason = "formation_cannot_fit"
+        events.emit(time_s, "given_up", x=x, y=y, particles=left, reason=reason)
+    explorer.given_up.clear()
+
+
 class Explorer:
     """Temporary goals from what the flock knows: its map and its particle memory.
 
@@ -109,6 +120,7 @@ class Explorer:
         self.goal = np.asarray(scenario.goal.center, dtype=float)
         self.ignored_until = np.zeros(len(memory.known))
         self.avoided: list[tuple[np.ndarray, float]] = []  # (where, until when)
+        self.given_up: list[tuple[np.ndarray, int]] = []  # (where, particles left) not fitting
 
     def update(self, state, time_s: float, inflation: float, capacity: int) -> TemporaryGoal | None:
         """The current temporary goal while it lasts, else the next; None: all explored.
@@ -142,10 +154,30 @@ class Explorer:
         if not self._done(goal, state, time_s, inflation):
             self._follow(goal, state)
             return True
-        if not left_behind(self.memory, self.scenario.flock.cruise_speed):
-            left = goal.members[~state.caged[goal.members]]
+        left = goal.members[~state.caged[goal.members]]
+        if goal.kind == "cluster" and len(left) and self._out_of_reach(goal, state):
+            self.give_up(goal, left)
+        elif not left_behind(self.memory, self.scenario.flock.cruise_speed):
             self.ignored_until[left] = time_s + IGNORE_LEFTOVERS
         return False
+
+    def stand_point(self, point: np.ndarray) -> np.ndarray:
+        """Where the flock's centre comes nearest to `point`: itself, or for a point
+        within the last plan's least clearance of an obstacle (a cluster pressed
+        against a wall or deep in a pocket) the nearest cell it may squeeze into."""
+        least = self.planner.least
+        return self.planner.open_point(point, least) if least else np.asarray(point)
+
+    def _out_of_reach(self, goal: TemporaryGoal, state) -> bool:
+        """Whether the cluster lies beyond where the flock's centre can stand."""
+        beyond = np.linalg.norm(goal.position - self.stand_point(goal.position))
+        return beyond > OUT_OF_REACH * state.radius
+
+    def give_up(self, goal: TemporaryGoal, left: np.ndarray) -> None:
+        """Let be for good the particles a cluster goal out of the formation's reach left
+        uncaged: they rest against the wall, and coming back only costs time."""
+        self.ignored_until[left] = np.inf
+        self.given_up.append((goal.position.copy(), len(left)))
 
     def avoid(self, goal: TemporaryGoal, until: float) -> None:
         """Keep away from a goal the flock got stuck at: its particles, the particles
@@ -191,7 +223,7 @@ class Explorer:
         shared_map = self.planner.map
         if shared_map.obstacle[shared_map.cells_of(goal.position[None])][0]:
             return True
-        reachable_point = self.planner.open_point(goal.position, inflation)
+        reachable_point = self.stand_point(goal.position)
         if np.linalg.norm(reachable_point - state.centre) < REACHED_FRACTION * state.radius:
             return True
         if np.linalg.norm(goal.position - self.goal) < self.scenario.goal.radius + state.radius:
@@ -231,7 +263,8 @@ class Explorer:
         sees (socs_mj.env.outside)."""
         room = max(capacity - state.collected, 1)
         centres = np.array([cluster.centre for cluster in clusters])
-        travel = self.planner.travel(state.centre, centres, inflation)
+        stands = np.array([self.stand_point(centre) for centre in centres])
+        travel = self.planner.travel(state.centre, stands, inflation)
         onward = np.linalg.norm(centres - self.goal, axis=1)
         counts = np.minimum([cluster.count for cluster in clusters], room)
         value = self.scenario.particles.gain * counts / (1.0 + travel / CLUSTER_TRAVEL_SCALE)

@@ -26,6 +26,7 @@ CONTROLLER_KINDS = (
     "merge",
     "stuck",
     "recovered",
+    "given_up",
 )
 METRICS_KINDS = ("collected", "delivered", "escaped_goal", "escaped_cage")
 KINDS = CONTROLLER_KINDS + METRICS_KINDS
