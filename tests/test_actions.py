@@ -257,8 +257,7 @@ def test_each_action_pays_off_over_ten_seeds(name, switch):
         _clean(summary)
     spacing = [s["spacing_ok_share"] for s in runs]
     assert statistics.median(spacing) >= 0.95
-    if name != "expansion":  # measured 0.94-0.99 there: a crowded cage swinging round
-        assert min(spacing) >= 0.95
+    assert min(spacing) >= 0.95
     delivered = statistics.median(s["particles_delivered"] for s in runs)
     without = statistics.median(s["particles_delivered"] for s in ablated)
     assert delivered > without

@@ -12,6 +12,7 @@ from socs_mj.control.controller import FlockController
 from socs_mj.control.exploration import TemporaryGoal
 from socs_mj.control.planning import PLANNING_MARGIN
 from socs_mj.control.potential import FieldGains, khatib, obstacle_repulsion, repulsion_from
+from socs_mj.control.shape import SLOT_SPEED_SHARE
 from socs_mj.core.vec import clip_speed
 
 
@@ -121,3 +122,26 @@ def test_the_probe_finds_the_gap_between_two_walls():
 @pytest.mark.parametrize("walls", [[], [(0.0, 4.7)]], ids=["open", "one wall"])
 def test_one_wall_or_none_is_no_passage(walls):
     assert _probe(walls)[1] is None
+
+
+# ------------------------------------------------------------------ turning
+@pytest.mark.parametrize("radius", [1.0, 2.5, 4.0])
+def test_a_turning_formation_moves_no_slot_faster_than_a_robot_can_follow(radius):
+    """A wide arc turning a right angle: the slots' swing and the centre's motion
+    together stay within SLOT_SPEED_SHARE of the top speed, every tick of the turn,
+    and the turn still completes."""
+    scenario = load_scenario("expansion")
+    controller = FlockController(scenario, np.random.default_rng(0))
+    shape, flock = controller.shape, controller.state.first
+    flock.centre, flock.heading = np.zeros(2), 0.0
+    flock.radius = flock.along = radius
+    wanted = np.array([0.0, scenario.flock.cruise_speed])
+    slots, top = controller.geometry.slots(flock), scenario.robots.max_speed
+    for _ in range(int(40 / shape.dt)):
+        velocity = shape._turn(flock, wanted)
+        flock.centre = flock.centre + velocity * shape.dt
+        moved = controller.geometry.slots(flock)
+        fastest = np.sqrt(((moved - slots) ** 2).sum(axis=1)).max() / shape.dt
+        assert fastest <= SLOT_SPEED_SHARE * top * 1.01
+        slots = moved
+    assert flock.heading == pytest.approx(np.pi / 2)

@@ -28,6 +28,8 @@ the supervisor says so, heads for the final goal.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from socs_mj.config import Scenario
@@ -314,11 +316,11 @@ class FlockController:
         exploiting, squeeze = not state.exploring, self.stuck.squeezing(time_s)
         velocity = self.shape.velocity(flock, lag, exploiting) if state.formed else 0 * flock.centre
         load = expected_load(flock, len(state.formations) > 1)
-        speed = self.shape.advance(
+        velocity = self.shape.advance(
             flock, velocity, exploiting, load, state.collected, time_s, squeeze
         )
         if state.formed and flock is state.first:
-            self.odometer.advance(speed)
+            self.odometer.advance(math.hypot(*velocity))
         flock.slots = self.geometry.slots(flock)
         return velocity
 

@@ -5,7 +5,13 @@ how the heading turns, how wide the formation opens and how far its span.
   slots (and, merging, while close to the meeting point); a formation whose robots
   lag far behind re-centres on them.
 * Heading: it turns toward the motion at TURN_RATE at most, so the cage does not
-  spill.
+  spill, and no faster than its outermost slots can be followed. A slot swings at
+  the turn rate times the radius, on top of the centre's motion; the turn takes at
+  most TURN_SHARE of SLOT_SPEED_SHARE of a robot's top speed, and the centre slows
+  to what the swing leaves. A wide formation therefore turns slower and advances
+  slower while it turns, and its robots keep their slots and their spacing
+  (`expansion`'s 14 robots round 110 particles had swung their tips faster than
+  a robot drives, and lost their spacing in 7% of ticks).
 * Size: the formation opens as far as its load needs and shrinks to the room the
   map leaves around its centre, within its spacing limits; Deformation takes over
   where even the tightest circle does not fit a passage.
@@ -29,11 +35,13 @@ from socs_mj.control.navigation.protocol import Navigator
 from socs_mj.control.planning import PLANNING_MARGIN
 from socs_mj.control.pushing import Pushing
 from socs_mj.control.state import Formation
-from socs_mj.core.vec import clamp
+from socs_mj.core.vec import clamp, clip_speed
 
 LAG_SCALE = 0.3  # m: slot error that halves the flock's speed
 LAG_RESET = 0.6  # m: slot error at which the formation re-centres on its robots
 TURN_RATE = 0.25  # rad/s: fastest rotation of the formation
+SLOT_SPEED_SHARE = 0.8  # of a robot's top speed its slot may move at; the rest corrects lags
+TURN_SHARE = 0.5  # of that slot speed a turn may take, so a turning formation still advances
 RADIUS_RATE = 0.05  # m/s: fastest opening or closing of the formation
 DELIVERY_SPAN = math.pi  # rad: arc span while pushing the load into the goal
 SPAN_RATE = 0.2  # rad/s: fastest opening or closing of the arc's span
@@ -65,6 +73,7 @@ class ShapeDynamics:
         self.pushing = pushing
         self.dt = 1.0 / scenario.sim.control_hz
         self.cruise_speed = scenario.flock.cruise_speed
+        self.slot_speed = SLOT_SPEED_SHARE * scenario.robots.max_speed
         self.robot_radius = scenario.robots.radius
         self.goal = np.asarray(scenario.goal.center, dtype=float)
         self.goal_radius = scenario.goal.radius
@@ -105,22 +114,32 @@ class ShapeDynamics:
         caged: int,
         time_s: float,
         squeeze: bool = False,
-    ) -> float:
-        """Move the virtual centre, turn the heading, size the formation and its span
-        (`squeeze`: to its tightest circle, to get unstuck); returns the speed moved
-        (for the odometer)."""
+    ) -> np.ndarray:
+        """Turn the heading, move the virtual centre, size the formation and its span
+        (`squeeze`: to its tightest circle, to get unstuck); returns the velocity the
+        centre moved at, slowed by the turn (the robots' common velocity)."""
+        if math.hypot(*velocity) > 1e-3:
+            velocity = self._turn(flock, velocity)
         flock.centre = flock.centre + velocity * self.dt
-        speed = math.hypot(*velocity)
-        if speed > 1e-3:
-            self.geometry.turn(flock, velocity, TURN_RATE * self.dt)
         if self.pushes(flock):
             self.pushing.reshape(flock, self.delivering(flock, exploiting), self.dt)
-            return speed
+            return velocity
         self._size(flock, load, exploiting, caged, time_s, squeeze)
         wanted_span = DELIVERY_SPAN if self.delivering(flock, exploiting) else self.geometry.span
         turn = SPAN_RATE * self.dt
         flock.span = clamp(wanted_span, flock.span - turn, flock.span + turn)
-        return speed
+        return velocity
+
+    def _turn(self, flock: Formation, velocity: np.ndarray) -> np.ndarray:
+        """Turn toward the motion as fast as the outermost slots can be followed, and
+        slow the centre by what the turn's swing takes of the slots' speed.
+
+        The swing is measured at the radius, the formation's half-width: an arc
+        deformed along its heading is in a passage, and turning it at the rate its
+        length allows would press it into the passage's walls."""
+        turn_rate = min(TURN_RATE, TURN_SHARE * self.slot_speed / max(flock.radius, 1e-9))
+        swing = self.geometry.turn(flock, velocity, turn_rate * self.dt) / self.dt * flock.radius
+        return clip_speed(velocity, max(self.slot_speed - swing, 0.0))
 
     def _size(self, flock: Formation, load: int, exploiting: bool, caged: int, time_s, squeeze):
         """Open with the load, shrink to the room there is (or deform, where it must)."""

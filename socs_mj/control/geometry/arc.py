@@ -258,10 +258,13 @@ class ArcGeometry(FormationGeometry):
         """Inside the polygon of the arc's robots."""
         return point_in_polygon(points, robots)
 
-    def turn(self, flock: Formation, velocity: np.ndarray, max_angle: float) -> None:
+    def turn(self, flock: Formation, velocity: np.ndarray, max_angle: float) -> float:
         wanted = math.atan2(velocity[1], velocity[0])
-        turn = (wanted - flock.heading + math.pi) % (2 * math.pi) - math.pi
-        flock.heading += clamp(turn, -max_angle, max_angle)
+        turn = clamp(
+            (wanted - flock.heading + math.pi) % (2 * math.pi) - math.pi, -max_angle, max_angle
+        )
+        flock.heading += turn
+        return abs(turn)
 
     def neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
         """Along the arc, robot to robot in slot order."""

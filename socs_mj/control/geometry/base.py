@@ -163,8 +163,9 @@ class FormationGeometry(ABC):
         """Which points the formation's robots (in slot order) enclose."""
 
     @abstractmethod
-    def turn(self, flock: Formation, velocity: np.ndarray, max_angle: float) -> None:
-        """Turn the heading toward the motion by at most `max_angle` rad."""
+    def turn(self, flock: Formation, velocity: np.ndarray, max_angle: float) -> float:
+        """Turn the heading toward the motion by at most `max_angle` rad; returns the
+        angle turned."""
 
     @abstractmethod
     def neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:

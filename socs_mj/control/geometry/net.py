@@ -243,10 +243,12 @@ class NetGeometry(FormationGeometry):
     def cages(self, points: np.ndarray, robots: np.ndarray) -> np.ndarray:
         return inside_net(points, robots)
 
-    def turn(self, flock: Formation, velocity: np.ndarray, max_angle: float) -> None:
+    def turn(self, flock: Formation, velocity: np.ndarray, max_angle: float) -> float:
         """Turn the 3D heading; `heading` keeps its yaw (for logs and cameras)."""
-        flock.forward = turn_toward(flock.forward, velocity, max_angle)
+        before = flock.forward
+        flock.forward = turn_toward(before, velocity, max_angle)
         flock.heading = math.atan2(flock.forward[1], flock.forward[0])
+        return math.acos(clamp(float(before @ flock.forward), -1.0, 1.0))
 
     def neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
         """A cap has no single neighbour order: each robot to its nearest fellow."""
