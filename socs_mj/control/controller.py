@@ -36,6 +36,7 @@ from socs_mj.config import Scenario
 from socs_mj.control.actions.expansion import Expansion
 from socs_mj.control.actions.split_merge import SplitMerge
 from socs_mj.control.deformation import Deformation
+from socs_mj.control.detours import Detours
 from socs_mj.control.exploration import (
     Explorer,
     ExplorerView,
@@ -131,6 +132,7 @@ class FlockController:
         self.pushing = Pushing(s, geometry, self.memory) if geometry.supports_pushing else None
         self.shape = ShapeDynamics(s, geometry, self.navigator, self.deformation, self.pushing)
         self.stuck = StuckWatch(self.events)
+        self.detours = Detours(self.planner)
         self.expansion = (
             Expansion(
                 s,
@@ -284,6 +286,7 @@ class FlockController:
         state = self.state
         if state.recruits:
             self.expansion.plan_routes(state, robot_xy)
+        self.detours.plan(state.formations, robot_xy)
         parked = self.parking[state.parked(self.scenario.robots.count)]
         for flock in reversed(state.formations):  # the first last: its clearance stays
             self.planner.keep_out_for(flock, state.exploring, parked)
@@ -307,7 +310,8 @@ class FlockController:
     def _shape(self, flock: Formation, time_s: float, robot_xy: np.ndarray) -> np.ndarray:
         """Move, turn and size one formation; its common velocity for the commands."""
         state = self.state
-        lag = self.shape.lag(flock, robot_xy[flock.members], state.formed)
+        skip = self.detours.on_detour(flock)
+        lag = self.shape.lag(flock, robot_xy[flock.members], state.formed, skip)
         if not state.formed and lag < FORMED_ERROR:
             state.formed = True
             self.events.emit(time_s, "formed", robots=int(len(flock.members)))
@@ -330,10 +334,12 @@ class FlockController:
         command = self.commands.parked(self.parking, robot_xy)
         for flock, velocity in zip(self.state.formations, velocities, strict=True):
             members, pushing = flock.members, self.shape.pushes(flock)
+            on_detour = self.detours.on_detour(flock)
+            slots = flock.slots if on_detour is None else self.detours.targets(flock, on_detour)
             caged_xy = self.memory.position[flock.caged][: 0 if pushing else None]
             command[members] = self.commands.formation(
                 velocity,
-                flock.slots,
+                slots,
                 robot_xy[members],
                 robot_xy,
                 ranges[members],

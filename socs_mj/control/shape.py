@@ -78,12 +78,17 @@ class ShapeDynamics:
         self.goal = np.asarray(scenario.goal.center, dtype=float)
         self.goal_radius = scenario.goal.radius
 
-    def lag(self, flock: Formation, xy: np.ndarray, formed: bool) -> float:
-        """The largest slot error of the formation's robots; a formed formation whose
-        robots lag too far behind re-centres on them."""
+    def lag(self, flock: Formation, xy: np.ndarray, formed: bool, skip=None) -> float:
+        """The largest slot error of the formation's robots (`skip`: a mask of robots
+        not counted, those on a detour); a formed formation whose robots lag too far
+        behind re-centres on them."""
         slots = flock.slots
         if slots is None or len(slots) != len(flock.members):
             slots = self.geometry.slots(flock)
+        if skip is not None:
+            if skip.all():
+                return 0.0
+            slots, xy = slots[~skip], xy[~skip]
         lag = float(np.sqrt(((slots - xy) ** 2).sum(axis=1).max()))
         if formed and lag > LAG_RESET:
             flock.centre = flock.centre + (xy - slots).mean(axis=0)
