@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from socs_mj.analysis.plots import RunPicture, draw_run
+from socs_mj.analysis.workspaces import generate
 from socs_mj.config import parse_scenario
 from socs_mj.control.controller import FlockController
 from socs_mj.control.stuck import PROGRESS_M, STUCK_S, StuckWatch
@@ -74,6 +75,21 @@ def test_a_flock_does_not_stall_at_a_rock_outside_the_depot():
     env = environment(parse_scenario(CLUTTER), seed=0)
     at_60 = centre_at(env, 60.0)
     assert np.linalg.norm(at_60 - at_20) > 4.0
+
+
+def test_a_robot_cut_off_from_its_slot_by_a_rock_goes_round_it():
+    """clutter-13: one robot left the depot on the far side of a rock and sat behind
+    it, pulled straight at its slot; the formation re-centred on it every tick and
+    stood there to the hard cap (27 stuck events, 0 of 42 delivered)."""
+    scenario = parse_scenario(generate("clutter", 13), "clutter-13.toml")
+    env = environment(scenario, seed=0)
+    start = centre_at(env, 40.0)
+    time_step = env.step()
+    while not time_step.last() and env.physics.time() < 120.0:
+        time_step = env.step()
+    later = np.array(env.task.controller.state.first.centre[:2])
+    assert np.linalg.norm(later - start) > 3.0
+    assert not env.task.controller.events.of_kind("stuck")
 
 
 def watch_still(watch: StuckWatch, centre, target, until_s: float, start_s: float = 0.0):
