@@ -309,9 +309,8 @@ class FlockController:
 
     def _shape(self, flock: Formation, time_s: float, robot_xy: np.ndarray) -> np.ndarray:
         """Move, turn and size one formation; its common velocity for the commands."""
-        state = self.state
-        skip = self.detours.on_detour(flock)
-        lag = self.shape.lag(flock, robot_xy[flock.members], state.formed, skip)
+        state, on_detour = self.state, self.detours.on_detour(flock)
+        lag = self.shape.lag(flock, robot_xy[flock.members], state.formed, on_detour)
         if not state.formed and lag < FORMED_ERROR:
             state.formed = True
             self.events.emit(time_s, "formed", robots=int(len(flock.members)))
@@ -334,12 +333,10 @@ class FlockController:
         command = self.commands.parked(self.parking, robot_xy)
         for flock, velocity in zip(self.state.formations, velocities, strict=True):
             members, pushing = flock.members, self.shape.pushes(flock)
-            on_detour = self.detours.on_detour(flock)
-            slots = flock.slots if on_detour is None else self.detours.targets(flock, on_detour)
             caged_xy = self.memory.position[flock.caged][: 0 if pushing else None]
             command[members] = self.commands.formation(
                 velocity,
-                slots,
+                self.detours.targets(flock),
                 robot_xy[members],
                 robot_xy,
                 ranges[members],

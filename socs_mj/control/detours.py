@@ -48,8 +48,11 @@ class Detours:
         mask = np.array([int(robot) in self.waypoints for robot in flock.members])
         return mask if mask.any() else None
 
-    def targets(self, flock: Formation, on_detour: np.ndarray) -> np.ndarray:
+    def targets(self, flock: Formation) -> np.ndarray:
         """The formation's slots, with each detouring robot's waypoint for its slot."""
+        on_detour = self.on_detour(flock)
+        if on_detour is None:
+            return flock.slots
         targets = np.array(flock.slots, dtype=float)
         for index in np.flatnonzero(on_detour):
             targets[index] = self.waypoints[int(flock.members[index])]
