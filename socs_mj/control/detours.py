@@ -17,6 +17,7 @@ import numpy as np
 from socs_mj.control.planning import Planner
 from socs_mj.control.shape import LAG_RESET
 from socs_mj.control.state import Formation
+from socs_mj.core.vec import norms
 
 
 class Detours:
@@ -33,11 +34,9 @@ class Detours:
         for flock in formations:
             if flock.slots is None or len(flock.slots) != len(flock.members):
                 continue
-            for robot, slot in zip(flock.members, flock.slots, strict=True):
-                start = robot_xy[robot]
-                if np.linalg.norm(slot - start) <= LAG_RESET:
-                    continue
-                waypoint = self.planner.route(start, slot)  # the slot itself when in sight
+            far = norms(flock.slots - robot_xy[flock.members]) > LAG_RESET
+            for robot, slot in zip(flock.members[far], flock.slots[far], strict=True):
+                waypoint = self.planner.route(robot_xy[robot], slot)  # the slot, in sight
                 if not np.array_equal(waypoint, slot):
                     self.waypoints[int(robot)] = waypoint
 

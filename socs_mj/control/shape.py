@@ -11,7 +11,7 @@ how the heading turns, how wide the formation opens and how far its span.
   to what the swing leaves. A wide formation therefore turns slower and advances
   slower while it turns, and its robots keep their slots and their spacing
   (`expansion`'s 14 robots round 110 particles had swung their tips faster than
-  a robot drives, and lost their spacing in 7% of ticks).
+  a robot drives, and lost their spacing in about 6% of ticks).
 * Size: the formation opens as far as its load needs and shrinks to the room the
   map leaves around its centre, within its spacing limits; Deformation takes over
   where even the tightest circle does not fit a passage.
@@ -78,7 +78,9 @@ class ShapeDynamics:
         self.goal = np.asarray(scenario.goal.center, dtype=float)
         self.goal_radius = scenario.goal.radius
 
-    def lag(self, flock: Formation, xy: np.ndarray, formed: bool, skip=None) -> float:
+    def lag(
+        self, flock: Formation, xy: np.ndarray, formed: bool, skip: np.ndarray | None = None
+    ) -> float:
         """The largest slot error of the formation's robots (`skip`: a mask of robots
         not counted, those on a detour); a formed formation whose robots lag too far
         behind re-centres on them."""

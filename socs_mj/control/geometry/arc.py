@@ -260,9 +260,8 @@ class ArcGeometry(FormationGeometry):
 
     def turn(self, flock: Formation, velocity: np.ndarray, max_angle: float) -> float:
         wanted = math.atan2(velocity[1], velocity[0])
-        turn = clamp(
-            (wanted - flock.heading + math.pi) % (2 * math.pi) - math.pi, -max_angle, max_angle
-        )
+        error = (wanted - flock.heading + math.pi) % (2 * math.pi) - math.pi
+        turn = clamp(error, -max_angle, max_angle)
         flock.heading += turn
         return abs(turn)
 
