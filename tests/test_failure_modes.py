@@ -241,3 +241,19 @@ def test_the_run_picture_marks_where_the_flock_got_stuck(tmp_path):
     draw_run(picture, tmp_path / "clear.png")
     draw_run(replace(picture, stuck_at=np.array([[3.0, 4.0]])), tmp_path / "stuck.png")
     assert (tmp_path / "clear.png").read_bytes() != (tmp_path / "stuck.png").read_bytes()
+
+
+def test_a_recruits_route_leaves_the_formations_clearance():
+    """Routing a lone robot (a recruit, a detour) used to reset the planner's squeeze
+    and keep-out, so the explorer's next queries saw the flock's way without them: a
+    flock still recruiting found nothing reachable and stopped exploring at 12 s."""
+    scenario = parse_scenario(DEPOT_BY_THE_WALL)
+    controller = FlockController(scenario, np.random.default_rng(0))
+    state, planner = controller.state, controller.planner
+    parked = controller.parking[state.parked(scenario.robots.count)]
+    planner.keep_out_for(state.first, exploring=True, parked=parked)
+    planner.waypoint(state.first, np.array([10.5, 12.0]))
+    before = planner.clearance(1.0)
+    planner.route(parked[0], np.array([10.5, 6.0]))
+    assert planner.clearance(1.0) == before
+

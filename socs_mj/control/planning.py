@@ -139,7 +139,8 @@ class Planner:
         return self.navigator.open_point(flock.centre, self.clearance(least))
 
     def route(self, start: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """A lone robot's waypoint (a recruit's): its own clearance, no keep-out."""
-        self.least, self.keep_out = None, ()
+        """A lone robot's waypoint (a recruit's): its own clearance, no keep-out. It
+        leaves the last plan's clearance as it was: the explorer's queries that follow
+        ask about the formation's way, not the robot's."""
         clearance = Clearance(self.robot_radius + RECRUIT_MARGIN)
         return self.navigator.waypoint(start, target, clearance)
