@@ -257,3 +257,22 @@ def test_a_recruits_route_leaves_the_formations_clearance():
     planner.route(parked[0], np.array([10.5, 6.0]))
     assert planner.clearance(1.0) == before
 
+
+@pytest.mark.parametrize(
+    "family, workspace",
+    [("clutter", 7), ("clutter", 4), ("concave", 10)],
+    ids=["recruiting", "penned-by-the-depot", "formed-in-a-narrow-spot"],
+)
+def test_a_flock_that_has_barely_left_the_depot_does_not_find_the_map_explored(family, workspace):
+    """Each of these ended exploring within 30 s, with nothing collected: the explorer
+    found no unexplored cell it could reach, because the recruits' routes had reset
+    the flock's clearance (clutter 7), the parked robots' keep-out and the rocks
+    penned the flock in by the depot (clutter 4), or only a squeezed, deformed arc
+    gets out of where the flock formed (concave 10)."""
+    scenario = parse_scenario(generate(family, workspace))
+    env = environment(scenario, seed=0)
+    time_step = env.reset()
+    while env.physics.time() < 60.0 and not time_step.last():
+        time_step = env.step()
+    explored = [e for e in env.task.events if e.kind == "behaviour"]
+    assert explored == [] and env.task.record.exploring

@@ -33,6 +33,8 @@ AIM_THROUGH = 0.5  # of R_F: how far beyond a cluster's centroid the flock aims
 AVOID_RADIUS = 2.0  # m around a goal the flock got stuck at, kept away from
 OUT_OF_REACH = 0.5  # of R_F: a cluster this far beyond its stand point lies where the
 # flock's centre cannot stand
+WAYS_ON = ((False, False), (True, False), (True, True))  # the planner's (squeezed,
+# past_depot) clearances a random goal is looked for under, in turn
 
 
 @dataclass(frozen=True)
@@ -277,20 +279,28 @@ class Explorer:
         Candidates are drawn at random among the reachable unexplored cells; the one
         that would uncover the most unexplored area per metre travelled (around the
         obstacles it knows) wins, so the flock sweeps the workspace instead of
-        zigzagging across it.
+        zigzagging across it. Where no unexplored cell is reachable as the flock last
+        planned, the cells it could reach squeezed to its narrowest shape count, and
+        then those past the robots parked in the depot: a flock formed in a narrow
+        spot, or penned in by the depot's robots and the rocks beside it, would
+        otherwise take the spot for the whole workspace, and stop exploring.
         """
         nav = self.navigator
-        unexplored = self.planner.reachable(state.centre, inflation) & ~nav.explored_cells()
-        unexplored &= ~self._avoided_cells(time_s)
-        candidates = np.argwhere(unexplored)
-        if len(candidates) == 0:
+        for way in WAYS_ON:
+            unexplored = self.planner.reachable(state.centre, inflation, *way)
+            unexplored &= ~nav.explored_cells() & ~self._avoided_cells(time_s)
+            candidates = np.argwhere(unexplored)
+            if len(candidates):
+                break
+        else:
             return None
+        self.planner.past_depot = way[1]
         count = min(RANDOM_CANDIDATES, len(candidates))
         picks = candidates[self.rng.choice(len(candidates), count, replace=False)]
         footprint = state.radius + self.scenario.robots.sensors.particle_range
         uncovered = nav.uncovered(unexplored, footprint / nav.cell, picks)
         centres = (picks + 0.5) * nav.cell
-        travel = self.planner.travel(state.centre, centres, inflation)
+        travel = self.planner.travel(state.centre, centres, inflation, *way)
         score = uncovered / (travel + RANDOM_GOAL_SCALE)
         best = int(np.argmax(score))
         return TemporaryGoal(centres[best], "random", np.zeros(0, dtype=int), time_s, 0)

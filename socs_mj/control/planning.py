@@ -68,6 +68,9 @@ class Planner:
         self.squeeze = squeeze
         self.least: float | None = None  # the hard clearance of the last plan
         self.keep_out: KeepOut = ()  # the regions the last plan kept out of
+        self.formation: Formation | None = None  # the formation the last plan was for
+        self.depot_keep_out: KeepOut = ()  # the parked robots' discs, in the last keep-out
+        self.past_depot = False  # the explorer's goal lies past them: plans leave them out
 
     @property
     def map(self):
@@ -87,16 +90,35 @@ class Planner:
         apart): the planner's hard limit."""
         return self.clearance_for(self.geometry.radius_range(flock.size)[0])
 
-    def clearance(self, inflation: float) -> Clearance:
-        """A query's clearance: `inflation`, under the last plan's squeeze and keep-out."""
-        return Clearance(inflation, self.least, self.keep_out)
+    def clearance(
+        self, inflation: float, squeezed: bool = False, past_depot: bool = False
+    ) -> Clearance:
+        """A query's clearance: `inflation`, under the last plan's squeeze and keep-out;
+        `squeezed`, under the narrowest shape the last planned formation can take;
+        `past_depot`, without the parked robots' discs."""
+        least = self.narrowest() if squeezed else self.least
+        keep_out = self.keep_out
+        if past_depot:
+            keep_out = tuple(disc for disc in keep_out if disc not in self.depot_keep_out)
+        return Clearance(inflation, least, keep_out)
+
+    def narrowest(self) -> float | None:
+        """The least clearance the last planned formation can squeeze down to: its
+        narrowest deformed arc, or its tightest circle if that is narrower or it
+        cannot deform (None before any plan)."""
+        flock = self.formation
+        if flock is None:
+            return self.least
+        least = self.least_clearance(flock)
+        return least if self.squeeze is None else min(least, round(self.squeeze(flock), 1))
 
     # ----------------------------------------------------- route queries
-    def travel(self, start: np.ndarray, points: np.ndarray, inflation: float) -> np.ndarray:
-        return self.navigator.travel(start, points, self.clearance(inflation))
+    def travel(self, start: np.ndarray, points: np.ndarray, inflation: float, *way) -> np.ndarray:
+        """Travel costs; `way`: `clearance`'s squeezed and past_depot."""
+        return self.navigator.travel(start, points, self.clearance(inflation, *way))
 
-    def reachable(self, start: np.ndarray, inflation: float) -> np.ndarray:
-        return self.navigator.reachable(start, self.clearance(inflation))
+    def reachable(self, start: np.ndarray, inflation: float, *way) -> np.ndarray:
+        return self.navigator.reachable(start, self.clearance(inflation, *way))
 
     def open_point(self, point: np.ndarray, inflation: float) -> np.ndarray:
         return self.navigator.open_point(point, self.clearance(inflation))
@@ -112,11 +134,14 @@ class Planner:
     def keep_out_for(self, flock: Formation, exploring: bool, parked: np.ndarray) -> None:
         """While exploring, the formation's centre keeps out of the goal region; always,
         out of reach of the robots parked in the depot, which its robots would jam
-        against (no rangefinder maps a robot). Rounded, so the keep-out, and the grids
-        it shapes, change only when the formation's size does."""
+        against (no rangefinder maps a robot), unless the explorer found the way on
+        only past them (`past_depot`). Rounded, so the keep-out, and the grids it
+        shapes, change only when the formation's size does."""
+        self.formation = flock
         goal = ((tuple(self.goal), self.goal_radius + flock.radius),) if exploring else ()
         reach = round(flock.radius + 2 * self.robot_radius, 1)
-        self.keep_out = goal + tuple((tuple(p), reach) for p in parked)
+        self.depot_keep_out = tuple((tuple(p), reach) for p in parked)
+        self.keep_out = goal + (() if self.past_depot else self.depot_keep_out)
 
     def waypoint(self, flock: Formation, target: np.ndarray) -> np.ndarray:
         """Plan for the formation's circle; if no path fits it and the flock may
