@@ -17,6 +17,7 @@ from socs_mj.analysis.plots import RunPicture, draw_run
 from socs_mj.analysis.workspaces import generate
 from socs_mj.config import parse_scenario
 from socs_mj.control.controller import FlockController
+from socs_mj.control.delivery import Delivery
 from socs_mj.control.stuck import PROGRESS_M, STUCK_S, StuckWatch
 from socs_mj.core.events import EventLog, places
 from socs_mj.env.metrics import CARRY_M, EpisodeMetrics
@@ -276,3 +277,29 @@ def test_a_flock_that_has_barely_left_the_depot_does_not_find_the_map_explored(f
         time_step = env.step()
     explored = [e for e in env.task.events if e.kind == "behaviour"]
     assert explored == [] and env.task.record.exploring
+
+
+def test_the_run_ends_once_the_load_is_in_the_goal():
+    """The robots' mean entering the goal used to end the run with the back of the
+    cage still outside: on this open workspace 22 of the 72 particles ended within
+    0.3 m of the goal's edge, 49 delivered."""
+    result = run_episode(parse_scenario(generate("open", 7)), 0)
+    assert result.summary["reached_goal"]
+    assert result.summary["particles_delivered"] >= 0.9 * result.summary["particles_total"]
+
+
+def test_a_flock_in_the_goal_holds_on_until_its_load_is_in_or_its_patience_is_spent():
+    scenario = parse_scenario(DEPOT_BY_THE_WALL)
+    delivery = Delivery(scenario)
+    goal, radius = np.asarray(scenario.goal.center), scenario.goal.radius
+    inside, outside = goal + (0.5 * radius, 0.0), goal + (1.2 * radius, 0.0)
+    load = np.array([inside, outside])
+    assert not delivery.unloaded(10.0, False, load[:1])  # not in the goal yet
+    assert delivery.unloaded(10.0, True, load[:1])  # in, and so is the load
+    assert delivery.unloaded(10.0, True, load[:0])  # nothing caged
+    delivery = Delivery(scenario)
+    assert not delivery.unloaded(10.0, True, load)
+    assert not delivery.unloaded(10.0 + 0.9 * delivery.patience, True, load)
+    assert delivery.unloaded(10.0 + delivery.patience, True, load)
+    assert not delivery.unloaded(30.0 + delivery.patience, False, load)  # left: starts anew
+    assert not delivery.unloaded(31.0 + delivery.patience, True, load)

@@ -11,9 +11,10 @@ cruise speed they are pushed, not led. A formation that then carries particles
 * stops dodging its load: its robots hold their slots against the particles;
 * slows to PUSH_SPEED_SHARE of the cruise speed;
 * delivers with a flat blade: a pushed load rides just in front of the formation's
-  back, so on a deep arc the robots' mean runs ahead of it and ends the run before
-  the load is in. Near the goal the arc flattens onto an ellipse only BLADE_DEPTH
-  deep along the heading, at the same spacing, so its robots trail the load.
+  back, so on a deep arc the robots' mean runs ahead of it and reaches the goal
+  long before the load (control.delivery then allows only the time to cross it).
+  Near the goal the arc flattens onto an ellipse only BLADE_DEPTH deep along the
+  heading, at the same spacing, so its robots trail the load.
 
 Pushing needs contacts between robots and particles: the planar arc has them, the
 3D fish have none, so only a geometry that supports pushing builds it.
@@ -80,8 +81,9 @@ class Pushing:
         return PUSH_SPEED_SHARE * (RESHAPE_SPEED_SHARE if flattening else 1.0)
 
     def aim(self, flock: Formation, goal: np.ndarray) -> np.ndarray:
-        """Where the centre aims to put its robots' mean on the goal (the run ends when
-        that mean enters it), not the centre itself, which leads the robots of a blade."""
+        """Where the centre aims to put its robots' mean on the goal (unloading starts
+        when that mean enters it), not the centre itself, which leads the robots of a
+        blade."""
         if flock.slots is None:
             return goal
         return goal + (flock.centre - flock.slots.mean(axis=0))

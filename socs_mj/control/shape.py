@@ -18,8 +18,9 @@ how the heading turns, how wide the formation opens and how far its span.
 * Pushing: a formation carrying particles that do not follow it is shaped by
   control.pushing instead.
 * Span: near the goal in Exploitation the arc opens into a pushing line
-  (DELIVERY_SPAN): the run ends when the robots' mean enters the goal, and a half
-  circle keeps that mean well behind the particles it pushes.
+  (DELIVERY_SPAN): the robots' mean entering the goal starts the unloading
+  (control.delivery), and a half circle keeps that mean well behind the particles
+  it pushes.
 """
 
 from __future__ import annotations

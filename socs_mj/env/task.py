@@ -6,8 +6,10 @@ spec is empty). The `supervisor` and `velocity` modes take an outside policy's
 actions instead (socs_mj.env.modes). Each control step the reward is the gain of
 particles newly inside the goal region (negative if some leave it) minus the time
 penalty past T_max, so an episode's return is its net score. The episode ends with
-discount 0 when the flock's centre enters the goal region; the time limit of 2·T_max
-ends it too and counts as a failure.
+discount 0 once the flock has unloaded: its centre is in the goal region, and so are
+the particles it cages, or it has had the time to cross the goal at cruise speed
+(socs_mj.control.delivery). The time limit of 2·T_max ends it too and counts as a
+failure.
 
 Randomness: one seed makes an `np.random.SeedSequence` per episode, spawned into
 independent streams for the particle layout, the particles' motion and the
@@ -27,6 +29,7 @@ from dm_env import specs
 
 from socs_mj.config import Scenario
 from socs_mj.control.controller import FlockController, warm_up
+from socs_mj.control.delivery import Delivery
 from socs_mj.control.state import FlockState
 from socs_mj.core.events import EventLog
 from socs_mj.env.metrics import EpisodeMetrics, summary
@@ -62,6 +65,7 @@ class SocsTask(base.Task):
         self.walls = wall_field(scenario) if scenario.particles.motion == "pso" else None
         warm_up(scenario)
         self._reward = 0.0
+        self._unloaded = False
         super().__init__(random=legacy_random(self.seed))
 
     # ------------------------------------------------------------ episode
@@ -79,6 +83,7 @@ class SocsTask(base.Task):
         self.controller = self.new_controller(control_rng)
         self.swarm = ParticleSwarm(scenario, motion, walls=self.walls)
         self.metrics = EpisodeMetrics(scenario, self.seed, self.events)
+        self.delivery = Delivery(scenario)
         self._delivered_before = 0
         self._reward = 0.0
         self._observe(physics)
@@ -134,6 +139,8 @@ class SocsTask(base.Task):
             caged=state.caged,
         )
         metrics.reached_goal = metrics.centre_in_goal()
+        load = physics.particle_qpos[state.caged]
+        self._unloaded = self.delivery.unloaded(physics.time(), metrics.reached_goal, load)
 
     @property
     def control_timestep(self) -> float:
@@ -185,7 +192,7 @@ class SocsTask(base.Task):
         return self._reward
 
     def get_termination(self, physics):
-        return 0.0 if self.metrics.reached_goal else None
+        return 0.0 if self._unloaded else None
 
     def summary(self, physics: SocsPhysics) -> dict:
         outcome = self.record.outcome()
