@@ -124,6 +124,20 @@ def test_one_wall_or_none_is_no_passage(walls):
     assert _probe(walls)[1] is None
 
 
+@pytest.mark.parametrize("deformed", [True, False])
+def test_a_deformed_arc_in_the_gap_keeps_its_passage_when_the_probe_points_into_a_wall(deformed):
+    """A waypoint close by and off to a side points the probe into the wall, where it
+    finds no passage; an arc that came round there lost its load. In the gap, where not
+    even the tightest circle fits, a deformed arc keeps the passage it had."""
+    controller, passage = _probe([(0.0, 4.7), (7.3, 12.0)])
+    flock = controller.state.formations[0]
+    flock.along = flock.radius + (0.5 if deformed else 0.0)
+    flock.centre, flock.waypoint = np.array([8.0, 6.0]), np.array([8.3, 4.9])
+    controller.navigator.clearance_at(flock.centre)  # the clearance field of the new walls
+    controller.deformation.measure(flock)
+    assert (flock.passage is passage) == deformed
+
+
 # ------------------------------------------------------------------ turning
 @pytest.mark.parametrize("radius", [1.0, 2.5, 4.0])
 def test_a_turning_formation_moves_no_slot_faster_than_a_robot_can_follow(radius):

@@ -67,7 +67,7 @@ class Deformation:
         of it is through; an obstacle on one side only is passed by shrinking the
         circle, as in the open.
         """
-        flock.passage = None
+        last, flock.passage = flock.passage, None
         if flock.waypoint is None:
             return
         offset = flock.waypoint - flock.centre
@@ -89,11 +89,21 @@ class Deformation:
         width = sides.sum(axis=1)
         narrow = width < 2.0 * widest
         if not narrow.any():
+            flock.passage = last if flock.deformed and self._squeezed(flock) else None
             return
         tightest = int(np.flatnonzero(narrow)[np.argmin(width[narrow])])
         shift = 0.5 * (sides[tightest, 0] - sides[tightest, 1])
         middle = points[tightest] + shift * normal
         flock.passage = Passage(float(width[tightest]) / 2.0 - clear, middle, normal)
+
+    def _squeezed(self, flock: Formation) -> bool:
+        """Whether the centre stands where even the tightest circle does not fit: a
+        deformed arc there is still in its passage, whatever the probe says. The probe
+        runs along the line to the waypoint, and a waypoint close by or off to a side
+        points it into a wall, where it finds no passage; an arc that came round there
+        lost its load (narrow_passage seed 4, exploring: 10 of 29 particles)."""
+        room = self.navigator.clearance_at(flock.centre) - self.robot_radius - PLANNING_MARGIN
+        return room < self.geometry.radius_range(flock.size)[0]
 
     def _free_line(self, start: np.ndarray, unit: np.ndarray, length: float) -> np.ndarray:
         """Points every LOOKAHEAD_STEP from `start` along `unit` that the line passes
