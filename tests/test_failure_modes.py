@@ -293,13 +293,14 @@ def test_a_flock_in_the_goal_holds_on_until_its_load_is_in_or_its_patience_is_sp
     delivery = Delivery(scenario)
     goal, radius = np.asarray(scenario.goal.center), scenario.goal.radius
     inside, outside = goal + (0.5 * radius, 0.0), goal + (1.2 * radius, 0.0)
-    load = np.array([inside, outside])
-    assert not delivery.unloaded(10.0, False, load[:1])  # not in the goal yet
-    assert delivery.unloaded(10.0, True, load[:1])  # in, and so is the load
-    assert delivery.unloaded(10.0, True, load[:0])  # nothing caged
+    xy = np.array([inside, outside])
+    first, both, none = np.array([True, False]), np.array([True, True]), np.zeros(2, bool)
+    assert not delivery.unloaded(10.0, False, first, xy)  # not in the goal yet
+    assert delivery.unloaded(10.0, True, first, xy)  # in, and so is the load
+    assert delivery.unloaded(10.0, True, none, xy)  # nothing caged
     delivery = Delivery(scenario)
-    assert not delivery.unloaded(10.0, True, load)
-    assert not delivery.unloaded(10.0 + 0.9 * delivery.patience, True, load)
-    assert delivery.unloaded(10.0 + delivery.patience, True, load)
-    assert not delivery.unloaded(30.0 + delivery.patience, False, load)  # left: starts anew
-    assert not delivery.unloaded(31.0 + delivery.patience, True, load)
+    assert not delivery.unloaded(10.0, True, both, xy)
+    assert not delivery.unloaded(10.0 + 0.9 * delivery.patience, True, both, xy)
+    assert delivery.unloaded(10.0 + delivery.patience, True, both, xy)
+    assert not delivery.unloaded(30.0 + delivery.patience, False, both, xy)  # left: anew
+    assert not delivery.unloaded(31.0 + delivery.patience, True, both, xy)

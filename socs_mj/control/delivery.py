@@ -26,14 +26,17 @@ class Delivery:
         self.patience = 2.0 * goal.radius / scenario.flock.cruise_speed
         self.entered_at: float | None = None
 
-    def unloaded(self, time_s: float, centre_in_goal: bool, load: np.ndarray) -> bool:
-        """Whether the run ends now: the flock's centre is in the goal, and so is its
-        `load` (the positions of the particles it cages), or its patience is spent."""
+    def unloaded(
+        self, time_s: float, centre_in_goal: bool, caged: np.ndarray, particle_xy: np.ndarray
+    ) -> bool:
+        """Whether the run ends now: the flock's centre is in the goal, and so is every
+        particle it cages (`caged`, a mask over `particle_xy`), or its patience is spent.
+        Asked every control tick: the cage is looked at only once the centre is in."""
         if not centre_in_goal:
             self.entered_at = None
             return False
         if self.entered_at is None:
             self.entered_at = time_s
-        offset = load - self.centre
+        offset = particle_xy[caged] - self.centre
         inside = (offset * offset).sum(axis=1) < self.radius**2
         return bool(inside.all()) or time_s - self.entered_at >= self.patience

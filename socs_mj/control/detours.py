@@ -28,8 +28,7 @@ class Detours:
         self.waypoints: dict[int, np.ndarray] = {}  # robot -> waypoint, from the last plan
 
     def plan(self, formations: list[Formation], robot_xy: np.ndarray) -> None:
-        """Route each cut-off robot (before the formations plan: `route` resets the
-        planner's clearance state, as for recruits)."""
+        """Route each cut-off robot on its own clearance (Planner.route), as recruits are."""
         self.waypoints = {}
         for flock in formations:
             if flock.slots is None or len(flock.slots) != len(flock.members):

@@ -107,8 +107,9 @@ class Planner:
         narrowest deformed arc, or its tightest circle if that is narrower or it
         cannot deform (None before any plan)."""
         flock = self.formation
-        if flock is None:
-            return self.least
+        return self.least if flock is None else self._narrowest_for(flock)
+
+    def _narrowest_for(self, flock: Formation) -> float:
         least = self.least_clearance(flock)
         return least if self.squeeze is None else min(least, round(self.squeeze(flock), 1))
 
@@ -151,7 +152,7 @@ class Planner:
         if self.squeeze is not None and not self.navigator.can_reach(
             flock.centre, target, self.clearance(inflation)
         ):
-            self.least = min(self.least, round(self.squeeze(flock), 1))
+            self.least = self._narrowest_for(flock)
         return self.navigator.waypoint(flock.centre, target, self.clearance(inflation))
 
     def fit(self, flock: Formation) -> np.ndarray:

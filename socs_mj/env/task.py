@@ -139,8 +139,9 @@ class SocsTask(base.Task):
             caged=state.caged,
         )
         metrics.reached_goal = metrics.centre_in_goal()
-        load = physics.particle_qpos[state.caged]
-        self._unloaded = self.delivery.unloaded(physics.time(), metrics.reached_goal, load)
+        self._unloaded = self.delivery.unloaded(
+            physics.time(), metrics.reached_goal, state.caged, physics.particle_qpos
+        )
 
     @property
     def control_timestep(self) -> float:
