@@ -116,19 +116,34 @@ def test_a_cluster_pressed_against_a_wall_is_a_goal():
     assert 8.8 < stand[0] < 9.1  # as near the wall as the least clearance lets it
 
 
-def test_a_wall_cluster_left_uncaged_at_its_stand_point_is_given_up_for_good():
+def test_a_wall_cluster_left_uncaged_at_its_stand_point_is_swept_then_given_up_for_good():
     explorer, state = explorer_by_a_wall()
     goal = state.temporary_goal = explorer.update(state, 0.0, 1.5, capacity=50)
     state.centre = explorer.stand_point(goal.position)
-    assert explorer.update(state, 5.0, 1.5, capacity=50) is not goal
+    assert explorer.update(state, 5.0, 1.5, capacity=50) is goal  # swept (control.walls)
+    np.testing.assert_allclose(goal.sweep.normal, [-1.0, 0.0], atol=0.05)  # off the wall
+    goal.sweep.phase = "done"  # and it left them all uncaged
+    assert explorer.update(state, 30.0, 1.5, capacity=50) is not goal
     assert np.isinf(explorer.ignored_until[goal.members]).all()
     events = EventLog()
-    report_given_up(explorer, events, 5.0)
+    report_given_up(explorer, events, 30.0)
     [event] = list(events)
     assert event.kind == "given_up" and event.data["particles"] == 5
     assert event.data["reason"] == "formation_cannot_fit"
     np.testing.assert_allclose([event.data["x"], event.data["y"]], goal.position)
     assert explorer.given_up == []
+
+
+def test_a_loaded_flock_gives_a_wall_cluster_up_instead_of_sweeping_it():
+    """Mouth turned to the wall and widened, a sweep lets a load out (generated
+    `large-3` lost all 86 particles it carried)."""
+    explorer, state = explorer_by_a_wall()
+    goal = state.temporary_goal = explorer.update(state, 0.0, 1.5, capacity=50)
+    state.centre = explorer.stand_point(goal.position)
+    state.collected = 12
+    assert explorer.update(state, 5.0, 1.5, capacity=50) is not goal
+    assert goal.sweep is None
+    assert np.isinf(explorer.ignored_until[goal.members]).all()
 
 
 def test_a_cluster_the_flock_stands_on_is_let_be_only_for_a_while():

@@ -20,6 +20,7 @@ from socs_mj.control.perception import ParticleMemory
 from socs_mj.control.planning import Planner
 from socs_mj.control.pushing import left_behind
 from socs_mj.control.state import FlockState, Formation, TemporaryGoal
+from socs_mj.control.walls import start_sweep, sweep_holds
 from socs_mj.core.events import EventLog
 
 REACHED_FRACTION = 0.5  # of R_F: temporary goal reached
@@ -152,12 +153,18 @@ class Explorer:
         """Whether `goal` still holds (it then follows its particles); when it does
         not, the particles it left uncaged are let be for IGNORE_LEFTOVERS, as they
         scatter from a cage. Particles that stay put (static or slow ones, which the
-        flock pushes) are left where they are, so the flock comes back for them."""
-        if not self._done(goal, state, time_s, inflation):
+        flock pushes) are left where they are, so the flock comes back for them. A
+        cluster out of reach of its stand point is swept against its wall once the
+        flock stands there (control.walls), and given up only if that left it."""
+        if sweep_holds(goal, time_s) or not self._done(goal, state, time_s, inflation):
             self._follow(goal, state)
             return True
         left = goal.members[~state.caged[goal.members]]
         if goal.kind == "cluster" and len(left) and self._out_of_reach(goal, state):
+            if self._sweeps(goal, state, len(left)) and start_sweep(
+                goal, self.planner.map, state.centre, time_s
+            ):
+                return True
             self.give_up(goal, left)
         elif not left_behind(self.memory, self.scenario.flock.cruise_speed):
             self.ignored_until[left] = time_s + IGNORE_LEFTOVERS
@@ -215,7 +222,8 @@ class Explorer:
         """A cluster goal moves with its particles that are still known and uncaged."""
         if goal.kind == "cluster":
             alive = goal.members[self.memory.known[goal.members] & ~state.caged[goal.members]]
-            goal.position = self.memory.position[alive].mean(axis=0)
+            if len(alive):  # a sweep holds its goal after it caged them all
+                goal.position = self.memory.position[alive].mean(axis=0)
 
     def _done(self, goal: TemporaryGoal, state, time_s: float, inflation: float) -> bool:
         """Reached, emptied, given up on, drifted next to the final goal, or found to lie
@@ -225,8 +233,7 @@ class Explorer:
         shared_map = self.planner.map
         if shared_map.obstacle[shared_map.cells_of(goal.position[None])][0]:
             return True
-        reachable_point = self.stand_point(goal.position)
-        if np.linalg.norm(reachable_point - state.centre) < REACHED_FRACTION * state.radius:
+        if self._reached(goal, state):
             return True
         if np.linalg.norm(goal.position - self.goal) < self.scenario.goal.radius + state.radius:
             return True
@@ -234,6 +241,23 @@ class Explorer:
             members = goal.members
             return not (self.memory.known[members] & ~state.caged[members]).any()
         return False
+
+    def _sweeps(self, goal: TemporaryGoal, state, left: int) -> bool:
+        """Whether the flock, standing at the goal's stand point, may sweep the `left`
+        particles of its cluster off the wall: not particles that stay put, which
+        would not follow it off (`static` workspaces lost half their delivered share
+        to sweeps), nor while it carries as many as it could win, since a mouth turned
+        to the wall and widened may let the load out (generated `large-3` lost all 86
+        it carried). Sweeps are planar: a net has no mouth to turn to a wall."""
+        if self.scenario.dims != 2 or state.collected >= left:
+            return False
+        stays_put = left_behind(self.memory, self.scenario.flock.cruise_speed)
+        return not stays_put and self._reached(goal, state)
+
+    def _reached(self, goal: TemporaryGoal, state) -> bool:
+        """Whether the formation's centre stands at the goal's stand point."""
+        stand = self.stand_point(goal.position)
+        return bool(np.linalg.norm(stand - state.centre) < REACHED_FRACTION * state.radius)
 
     def _best_cluster(
         self, clusters, state, time_s: float, capacity: int, inflation: float

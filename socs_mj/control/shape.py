@@ -36,6 +36,7 @@ from socs_mj.control.navigation.protocol import Navigator
 from socs_mj.control.planning import PLANNING_MARGIN
 from socs_mj.control.pushing import Pushing
 from socs_mj.control.state import Formation
+from socs_mj.control.walls import SweepMotion, backing, sweeping
 from socs_mj.core.vec import clamp, clip_speed
 
 LAG_SCALE = 0.3  # m: slot error that halves the flock's speed
@@ -78,6 +79,7 @@ class ShapeDynamics:
         self.robot_radius = scenario.robots.radius
         self.goal = np.asarray(scenario.goal.center, dtype=float)
         self.goal_radius = scenario.goal.radius
+        self.sweep = SweepMotion(navigator.map, scenario.robots.radius, scenario.flock.d_rmax)
 
     def lag(
         self, flock: Formation, xy: np.ndarray, formed: bool, skip: np.ndarray | None = None
@@ -98,12 +100,16 @@ class ShapeDynamics:
         return lag
 
     def velocity(self, flock: Formation, lag: float, exploiting: bool) -> np.ndarray:
-        """Cruise toward the waypoint, slowing while robots lag their slots."""
+        """Cruise toward the waypoint, slowing while robots lag their slots; a wall
+        sweep (control.walls) moves the formation itself."""
+        speed = self.cruise_speed / (1.0 + lag / LAG_SCALE)
+        swept = self.sweep.velocity(flock, speed) if sweeping(flock) else None
+        if swept is not None:
+            return swept
         if flock.waypoint is None:
             return np.zeros_like(flock.centre)
         offset = flock.waypoint - flock.centre
         dist = math.hypot(*offset)
-        speed = self.cruise_speed / (1.0 + lag / LAG_SCALE)
         if self.pushes(flock):
             speed *= self.pushing.speed_share(flock, self.delivering(flock, exploiting))
         if flock.merging:
@@ -125,15 +131,18 @@ class ShapeDynamics:
     ) -> np.ndarray:
         """Turn the heading, move the virtual centre, size the formation and its span
         (`squeeze`: to its tightest circle, to get unstuck); returns the velocity the
-        centre moved at, slowed by the turn (the robots' common velocity)."""
-        if math.hypot(*velocity) > 1e-3:
+        centre moved at, slowed by the turn (the robots' common velocity). A wall sweep
+        holds the size, and backing off the wall the heading too."""
+        if math.hypot(*velocity) > 1e-3 and not backing(flock):
             velocity = self._turn(flock, velocity)
         flock.centre = flock.centre + velocity * self.dt
         if self.pushes(flock):
             self.pushing.reshape(flock, self.delivering(flock, exploiting), self.dt)
             return velocity
-        self._size(flock, load, exploiting, caged, time_s, squeeze)
+        if not sweeping(flock):
+            self._size(flock, load, exploiting, caged, time_s, squeeze)
         wanted_span = DELIVERY_SPAN if self.delivering(flock, exploiting) else self.geometry.span
+        wanted_span = self.sweep.span(flock, wanted_span)
         turn = SPAN_RATE * self.dt
         flock.span = clamp(wanted_span, flock.span - turn, flock.span + turn)
         return velocity

@@ -15,6 +15,16 @@ from socs_mj.control.supervisor import Behaviour
 
 
 @dataclass
+class WallSweep:
+    """A cluster goal's sweep against the wall it is pressed to (control.walls)."""
+
+    normal: np.ndarray  # unit vector out of the wall at the cluster, toward the flock
+    started: float  # s
+    phase: str = "close"  # "close" (in, mouth first), "back" (off, mouth kept), "done"
+    stop: np.ndarray | None = None  # where the centre stopped closing in
+
+
+@dataclass
 class TemporaryGoal:
     """Where the flock heads while exploring: a cluster of sensed particles, or a random
     unexplored cell (control.exploration chooses them)."""
@@ -24,6 +34,7 @@ class TemporaryGoal:
     members: np.ndarray  # particle ids of the cluster (empty for random goals)
     chosen_at: float
     count: int
+    sweep: WallSweep | None = None  # a cluster's sweep against its wall, once started
     # Where it was when chosen: `position` follows the cluster's particles.
     origin: np.ndarray = field(init=False)
 

@@ -30,6 +30,7 @@ from socs_mj.control.exploration import Explorer, ExplorerView, announce_goal
 from socs_mj.control.geometry.base import MIN_FLOCK, FormationGeometry, assign_slots
 from socs_mj.control.planning import Planner
 from socs_mj.control.state import FlockState, Formation, TemporaryGoal
+from socs_mj.control.walls import sweeping
 from socs_mj.core.events import EventLog
 
 SPLIT_MIN_CLUSTER = 8  # particles: a cluster worth a sub-flock of its own
@@ -86,7 +87,8 @@ class SplitMerge:
         """The two cluster goals to split toward now (module docstring), or None."""
         flock = state.first
         n = len(flock.members)
-        if state.recruits or not flock.settled or flock.deformed or n < 2 * MIN_FLOCK:
+        busy = state.recruits or not flock.settled or flock.deformed or sweeping(flock)
+        if busy or n < 2 * MIN_FLOCK:
             return None
         if state.collected > SPLIT_MAX_LOAD * self.geometry.capacity(n // 2):
             return None
