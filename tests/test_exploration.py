@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from socs_mj.config import load_scenario
-from socs_mj.control.exploration import Explorer, report_given_up
+from socs_mj.control.exploration import Explorer, report_wall_clusters
 from socs_mj.control.geometry import ArcGeometry
 from socs_mj.control.navigation.grid import GridNavigator
 from socs_mj.control.perception import ParticleMemory, SharedMap
@@ -126,12 +126,13 @@ def test_a_wall_cluster_left_uncaged_at_its_stand_point_is_swept_then_given_up_f
     assert explorer.update(state, 30.0, 1.5, capacity=50) is not goal
     assert np.isinf(explorer.ignored_until[goal.members]).all()
     events = EventLog()
-    report_given_up(explorer, events, 30.0)
-    [event] = list(events)
+    report_wall_clusters(explorer, events, 30.0)
+    sweep, event = list(events)
+    assert sweep.kind == "wall_sweep" and sweep.data["particles"] == 5
     assert event.kind == "given_up" and event.data["particles"] == 5
     assert event.data["reason"] == "formation_cannot_fit"
     np.testing.assert_allclose([event.data["x"], event.data["y"]], goal.position)
-    assert explorer.given_up == []
+    assert explorer.given_up == [] and explorer.swept == []
 
 
 def test_a_loaded_flock_gives_a_wall_cluster_up_instead_of_sweeping_it():

@@ -40,6 +40,7 @@ def test_a_cluster_against_a_wall_is_caged_off_it():
     and 2 of its 10 particles delivered."""
     result = run_episode(parse_scenario(AGAINST_THE_WALL), seed=0)
     assert result.summary["particles_delivered"] >= 5
+    assert "wall_sweep" in [event.kind for event in result.metrics.events]
 
 
 def test_a_sweep_heads_square_to_the_wall_it_finds_on_the_map():

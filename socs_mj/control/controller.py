@@ -42,7 +42,7 @@ from socs_mj.control.exploration import (
     ExplorerView,
     aim_point,
     announce_goal,
-    report_given_up,
+    report_wall_clusters,
 )
 from socs_mj.control.geometry import FormationGeometry, geometry_for
 from socs_mj.control.navigation import Navigator, lattice, navigator_for, voxel
@@ -273,7 +273,7 @@ class FlockController:
         flock.critical_distance = state.critical_distance
         view = ExplorerView.of(flock, state.caged)
         goal = self.explorer.update(view, time_s, self.planner.inflation(flock), state.capacity)
-        report_given_up(self.explorer, self.events, time_s)
+        report_wall_clusters(self.explorer, self.events, time_s)
         if goal is None:
             self._start_exploitation(time_s, "explored")
         elif goal is not flock.temporary_goal:

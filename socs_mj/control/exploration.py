@@ -90,12 +90,17 @@ def announce_goal(goal: TemporaryGoal, state: FlockState, events: EventLog, time
     )
 
 
-def report_given_up(explorer, events: EventLog, time_s: float) -> None:
-    """Log each cluster the explorer gave up on since it was last asked, and why."""
+def report_wall_clusters(explorer, events: EventLog, time_s: float) -> None:
+    """Log each cluster out of the formation's reach that the explorer swept against
+    its wall (`wall_sweep`) or gave up on, and why, since it was last asked."""
+    for where, left in explorer.swept:
+        x, y = (float(v) for v in where[:2])
+        events.emit(time_s, "wall_sweep", x=x, y=y, particles=left)
     for where, left in explorer.given_up:
         x, y = (float(v) for v in where[:2])
         reason = "formation_cannot_fit"
         events.emit(time_s, "given_up", x=x, y=y, particles=left, reason=reason)
+    explorer.swept.clear()
     explorer.given_up.clear()
 
 
@@ -124,6 +129,7 @@ class Explorer:
         self.ignored_until = np.zeros(len(memory.known))
         self.avoided: list[tuple[np.ndarray, float]] = []  # (where, until when)
         self.given_up: list[tuple[np.ndarray, int]] = []  # (where, particles left) not fitting
+        self.swept: list[tuple[np.ndarray, int]] = []  # (where, particles left) swept
 
     def update(self, state, time_s: float, inflation: float, capacity: int) -> TemporaryGoal | None:
         """The current temporary goal while it lasts, else the next; None: all explored.
@@ -164,6 +170,7 @@ class Explorer:
             if self._sweeps(goal, state, len(left)) and start_sweep(
                 goal, self.planner.map, state.centre, time_s
             ):
+                self.swept.append((goal.position.copy(), len(left)))
                 return True
             self.give_up(goal, left)
         elif not left_behind(self.memory, self.scenario.flock.cruise_speed):

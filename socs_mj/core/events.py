@@ -27,6 +27,7 @@ CONTROLLER_KINDS = (
     "stuck",
     "recovered",
     "given_up",
+    "wall_sweep",
 )
 METRICS_KINDS = ("collected", "delivered", "escaped_goal", "escaped_cage")
 KINDS = CONTROLLER_KINDS + METRICS_KINDS
