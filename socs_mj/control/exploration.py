@@ -93,15 +93,15 @@ def announce_goal(goal: TemporaryGoal, state: FlockState, events: EventLog, time
 def report_wall_clusters(explorer, events: EventLog, time_s: float) -> None:
     """Log each cluster out of the formation's reach that the explorer swept against
     its wall (`wall_sweep`) or gave up on, and why, since it was last asked."""
-    for where, left in explorer.swept:
-        x, y = (float(v) for v in where[:2])
-        events.emit(time_s, "wall_sweep", x=x, y=y, particles=left)
-    for where, left in explorer.given_up:
-        x, y = (float(v) for v in where[:2])
-        reason = "formation_cannot_fit"
-        events.emit(time_s, "given_up", x=x, y=y, particles=left, reason=reason)
-    explorer.swept.clear()
-    explorer.given_up.clear()
+    gave_up = {"reason": "formation_cannot_fit"}
+    for kind, clusters, extra in (
+        ("wall_sweep", explorer.swept, {}),
+        ("given_up", explorer.given_up, gave_up),
+    ):
+        for where, left in clusters:
+            x, y = (float(v) for v in where[:2])
+            events.emit(time_s, kind, x=x, y=y, particles=left, **extra)
+        clusters.clear()
 
 
 class Explorer:
