@@ -1,10 +1,13 @@
 """Generalization: the flock on workspaces nobody tuned for.
 
 Generates K workspaces per family (`socs generate FAMILY --seed F..F+K-1`, F = --first,
-default 0) and runs each
-once, at one episode seed, through socs_mj.analysis.sweep.execute, every controller
-key at its default. A run that raises is kept as a row marked `crashed` (it counts as
-not reaching the goal and delivering nothing), so one crash does not end the sweep.
+default 0) and runs each once per episode seed (--episode-seed: 0, or a list such as
+0,1 or 0-1) through socs_mj.analysis.sweep.execute, every controller key at its
+default. One seed is noisy: the same code at episode seed 1 against seed 0 moved
+family medians by up to 0.3 (`open_3d` 0.532 to 0.225 on workspaces 0-7), and paired
+family means by up to 0.21 with intervals that exclude 0. A run that raises is kept
+as a row marked `crashed` (it counts as not reaching the goal and delivering
+nothing), so one crash does not end the sweep.
 
 Prints, per family and overall: runs, the share that reaches the goal, the median and
 lower-quartile delivered share (particles_delivered / particles_total), runs that end at
@@ -20,7 +23,7 @@ obstacles, never sensed, sensed but not collected), and the CSV has their counts
 run.
 
     MUJOCO_GL=disable python benchmarks/generalization.py [--per-family 8] [--jobs 2]
-        [--families open,rooms] [--first 0] [--episode-seed 0] [--out runs/generalization]
+        [--families open,rooms] [--first 0] [--episode-seed 0,1] [--out runs/generalization]
 
 `--first 8` runs workspaces the default run never shows: check a change there, on
 workspaces not looked at while making it, before trusting its figures on 0..7.
@@ -80,16 +83,27 @@ TABLE += ["hard_cap", "crashes", "stuck_events"]
 
 
 def workspace_runs(
-    families: list[str], per_family: int, episode_seed: int, first: int = 0
+    families: list[str], per_family: int, episode_seeds: list[int], first: int = 0
 ) -> list[Run]:
-    """Workspaces first..first+per_family-1 of each family, each at the one episode seed."""
+    """Workspaces first..first+per_family-1 of each family, each at every episode seed."""
     runs = []
     for family in families:
         for seed in range(first, first + per_family):
             scenario = parse_scenario(generate(family, seed), f"{family}-{seed}.toml")
             values = (("family", family), ("workspace", seed))
-            runs.append(Run(scenario, episode_seed, values=values))
+            runs += [Run(scenario, episode, values=values) for episode in episode_seeds]
     return runs
+
+
+def seed_list(text: str) -> list[int]:
+    """`0`, `0,1` or `0-3` as a list of episode seeds."""
+    seeds = []
+    for part in text.split(","):
+        low, _, high = part.strip().partition("-")
+        seeds += range(int(low), int(high or low) + 1)
+    if not seeds or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"not a list of seeds from 0: {text!r}")
+    return seeds
 
 
 def guarded_row(run: Run) -> dict:
@@ -186,7 +200,12 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--jobs", type=int, default=1, help="parallel runs (default 1)")
     parser.add_argument("--families", default=",".join(FAMILIES), help="comma-separated")
     parser.add_argument("--first", type=int, default=0, help="first workspace seed (default 0)")
-    parser.add_argument("--episode-seed", type=int, default=0, help="the runs' seed (default 0)")
+    parser.add_argument(
+        "--episode-seed",
+        type=seed_list,
+        default=[0],
+        help="the runs' seeds: 0, 0,1 or 0-1 (default 0); each workspace runs at each",
+    )
     parser.add_argument("--out", type=Path, default=Path("runs/generalization"), help="dir")
     args = parser.parse_args(argv)
     families = [name.strip() for name in args.families.split(",") if name.strip()]
@@ -222,7 +241,7 @@ def main(argv: list[str] | None = None) -> dict:
     result = {"families": {row["family"]: row for row in table[:-1]}, "overall": table[-1]}
     result["losses"] = {row["family"]: row for row in lost}
     result |= {"wall_s": round(wall, 1), "per_family": args.per_family}
-    result |= {"first": args.first, "jobs": args.jobs}
+    result |= {"first": args.first, "jobs": args.jobs, "episode_seeds": args.episode_seed}
     print(json.dumps(result))
     return result
 

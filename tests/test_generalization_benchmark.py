@@ -14,8 +14,8 @@ spec.loader.exec_module(generalization)
 
 
 def test_first_shifts_the_workspaces_to_ones_the_default_run_never_shows():
-    default = generalization.workspace_runs(["open"], 2, 0)
-    held_out = generalization.workspace_runs(["open", "walls"], 2, 3, first=8)
+    default = generalization.workspace_runs(["open"], 2, [0])
+    held_out = generalization.workspace_runs(["open", "walls"], 2, [3], first=8)
     assert [dict(run.values)["workspace"] for run in default] == [0, 1]
     assert [(dict(r.values)["family"], dict(r.values)["workspace"]) for r in held_out] == [
         ("open", 8),
@@ -32,3 +32,24 @@ def test_a_negative_first_is_refused_by_the_parser(capsys):
         generalization.main(["--first", "-1"])
     assert info.value.code == 2
     assert "--first must be at least 0" in capsys.readouterr().err
+
+
+def test_every_workspace_runs_at_every_episode_seed():
+    """One seed's medians move by 0.1-0.3 per family from seed to seed: more seeds
+    steady them."""
+    runs = generalization.workspace_runs(["open"], 2, generalization.seed_list("0-1,5"))
+    assert [(dict(r.values)["workspace"], r.seed) for r in runs] == [
+        (0, 0),
+        (0, 1),
+        (0, 5),
+        (1, 0),
+        (1, 1),
+        (1, 5),
+    ]
+
+
+def test_a_bad_seed_list_is_refused_by_the_parser(capsys):
+    with pytest.raises(SystemExit) as info:
+        generalization.main(["--episode-seed", "x"])
+    assert info.value.code == 2
+    assert "--episode-seed" in capsys.readouterr().err
