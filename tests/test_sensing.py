@@ -219,3 +219,23 @@ def test_step_computes_sensors_at_the_latest_position(physics):
         assert physics.ranges()[0, 0] == pytest.approx(3.5 - xy[0, 0], abs=1e-3)
         assert_matches_geometry(physics.ranges(), xy, atol=1e-3)
     assert physics.robot_qpos[0, 0] - start > 0.15  # it really moved
+
+
+def _within(cells: np.ndarray, points: np.ndarray, reach: float) -> np.ndarray:
+    gaps = np.linalg.norm(cells[:, None] - points[None], axis=2).min(axis=1)
+    return cells[gaps <= reach]
+
+
+def test_obstacle_points_near_some_points_are_every_cell_within_reach():
+    """A wall sweep asks for the obstacle cells near its slots every control tick; the
+    box it gets must hold every cell within reach, in the whole grid's order."""
+    shared = SharedMap((6.0, 5.0), max_range=3.0)
+    rng = np.random.default_rng(1)
+    shared.obstacle[rng.random(shared.shape) < 0.05] = True
+    shared.obstacle[0, :] = True
+    for _ in range(50):
+        points = rng.uniform(-0.5, 6.5, (int(rng.integers(1, 5)), 2))
+        reach = float(rng.uniform(0.0, 2.0))
+        every, boxed = shared.obstacle_points(), shared.obstacle_points(points, reach)
+        np.testing.assert_array_equal(_within(boxed, points, reach), _within(every, points, reach))
+    assert len(shared.obstacle_points(np.array([[3.0, 2.5]]), 0.5)) < len(every) / 10

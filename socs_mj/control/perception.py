@@ -149,9 +149,17 @@ class SharedMap:
             self._disc_cache[radius] = grid[np.hypot.reduce(grid, axis=1) * self.cell <= radius]
         return self._disc_cache[radius]
 
-    def obstacle_points(self) -> np.ndarray:
-        """(K, dims) centres of the obstacle cells."""
-        return self.cell_centres(*np.nonzero(self.obstacle))
+    def obstacle_points(self, near: np.ndarray | None = None, reach: float = 0.0) -> np.ndarray:
+        """(K, dims) centres of the obstacle cells, in grid order; with `near` (P, dims),
+        only those in the box `reach` around those points (all within `reach` of one,
+        and more), without scanning the whole grid."""
+        if near is None:
+            return self.cell_centres(*np.nonzero(self.obstacle))
+        low = self.cells_of(np.asarray(near).min(axis=0, keepdims=True) - reach)
+        high = self.cells_of(np.asarray(near).max(axis=0, keepdims=True) + reach)
+        box = tuple(slice(lo[0], hi[0] + 1) for lo, hi in zip(low, high, strict=True))
+        index = np.nonzero(self.obstacle[box])
+        return self.cell_centres(*(i + b.start for i, b in zip(index, box, strict=True)))
 
 
 @dataclass(frozen=True)

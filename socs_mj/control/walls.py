@@ -50,9 +50,11 @@ CLOSED_SPAN = math.radians(320.0)  # the widest span backing off (robots stay ap
 def start_sweep(goal: TemporaryGoal, shared_map: SharedMap, centre, time_s: float) -> bool:
     """Sweep a cluster goal from where the flock stands (its stand point): once per
     goal, so False when it already had its sweep, or no wall faces the flock there."""
-    cells = shared_map.obstacle_points()
+    if goal.sweep is not None:
+        return False
+    cells = shared_map.obstacle_points(goal.position[None], WALL_REACH)
     near = cells[np.linalg.norm(cells - goal.position, axis=1) < WALL_REACH]
-    if goal.sweep is not None or not len(near):
+    if not len(near):
         return False
     away = goal.position - near.mean(axis=0)
     distance = float(np.linalg.norm(away))
@@ -112,10 +114,13 @@ class SweepMotion:
     def _at_wall(self, flock: Formation) -> bool:
         """Whether a slot of the formation is within a robot and SLOT_GAP of a mapped
         obstacle."""
-        cells = self.map.obstacle_points()
-        if flock.slots is None or not len(cells):
+        if flock.slots is None:
             return False
-        gaps = nearest_distances(flock.slots, cells, self.reach + self.map.cell)
+        reach = self.reach + self.map.cell
+        cells = self.map.obstacle_points(flock.slots, reach)
+        if not len(cells):
+            return False
+        gaps = nearest_distances(flock.slots, cells, reach)
         return bool((gaps < self.reach).any())
 
 
