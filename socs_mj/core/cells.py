@@ -60,22 +60,24 @@ def grid(points, reach):
 
 @njit(cache=True)
 def near(points, row, grid, found):
-    """Write into `found` the points of `grid` in the cells around points[row]; return
-    how many."""
+    """Write into `found` the points of `grid` (2D or 3D) in the cells around
+    points[row]; return how many. The cells come first axis fastest, the order the
+    callers' sums add in; the point's own cell is worked out once, not per neighbour
+    cell, as this runs for every point at every control tick."""
     low, cell, shape, starts, order = grid
-    d = len(low)
+    depth, z = 1, 0
+    if len(low) == 3:
+        depth, z = shape[2], int(np.floor((points[row, 2] - low[2]) / cell))
+    y = int(np.floor((points[row, 1] - low[1]) / cell))
+    x = int(np.floor((points[row, 0] - low[0]) / cell))
     count = 0
-    for offset in range(3**d):
-        key, inside, code = 0, True, offset
-        for axis in range(d):
-            c = int(np.floor((points[row, axis] - low[axis]) / cell)) + code % 3 - 1
-            code //= 3
-            inside &= 0 <= c < shape[axis]
-            key = key * shape[axis] + c
-        if inside:
-            for s in range(starts[key], starts[key + 1]):
-                found[count] = order[s]
-                count += 1
+    for k in range(max(z - 1, 0), min(z + 2, depth)):
+        for j in range(max(y - 1, 0), min(y + 2, shape[1])):
+            for i in range(max(x - 1, 0), min(x + 2, shape[0])):
+                key = (i * shape[1] + j) * depth + k
+                for s in range(starts[key], starts[key + 1]):
+                    found[count] = order[s]
+                    count += 1
     return count
 
 
