@@ -95,11 +95,23 @@ class WallField:
         starts, ends = obstacle_segments(scenario)
         if len(starts):
             push += _nearest_edge_push(centres, starts, ends, margin, speed)
-        self.push = push  # cell by cell, x-major: looked up with `take`, the fast gather
+        self.push = push  # cell by cell, x-major
+        self.at(np.zeros((1, 2)))  # compiles (or loads) the lookup now, not on a tick
 
     def at(self, pos: np.ndarray) -> np.ndarray:
-        idx = np.minimum((np.maximum(pos, 0.0) / self.cell).astype(int), self.shape - 1)
-        return self.push.take(idx[:, 0] * self.shape[1] + idx[:, 1], axis=0)
+        return _look_up(pos, self.push, self.cell, self.shape)
+
+
+@njit(cache=True)
+def _look_up(pos, push, cell, shape):
+    """WallField's table, read particle by particle (its numpy index arithmetic cost
+    more than the reads); a position off the table reads its nearest edge cell."""
+    out = np.empty((len(pos), 2))
+    for p in range(len(pos)):
+        i = min(max(int(max(pos[p, 0], 0.0) / cell), 0), shape[0] - 1)
+        j = min(max(int(max(pos[p, 1], 0.0) / cell), 0), shape[1] - 1)
+        out[p, 0], out[p, 1] = push[i * shape[1] + j, 0], push[i * shape[1] + j, 1]
+    return out
 
 
 def _nearest_edge_push(centres, starts, ends, margin: float, speed: float) -> np.ndarray:
@@ -179,17 +191,26 @@ class WaterField:
         self.margin = np.array([margin, margin, DEPTH_MARGIN])
         self.speed = speed
         self.rocks = [RockField(obstacle, margin, speed) for obstacle in scenario.obstacles]
-        for rock in self.rocks[:1]:  # compiles (or loads) the lookup now, not on a tick
-            rock.add_to(np.zeros((1, 3)), np.zeros((1, 3)))
+        self.at(np.zeros((1, 3)))  # compiles (or loads) the kernels now, not on a tick
 
     def at(self, pos: np.ndarray) -> np.ndarray:
-        push = self.speed * (
-            np.clip(1.0 - pos / self.margin, 0.0, 1.0)
-            - np.clip(1.0 - (self.size - pos) / self.margin, 0.0, 1.0)
-        )
+        push = _off_bounds(pos, self.size, self.margin, self.speed)
         for rock in self.rocks:
             rock.add_to(push, pos)
         return push
+
+
+@njit(cache=True)
+def _off_bounds(pos, size, margin, speed):
+    """The push off the arena's bounds, `speed` at a bound fading to none `margin` off
+    it, particle by particle (as numpy calls it cost more than the arithmetic)."""
+    push = np.empty_like(pos)
+    for p in range(len(pos)):
+        for axis in range(pos.shape[1]):
+            low = min(max(1.0 - pos[p, axis] / margin[axis], 0.0), 1.0)
+            high = min(max(1.0 - (size[axis] - pos[p, axis]) / margin[axis], 0.0), 1.0)
+            push[p, axis] = speed * (low - high)
+    return push
 
 
 def wall_field(scenario: Scenario, gains: SwarmGains | None = None) -> WallField | WaterField:
@@ -199,7 +220,7 @@ def wall_field(scenario: Scenario, gains: SwarmGains | None = None) -> WallField
     are readied here too, so that no episode's first tick pays for them."""
     warm_up()
     one, four = np.zeros((1, 2)), np.zeros((1, 4))
-    _blend(one, one, one, one, one, one, np.zeros(1), one, one, four, one, np.ones(3))
+    _blend(one, one, one, one, one, one, np.zeros(1), one, one, four, np.ones(4), one, np.ones(3))
     gains = gains or SwarmGains()
     if scenario.dims == 3:
         return WaterField(scenario, gains.wall_margin, scenario.particles.max_speed)
@@ -243,27 +264,30 @@ class ParticleSwarm:
             return np.zeros_like(pos)
         g = self.gains
         sums = swarm_sums(pos, vel, robot_pos, robot_vel, self.reach)
-        weights = self.rng.random((len(pos), 4)) * self.weight_scale
+        draws = self.rng.random((len(pos), 4))
         walls = self.walls.at(pos)
         noise = self.rng.normal(0.0, g.noise, pos.shape)
-        return _blend(pos, vel, *sums, walls, weights, noise, self.blend_gains)
+        return _blend(pos, vel, *sums, walls, draws, self.weight_scale, noise, self.blend_gains)
 
 
 @njit(cache=True)
 def _blend(
-    pos, vel, best, mean_vel, mean_pos, robot_vel, follow, push, walls, weights, noise, gains
+    pos, vel, best, mean_vel, mean_pos, robot_vel, follow, push, walls, draws, scale, noise, gains
 ):
     """The PSO update, particle by particle: keep `inertia` of the velocity and steer
     the rest toward the weighted mean of the best neighbour velocity, the neighbours'
-    and the robots' mean velocities and rest (the first and third weighted by `follow`),
-    plus cohesion, the pushes and noise; at most max_speed. The same operations in the
-    same order as the numpy expressions it replaced, so the same bits."""
+    and the robots' mean velocities and rest (weighted by the random `draws` times
+    `scale`, the first and third also by `follow`), plus cohesion, the pushes
+    and noise; at most max_speed. The same operations in the same order as the numpy
+    expressions it replaced, so the same bits."""
     inertia, cohesion, max_speed = gains
     out = np.empty_like(vel)
     m, d = vel.shape
     for p in range(m):
-        w0, w1, w2 = weights[p, 0] * follow[p], weights[p, 1], weights[p, 2] * follow[p]
-        total = max(((w0 + w1) + w2) + weights[p, 3], 1e-9)
+        w0 = draws[p, 0] * scale[0] * follow[p]
+        w1 = draws[p, 1] * scale[1]
+        w2 = draws[p, 2] * scale[2] * follow[p]
+        total = max(((w0 + w1) + w2) + draws[p, 3] * scale[3], 1e-9)
         speed2 = 0.0
         for axis in range(d):
             target = (w0 * best[p, axis] + w1 * mean_vel[p, axis] + w2 * robot_vel[p, axis]) / total
@@ -271,7 +295,7 @@ def _blend(
             pushed = push[p, axis] + walls[p, axis]
             out[p, axis] = inertia * vel[p, axis] + steer + pushed + noise[p, axis]
             speed2 += out[p, axis] * out[p, axis]
-        scale = min(1.0, max_speed / max(np.sqrt(speed2), 1e-12))
+        shrink = min(1.0, max_speed / max(np.sqrt(speed2), 1e-12))
         for axis in range(d):
-            out[p, axis] *= scale
+            out[p, axis] *= shrink
     return out
