@@ -5,11 +5,13 @@ Metrics observe the run and never steer it: the controller does not read them.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from socs_mj.config import Scenario
 from socs_mj.config.reach import unreachable_particles
@@ -60,6 +62,7 @@ class EpisodeMetrics:
             self.ever_collected = np.zeros(m, dtype=bool)
         if self.entered_at is None:
             self.entered_at = np.full((m, self.scenario.dims), np.nan)
+        self.in_goal(np.zeros((0, self.scenario.dims)))  # compiles (or loads) it now, not on a tick
 
     def update(
         self,
@@ -82,13 +85,12 @@ class EpisodeMetrics:
             unreachable = unreachable_particles(self.scenario, particle_xy)
             self.particles_unreachable = int(unreachable.sum())
         self.time_s = time_s
-        members = np.concatenate(groups)
-        xy = robot_xy[members]
-        centre = centroid(xy)
+        members = groups[0] if len(groups) == 1 else np.concatenate(groups)
+        centre = centroid(robot_xy[members])  # a new array, never changed: stored as it is
         if self.last_centre is not None:
-            self.path_length_m += math.hypot(*(centre - self.last_centre))
+            self.path_length_m += math.dist(centre, self.last_centre)
         self.last_centre = centre
-        self.centre_path.append(centre.copy())
+        self.centre_path.append(centre)
         self._extend_tracks(
             [centroid(robot_xy[g]) for g in groups] if len(groups) > 1 else [centre]
         )
@@ -153,7 +155,7 @@ class EpisodeMetrics:
                 self.tracks.append([] if start is None else [start])
                 self.open_tracks.append(len(self.tracks) - 1)
         for index, centre in zip(self.open_tracks, centres, strict=True):
-            self.tracks[index].append(centre.copy())
+            self.tracks[index].append(centre)
 
     def _spacing_ok(self, robot_xy: np.ndarray, groups: list[np.ndarray]) -> bool:
         """Every pair of arc neighbours within [D_Rmin, D_Rmax] (the paper's connectivity)."""
@@ -171,7 +173,7 @@ class EpisodeMetrics:
         """Share of formation-holding ticks with all neighbours in range (None if none)."""
         return self.spacing_ok_ticks / self.spacing_ticks if self.spacing_ticks else None
 
-    @property
+    @functools.cached_property
     def collect_every(self) -> int:
         """Ticks between the slower checks (caged particles, NaNs): once a simulated second."""
         return max(int(round(self.scenario.sim.control_hz)), 1)
@@ -182,9 +184,12 @@ class EpisodeMetrics:
 
     def in_goal(self, points: np.ndarray) -> np.ndarray:
         """Points in the goal region: its disc, or in 3D the ship's ball."""
+        return _within(np.ascontiguousarray(points, dtype=float), *self._goal)
+
+    @functools.cached_property
+    def _goal(self) -> tuple[np.ndarray, float]:
         goal = self.scenario.goal
-        offset = points - np.asarray(goal.center)
-        return (offset * offset).sum(axis=1) < goal.radius**2
+        return np.asarray(goal.center, dtype=float), goal.radius**2
 
     def centre_in_goal(self) -> bool:
         return self.last_centre is not None and bool(self.in_goal(self.last_centre[None])[0])
@@ -198,6 +203,21 @@ class EpisodeMetrics:
         return self.scenario.scoring.penalty_per_s * max(
             0.0, self.time_s - self.scenario.supervisor.t_max
         )
+
+
+@njit(cache=True)
+def _within(points, centre, radius2):
+    """Which points lie within sqrt(radius2) of centre, compiled: as numpy calls it
+    cost several microseconds twice a control tick. The squares add up axis by axis,
+    as the numpy row sum they replaced does, so the same bits."""
+    inside = np.empty(len(points), dtype=np.bool_)
+    for p in range(len(points)):
+        length2 = 0.0
+        for axis in range(points.shape[1]):
+            gap = points[p, axis] - centre[axis]
+            length2 += gap * gap
+        inside[p] = length2 < radius2
+    return inside
 
 
 def summary(
