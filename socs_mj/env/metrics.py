@@ -18,7 +18,7 @@ from socs_mj.config.reach import unreachable_particles
 from socs_mj.control.geometry import FormationGeometry, geometry_for
 from socs_mj.control.state import FlockOutcome
 from socs_mj.core.events import ACTION_KINDS, Event, EventLog
-from socs_mj.core.vec import centroid
+from socs_mj.core.vec import centroid, norms
 
 CARRY_M = 1.0  # m a particle must be carried inside the flock to count as collected
 
@@ -122,7 +122,7 @@ class EpisodeMetrics:
         entering = inside & np.isnan(self.entered_at[:, 0])
         self.entered_at[entering] = particle_xy[entering]
         self.entered_at[~inside] = np.nan
-        carried = np.linalg.norm(particle_xy - self.entered_at, axis=1) >= CARRY_M
+        carried = norms(particle_xy - self.entered_at) >= CARRY_M
         self.ever_collected |= inside & carried
         self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
         total = int(np.count_nonzero(self.ever_collected))
