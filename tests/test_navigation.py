@@ -1,5 +1,6 @@
-"""Waypoints around mapped obstacles (control.navigation.grid.GridNavigator), and the
-coarse obstacle cells and distances the planners keep (control.navigation.coarse)."""
+"""Waypoints around mapped obstacles (control.navigation.grid.GridNavigator), the
+coarse obstacle cells and distances the planners keep (control.navigation.coarse),
+and the voxel planner's nearest open voxel."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.grid import GridNavigator as Navigator
 from socs_mj.control.navigation.lattice import disc_kernel
 from socs_mj.control.navigation.protocol import Clearance, any_blocks
+from socs_mj.control.navigation.voxel import COARSE, VOXEL, VoxelMap, VoxelNavigator
 from socs_mj.control.perception import SharedMap
 
 SIZE = (10.0, 10.0)
@@ -193,3 +195,16 @@ def test_uncovered_counts_the_disc_as_a_convolution_would(footprint_cells):
     counted = nav.uncovered(unexplored, footprint_cells, cells)
     assert np.array_equal(counted, full[tuple(cells.T)])
     assert counted.max() > counted.min()
+
+
+def test_nearest_open_voxel_is_the_transforms_choice():
+    """Whether one voxel is nearest or several are, the nearest open voxel is the one
+    scipy's transform picks."""
+    rng = np.random.default_rng(5)
+    nav = VoxelNavigator(VoxelMap((6.0, 4.8, 3.6), 3.0, VOXEL, COARSE))
+    for trial in range(40):
+        blocked = rng.random(nav.shape) < (0.9 if trial % 2 else 0.4)
+        _, nearest = ndimage.distance_transform_edt(blocked, return_indices=True)
+        for cell in map(tuple, np.argwhere(blocked)[:20]):
+            expected = tuple(int(axis[cell]) for axis in nearest)
+            assert nav.nearest_open(cell, blocked, trial.to_bytes(2, "little")) == expected

@@ -12,7 +12,10 @@ when the map changed in a way it did not log, or many cells came at once.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from socs_mj.control.navigation.protocol import any_blocks
@@ -64,12 +67,38 @@ class CoarseObstacles:
         if len(points) > MAX_NEW_CELLS:
             self.distance = ndimage.distance_transform_edt(~cells)
             return True
-        squared = None
-        for point in points:
-            offsets = np.ix_(
-                *((np.arange(n) - p) ** 2 for n, p in zip(self.shape, point, strict=True))
-            )
-            to_point = sum(offsets[1:], offsets[0])
-            squared = to_point if squared is None else np.minimum(squared, to_point)
-        self.distance = np.minimum(self.distance, np.sqrt(squared))
+        self.distance = _nearer(self.distance, points)
         return True
+
+
+def warm_up() -> None:
+    """Compile the distance update, or load it from numba's cache, before a plan."""
+    _nearer(np.zeros((1, 1)), np.zeros((1, 2), dtype=np.int64))
+
+
+def _nearer(distance: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Each cell's `distance`, or its distance to the nearest of `points` (cell
+    indices) if less. The squared distances are whole numbers, so their root is the
+    transform's bit for bit. A planar grid is one layer of voxels."""
+    lead = (1,) * (3 - distance.ndim)
+    padded = np.zeros((len(points), 3), dtype=np.int64)
+    padded[:, len(lead) :] = points
+    return _nearer_voxels(distance.reshape(lead + distance.shape), padded).reshape(distance.shape)
+
+
+@njit(cache=True)
+def _nearer_voxels(distance, points):
+    """Compiled: numpy made one whole-grid array per point."""
+    out = distance.copy()
+    n0, n1, n2 = out.shape
+    for i in range(n0):
+        for j in range(n1):
+            for k in range(n2):
+                least = -1
+                for p in range(len(points)):
+                    a, b, c = i - points[p, 0], j - points[p, 1], k - points[p, 2]
+                    squared = a * a + b * b + c * c
+                    if least < 0 or squared < least:
+                        least = squared
+                out[i, j, k] = min(out[i, j, k], math.sqrt(least))
+    return out

@@ -37,9 +37,9 @@ from socs_mj.control.navigation.lattice import (
     coarsen,
     disc_kernel,
     grid_edges,
+    in_sight,
     open_edge_weights,
     sides_in_graph_order,
-    unit_steps,
 )
 from socs_mj.control.navigation.protocol import CellGrid, Clearance, remember
 from socs_mj.control.perception import SharedMap
@@ -330,17 +330,5 @@ class GridNavigator(CellGrid):
         return (x0 + dx, y0 + dy) if window[dx, dy] < distance[cell] else None
 
     def _visible(self, a: np.ndarray, b: np.ndarray, blocked: np.ndarray) -> bool:
-        """True when the segment a-b touches no blocked cell.
-
-        Samples at most half a cell apart move at most one cell per axis, so also
-        testing the two cells beside each diagonal move covers every cell the
-        segment passes (a supercover line): no corner of a blocked cell is cut.
-        """
-        steps = int(np.ceil(np.linalg.norm(np.asarray(b) - a) / (0.5 * self.cell))) + 1
-        t = unit_steps(steps)
-        ix, iy = self.cells_of(a[None, :] + t[:, None] * (np.asarray(b) - a)[None, :])
-        return not (
-            blocked[ix[1:], iy[1:]].any()
-            or blocked[ix[1:], iy[:-1]].any()
-            or blocked[ix[:-1], iy[1:]].any()
-        )
+        """True when the segment a-b touches no blocked cell (lattice.in_sight)."""
+        return in_sight(a, b, self.cell, blocked)

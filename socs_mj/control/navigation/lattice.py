@@ -1,14 +1,15 @@
 """The planar grid's building blocks (socs_mj.control.navigation.grid): its 8-connected
-graph, coarsening the shared map onto it, the flock's footprint as a kernel, and the
-sample steps of a line of sight."""
+graph, coarsening the shared map onto it, the flock's footprint as a kernel, and a
+line of sight."""
 
 from __future__ import annotations
 
-import functools
+import math
 
 import numpy as np
 from numba import njit
 
+from socs_mj.control.navigation import coarse
 from socs_mj.control.navigation.protocol import any_blocks
 
 
@@ -76,10 +77,12 @@ def _open_edge_weights(base, rows, cols, side_a, side_b, blocked, cost):
 
 
 def warm_up() -> None:
-    """Compile the edge weights, or load them from numba's cache, before an episode's
-    first plan."""
+    """Compile the edge weights, the coarse distance update and the line of sight, or
+    load them from numba's cache, before an episode's first plan."""
+    coarse.warm_up()
     one, edge = np.zeros(1, dtype=np.int64), np.ones(1)
     _open_edge_weights(edge, one, one, one, one, np.zeros(1, dtype=bool), edge)
+    _in_sight(0.0, 0.0, 1.0, 1.0, 1.0, np.zeros((2, 2), dtype=bool))
 
 
 def sides_in_graph_order(graph, rows, cols, sides) -> tuple[np.ndarray, np.ndarray]:
@@ -88,17 +91,32 @@ def sides_in_graph_order(graph, rows, cols, sides) -> tuple[np.ndarray, np.ndarr
     return sides[0][order], sides[1][order]
 
 
-@functools.lru_cache(maxsize=512)
-def unit_steps(steps: int) -> np.ndarray:
-    """np.linspace(0, 1, steps), bit for bit, cached read-only: a line of sight is
-    sampled every control tick, and linspace costs more than the test itself."""
-    if steps == 1:
-        t = np.zeros(1)
-    else:
-        t = np.arange(steps) * (1.0 / (steps - 1))
-        t[-1] = 1.0
-    t.flags.writeable = False
-    return t
+def in_sight(a, b, cell: float, blocked: np.ndarray) -> bool:
+    """True when the segment a-b touches no blocked cell (of side `cell`).
+
+    Samples at most half a cell apart move at most one cell per axis, so also
+    testing the two cells beside each diagonal move covers every cell the segment
+    passes (a supercover line): no corner of a blocked cell is cut. Compiled: it runs
+    a few times a plan, and numpy's calls on a few dozen samples cost most of it.
+    """
+    return _in_sight(float(a[0]), float(a[1]), float(b[0]), float(b[1]), cell, blocked)
+
+
+@njit(cache=True)
+def _in_sight(ax, ay, bx, by, cell, blocked):
+    """The samples are np.linspace(0, 1, steps)'s along the segment, bit for bit."""
+    dx, dy = bx - ax, by - ay
+    last = math.ceil(math.sqrt(dx * dx + dy * dy) / (0.5 * cell))
+    n0, n1 = blocked.shape
+    px = py = 0
+    for i in range(last + 1):
+        t = 0.0 if not i else 1.0 if i == last else i * (1.0 / last)
+        x = min(int(max(ax + t * dx, 0.0) / cell), n0 - 1)
+        y = min(int(max(ay + t * dy, 0.0) / cell), n1 - 1)
+        if i and (blocked[x, y] or blocked[x, py] or blocked[px, y]):
+            return False
+        px, py = x, y
+    return True
 
 
 def disc_kernel(radius_cells: float) -> np.ndarray:

@@ -34,6 +34,7 @@ from numba import njit
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 
+from socs_mj.control.navigation import coarse
 from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.protocol import CellGrid, Clearance, remember
 from socs_mj.control.perception import SharedMap
@@ -241,10 +242,16 @@ class VoxelNavigator(CellGrid):
         return front
 
     def nearest_open(self, cell: tuple, blocked: np.ndarray, key: bytes) -> tuple:
+        """The open voxel nearest to `cell`: found by one scan when only one is nearest,
+        and from scipy's transform, whose choice among equally near ones it keeps,
+        when several are (a third of the asks; the transform is the costlier)."""
         if not blocked[cell]:
             return cell
         nearest = self._nearest.get(key)
         if nearest is None:
+            alone = _lone_nearest_open(blocked, *cell)
+            if alone[0] >= 0:
+                return alone
             if blocked.all():
                 return cell
             nearest = ndimage.distance_transform_edt(
@@ -254,19 +261,14 @@ class VoxelNavigator(CellGrid):
         return tuple(int(nearest[a][cell]) for a in range(3))
 
     def _descend(self, cell: tuple, field: np.ndarray) -> tuple | None:
-        """The lowest of the 26 neighbours, if it is lower than `cell`."""
-        around = np.asarray(cell) + NEIGHBOURS
-        inside = np.all((around >= 0) & (around < self.shape), axis=1)
-        around = around[inside]
-        values = field[tuple(around.T)]
-        best = int(np.argmin(values))
-        return tuple(int(v) for v in around[best]) if values[best] < field[cell] else None
+        """The lowest of the 26 neighbours (the first in NEIGHBOURS on a tie), if it is
+        lower than `cell`."""
+        lowest = _lowest_neighbour(field, *cell)
+        return lowest if lowest[0] >= 0 else None
 
     def _visible(self, a: np.ndarray, b: np.ndarray, blocked: np.ndarray) -> bool:
         """True when samples half a voxel apart along a-b touch no blocked voxel."""
-        steps = int(np.ceil(np.linalg.norm(np.asarray(b) - a) / (0.5 * self.cell))) + 1
-        t = np.linspace(0.0, 1.0, steps)
-        return not blocked[self.cells_of(a[None, :] + t[:, None] * (np.asarray(b) - a))].any()
+        return _in_sight(np.asarray(a, dtype=float), np.asarray(b, dtype=float), self.cell, blocked)
 
 
 def _grid_edges(shape: tuple[int, int, int], cell: float):
@@ -285,9 +287,64 @@ def _grid_edges(shape: tuple[int, int, int], cell: float):
 
 
 def warm_up() -> None:
-    """Compile the edge weights, or load them from numba's cache, before a plan."""
+    """Compile the edge weights, the coarse distance update, the nearest open voxel, the
+    descent and the line of sight, or load them from numba's cache, before a plan."""
+    coarse.warm_up()
     one = np.zeros(1, dtype=np.int64)
     _costlier_end(np.ones(1), one, one, np.ones(1))
+    nothing = np.zeros((1, 1, 1), dtype=bool)
+    _lone_nearest_open(nothing, 0, 0, 0)
+    _in_sight(np.zeros(3), np.ones(3), 1.0, nothing)
+    _lowest_neighbour(np.zeros((1, 1, 1)), 0, 0, 0)
+
+
+@njit(cache=True)
+def _lone_nearest_open(blocked, x, y, z):
+    """The open voxel nearest to (x, y, z) if no other is as near, else (-1, -1, -1)."""
+    least, count, found = -1, 0, (-1, -1, -1)
+    n0, n1, n2 = blocked.shape
+    for i in range(n0):
+        for j in range(n1):
+            for k in range(n2):
+                if blocked[i, j, k]:
+                    continue
+                squared = (i - x) ** 2 + (j - y) ** 2 + (k - z) ** 2
+                if least < 0 or squared < least:
+                    least, count, found = squared, 1, (i, j, k)
+                elif squared == least:
+                    count += 1
+    return found if count == 1 else (-1, -1, -1)
+
+
+@njit(cache=True)
+def _lowest_neighbour(field, x, y, z):
+    """Compiled, as the descent asks it a few dozen times a plan: the lowest neighbour
+    of (x, y, z) if lower than it, else (-1, -1, -1)."""
+    found, lowest = (-1, -1, -1), np.inf
+    n0, n1, n2 = field.shape
+    for step in NEIGHBOURS:
+        i, j, k = x + step[0], y + step[1], z + step[2]
+        inside = 0 <= i < n0 and 0 <= j < n1 and 0 <= k < n2
+        if inside and (found[0] < 0 or field[i, j, k] < lowest):
+            found, lowest = (i, j, k), field[i, j, k]
+    return found if lowest < field[x, y, z] else (-1, -1, -1)
+
+
+@njit(cache=True)
+def _in_sight(a, b, cell, blocked):
+    """Compiled: the samples are np.linspace(0, 1, steps)'s along a-b, bit for bit."""
+    step = b - a
+    length = math.sqrt(step[0] * step[0] + step[1] * step[1] + step[2] * step[2])
+    last = math.ceil(length / (0.5 * cell))
+    n0, n1, n2 = blocked.shape
+    for i in range(last + 1):
+        t = 0.0 if not i else 1.0 if i == last else i * (1.0 / last)
+        x = min(int(max(a[0] + t * step[0], 0.0) / cell), n0 - 1)
+        y = min(int(max(a[1] + t * step[1], 0.0) / cell), n1 - 1)
+        z = min(int(max(a[2] + t * step[2], 0.0) / cell), n2 - 1)
+        if blocked[x, y, z]:
+            return False
+    return True
 
 
 def _reached(costs: np.ndarray) -> np.ndarray:
