@@ -35,8 +35,9 @@ class Wavefront:
         self.cost = np.full(nodes, np.inf)  # exact where settled, an upper bound elsewhere
         self._settled = np.zeros(nodes, dtype=np.bool_)
         self._heap = np.empty(nodes, dtype=np.int64)  # nodes reached, not settled
+        self._keys = np.empty(nodes)  # their costs, in heap order: no lookup per comparison
         self._slot = np.full(nodes, -1, dtype=np.int64)  # each node's place in the heap
-        self._size = _start(self.cost, self._heap, self._slot, int(source))
+        self._size = _start(self.cost, self._heap, self._keys, self._slot, int(source))
         self.complete = False
 
     def at(self, nodes) -> np.ndarray:
@@ -57,8 +58,8 @@ class Wavefront:
         if nodes is not None:
             wanted[nodes] = True
         self._size = _settle(
-            *self._graph, self.cost, self._settled, self._heap, self._slot, self._size,
-            wanted, nodes is None,
+            *self._graph, self.cost, self._settled, self._heap, self._keys, self._slot,
+            self._size, wanted, nodes is None,
         )  # fmt: skip
         self.complete = self._size == 0
 
@@ -76,14 +77,14 @@ def warm_up() -> None:
 
 
 @njit(cache=True)
-def _start(cost, heap, slot, source):
+def _start(cost, heap, keys, slot, source):
     cost[source] = 0.0
-    heap[0], slot[source] = source, 0
+    heap[0], keys[0], slot[source] = source, 0.0, 0
     return 1
 
 
 @njit(cache=True)
-def _settle(indptr, indices, weights, cost, settled, heap, slot, size, wanted, everything):
+def _settle(indptr, indices, weights, cost, settled, heap, keys, slot, size, wanted, everything):
     """Settle nodes until every `wanted` one is (or all, with `everything`); returns
     the heap's new size."""
     remaining = 0
@@ -95,9 +96,7 @@ def _settle(indptr, indices, weights, cost, settled, heap, slot, size, wanted, e
         size -= 1
         slot[node] = -1
         if size:
-            heap[0] = heap[size]
-            slot[heap[0]] = 0
-            _sift_down(heap, slot, cost, size, 0)
+            _sift_down(heap, keys, slot, size, heap[size], keys[size])
         settled[node] = True
         if wanted[node]:
             remaining -= 1
@@ -107,38 +106,39 @@ def _settle(indptr, indices, weights, cost, settled, heap, slot, size, wanted, e
             there = here + weights[edge]
             if there < cost[other]:
                 cost[other] = there
-                if slot[other] < 0:
-                    heap[size], slot[other] = other, size
-                    size += 1
-                _sift_up(heap, slot, cost, slot[other])
+                place = slot[other]
+                if place < 0:
+                    place, size = size, size + 1
+                _sift_up(heap, keys, slot, place, other, there)
     return size
 
 
 @njit(cache=True)
-def _sift_up(heap, slot, cost, place):
-    node = heap[place]
+def _sift_up(heap, keys, slot, place, node, key):
+    """Put `node` of cost `key` at `place` or above, where its parent costs no more."""
     while place:
         parent = (place - 1) // 2
-        if cost[heap[parent]] <= cost[node]:
+        if keys[parent] <= key:
             break
-        heap[place] = heap[parent]
+        heap[place], keys[place] = heap[parent], keys[parent]
         slot[heap[place]] = place
         place = parent
-    heap[place], slot[node] = node, place
+    heap[place], keys[place], slot[node] = node, key, place
 
 
 @njit(cache=True)
-def _sift_down(heap, slot, cost, size, place):
-    node = heap[place]
+def _sift_down(heap, keys, slot, size, node, key):
+    """Put `node` of cost `key` at the root or below, where its children cost no less."""
+    place = 0
     while True:
         child = 2 * place + 1
         if child >= size:
             break
-        if child + 1 < size and cost[heap[child + 1]] < cost[heap[child]]:
+        if child + 1 < size and keys[child + 1] < keys[child]:
             child += 1
-        if cost[heap[child]] >= cost[node]:
+        if keys[child] >= key:
             break
-        heap[place] = heap[child]
+        heap[place], keys[place] = heap[child], keys[child]
         slot[heap[place]] = place
         place = child
-    heap[place], slot[node] = node, place
+    heap[place], keys[place], slot[node] = node, key, place
