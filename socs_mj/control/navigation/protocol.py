@@ -86,9 +86,12 @@ class CellGrid(ABC):
     def cell_of(self, point) -> tuple[int, ...]:
         """`cells_of` for one point, on plain floats (the same cell): it runs many times a
         tick, and numpy's call overhead on one point is most of its cost."""
+        cell = self.cell
         return tuple(
-            min(int(max(float(x), 0.0) / self.cell), n - 1)
-            for x, n in zip(point, self.shape, strict=False)
+            [
+                min(int(max(x, 0.0) / cell), n - 1)
+                for x, n in zip(np.asarray(point).tolist(), self.shape, strict=False)
+            ]
         )
 
     def flat_index(self, cells) -> np.ndarray:
