@@ -33,6 +33,7 @@ import math
 import numpy as np
 
 from socs_mj.config import Scenario
+from socs_mj.control import perception
 from socs_mj.control.actions.expansion import Expansion
 from socs_mj.control.actions.split_merge import SplitMerge
 from socs_mj.control.deformation import Deformation
@@ -71,6 +72,7 @@ def warm_up(scenario: Scenario) -> None:
     episode's first tick pays for loading them."""
     (voxel if scenario.dims == 3 else lattice).warm_up()  # the navigator's edge weights
     paths.warm_up()
+    perception.warm_up()
     one = np.zeros((1, scenario.dims))
     nearest_distances(one, one, 1.0)
     linked_labels(one, 1.0)

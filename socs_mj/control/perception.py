@@ -16,10 +16,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from socs_mj.config import Scenario
 from socs_mj.core.cells import linked_labels, nearest_distances
-from socs_mj.core.vec import norms
+from socs_mj.core.vec import float_rows, norms
 
 CELL = 0.1
 CLUSTER_EPS = 1.0
@@ -27,6 +28,60 @@ FREE_STEP = 1.0  # ray sample spacing in cells, for marking free cells
 FREE_BACKLOG = 1024  # scans kept (a few MB) before their free cells are marked anyway
 REACT_RANGE = 1.0  # m from a robot within which a particle that moves at all reacts to it
 CONTACT_MARGIN = 0.1  # m beyond touching within which a robot may be pushing a particle
+
+
+@njit(cache=True)
+def _mark_runs(flat, shape, centres, cell, runs):
+    """Set the cells of every run (leading offsets, then the first and last offset on the
+    last axis) around each centre's cell, each axis clipped to the grid, in the
+    C-ordered `flat` view of the grid: one slice per run."""
+    dims = len(shape)
+    last = shape[dims - 1] - 1
+    own = np.empty(dims, dtype=np.int64)
+    for c in range(len(centres)):
+        for a in range(dims):
+            own[a] = min(int(max(centres[c, a], 0.0) / cell), shape[a] - 1)
+        for r in range(len(runs)):
+            base = 0
+            for a in range(dims - 1):
+                base = base * shape[a] + min(max(own[a] + runs[r, a], 0), shape[a] - 1)
+            base *= shape[dims - 1]
+            lo = min(max(own[dims - 1] + runs[r, dims - 1], 0), last)
+            hi = min(max(own[dims - 1] + runs[r, dims], 0), last)
+            flat[base + lo : base + hi + 1] = True
+
+
+@njit(cache=True)
+def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle):
+    """Mark the cells the rays hit (distances in [0, `limit`)) as obstacle in the
+    C-ordered `flat` view of the grid; returns (dims, K) the cells that were not yet,
+    in ray order, a cell two rays hit twice."""
+    dims = len(shape)
+    fresh = np.empty((dims, dists.size), dtype=np.int64)
+    index = np.empty(dists.size, dtype=np.int64)
+    new = 0
+    for i in range(dists.shape[0]):
+        for k in range(dists.shape[1]):
+            dist = dists[i, k]
+            if not (dist >= 0.0 and dist < limit):
+                continue
+            flat = 0
+            for a in range(dims):
+                point = origins[i, a] + directions[k, a] * dist
+                fresh[a, new] = min(int(max(point, 0.0) / cell), shape[a] - 1)
+                flat = flat * shape[a] + fresh[a, new]
+            if not obstacle[flat]:
+                index[new] = flat
+                new += 1
+    obstacle[index[:new]] = True
+    return fresh[:, :new].copy()
+
+
+def warm_up() -> None:
+    """Compile the map's kernels, or load them from numba's cache, before a first scan."""
+    grid = SharedMap((CELL, CELL), 1.0)
+    grid.integrate_rays(np.zeros((1, 2)), np.ones((1, 2)), np.zeros((1, 1)), mark_free=False)
+    grid.mark_explored(np.zeros((1, 2)), CELL)
 
 
 def grid_index(points: np.ndarray, cell: float, shape) -> tuple[np.ndarray, np.ndarray]:
@@ -88,22 +143,26 @@ class SharedMap:
         a lower rate (`mark_free`), and they are marked only once read (`free`).
         Returns the number of new obstacle cells.
         """
-        hit = (dists >= 0.0) & (dists < self.max_range - 1e-6)
+        limit = self.max_range - 1e-6
         if mark_free:
+            hit = (dists >= 0.0) & (dists < limit)
             reach = np.where(hit, dists, self.max_range)
             self._unmarked.append((np.array(origins, dtype=float), np.array(directions), reach))
             if len(self._unmarked) > FREE_BACKLOG:
                 self._mark_unmarked()
-        if not hit.any():
-            return 0
-        hits = origins[:, None, :] + directions[None, :, :] * dists[..., None]
-        cells = self.cells_of(hits[hit])
-        fresh = ~self.obstacle[cells]
-        new = int(np.count_nonzero(fresh))
+        fresh = _mark_hits(
+            float_rows(origins),
+            float_rows(directions),
+            float_rows(dists),
+            limit,
+            self.cell,
+            np.array(self.shape),
+            self.obstacle.reshape(-1),
+        )
+        new = fresh.shape[1]
         if new:
-            self.obstacle[cells] = True
             self.version += 1
-            self.added.append((self.version, tuple(axis[fresh] for axis in cells)))
+            self.added.append((self.version, tuple(fresh)))
         return new
 
     def _mark_unmarked(self) -> None:
@@ -120,33 +179,28 @@ class SharedMap:
 
     def mark_explored(self, centres: np.ndarray, radius: float) -> None:
         """Mark the cells within `radius` of each centre as explored (discs clipped to the
-        grid; those clear of its edges by flat index, three times faster)."""
-        disc = self._disc(radius)
-        cells = self.cells_of(centres)
-        r = int(np.ceil(radius / self.cell))
-        explored = self.explored
-        if explored.flags.c_contiguous and all(
-            len(i) and i.min() >= r and i.max() < n - r
-            for i, n in zip(cells, self.shape, strict=True)
-        ):
-            strides = np.array(explored.strides) // explored.itemsize
-            flat = np.ravel_multi_index(cells, self.shape)[:, None] + (disc @ strides)[None, :]
-            explored.reshape(-1)[flat.ravel()] = True
-            return
-        explored[
-            tuple(
-                np.clip(i[:, None] + disc[None, :, a], 0, n - 1)
-                for a, (i, n) in enumerate(zip(cells, self.shape, strict=True))
-            )
-        ] = True
+        grid), a slice per row of each disc: numpy's index arithmetic on the thousands
+        of cells they cover cost most of a supervisor tick's sensing."""
+        _mark_runs(
+            self.explored.reshape(-1),
+            np.array(self.shape),
+            np.ascontiguousarray(centres, dtype=float),
+            self.cell,
+            self._disc_runs(radius),
+        )
 
-    def _disc(self, radius: float) -> np.ndarray:
-        """Cell offsets within `radius`: a disc, or a ball for voxels."""
+    def _disc_runs(self, radius: float) -> np.ndarray:
+        """The cell offsets within `radius` (a disc, or a ball for voxels) as runs along
+        the last axis: (K, dims + 1) leading offsets, first and last offset. Each row of
+        a disc is one run, as a disc is convex."""
         if radius not in self._disc_cache:
             r = int(np.ceil(radius / self.cell))
             dims = len(self.shape)
             grid = np.mgrid[(slice(-r, r + 1),) * dims].reshape(dims, -1).T
-            self._disc_cache[radius] = grid[np.hypot.reduce(grid, axis=1) * self.cell <= radius]
+            disc = grid[np.hypot.reduce(grid, axis=1) * self.cell <= radius]
+            lead, first = np.unique(disc[:, :-1], axis=0, return_index=True)
+            ends = np.r_[first[1:], len(disc)] - 1
+            self._disc_cache[radius] = np.c_[lead, disc[first, -1], disc[ends, -1]]
         return self._disc_cache[radius]
 
     def obstacle_points(self, near: np.ndarray | None = None, reach: float = 0.0) -> np.ndarray:

@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from socs_mj.config import Scenario
+from socs_mj.core.vec import float_rows
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,9 @@ def repulsion_from(xy: np.ndarray, others: np.ndarray, contact, influence, gain)
         np.broadcast_to(np.asarray(v, dtype=float), len(others)) for v in (contact, influence, gain)
     ]
     push = np.zeros(np.shape(xy))
-    _add_repulsion(_rows(xy), _rows(others), *(np.ascontiguousarray(v) for v in profile), push)
+    _add_repulsion(
+        float_rows(xy), float_rows(others), *(np.ascontiguousarray(v) for v in profile), push
+    )
     return push
 
 
@@ -85,18 +88,14 @@ def obstacle_repulsion(
     """(n, dims) push of each robot away from the nearest obstacle its rays see."""
     push = np.zeros((len(ranges), directions.shape[1]))
     _add_obstacle_push(
-        _rows(ranges),
-        _rows(directions),
+        float_rows(ranges),
+        float_rows(directions),
         radius,
         gains.obstacle_influence,
         gains.obstacle_gain,
         push,
     )
     return push
-
-
-def _rows(array) -> np.ndarray:
-    return np.ascontiguousarray(array, dtype=float)
 
 
 @functools.lru_cache(maxsize=64)
@@ -167,7 +166,7 @@ class Commands:
 
     def __init__(self, scenario: Scenario, gains: FieldGains, directions: np.ndarray):
         self.gains = gains
-        self.directions = _rows(directions)
+        self.directions = float_rows(directions)
         self.robot_radius = scenario.robots.radius
         self.particle_radius = scenario.particles.radius
         self.max_speed = scenario.robots.max_speed
@@ -178,13 +177,13 @@ class Commands:
         gains = gains or self.gains
         r = self.robot_radius
         return _formation_commands(
-            _rows(velocity),
+            float_rows(velocity),
             gains.slot,
-            _rows(slots),
-            _rows(xy),
+            float_rows(slots),
+            float_rows(xy),
             np.concatenate([robot_xy, caged_xy]),
             _neighbour_profile(len(robot_xy), len(caged_xy), r, self.particle_radius, gains),
-            _rows(ranges),
+            float_rows(ranges),
             self.directions,
             _obstacle_profile(r, gains),
             self.max_speed,

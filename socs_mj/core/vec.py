@@ -26,3 +26,9 @@ def centroid(points: np.ndarray) -> np.ndarray:
 def clamp(value: float, lo: float, hi: float) -> float:
     """Scalar clip: np.clip costs microseconds per call on Python floats."""
     return float(min(max(value, lo), hi))
+
+
+def float_rows(array) -> np.ndarray:
+    """`array` as the C-contiguous float64 array compiled kernels take (no copy when it
+    is one already)."""
+    return np.ascontiguousarray(array, dtype=float)
