@@ -20,7 +20,7 @@ from numba import njit
 
 from socs_mj.config import Scenario
 from socs_mj.core.cells import linked_labels, nearest_distances
-from socs_mj.core.vec import float_rows, norms
+from socs_mj.core.vec import float_rows
 
 CELL = 0.1
 CLUSTER_EPS = 1.0
@@ -77,11 +77,50 @@ def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle):
     return fresh[:, :new].copy()
 
 
+@njit(cache=True)
+def _fold_sensing(particle_xy, robot_xy, nearest, reach, contact, memory, sensed):
+    """One tick's sensing, particle by particle, into the memory's arrays (`memory`:
+    its positions, known, ever sensed and last sensed; `nearest`: each particle's
+    distance to the nearest robot); returns how far the particles watched for their
+    speed moved since the last tick. One pass instead of some thirty numpy calls on a
+    few dozen particles."""
+    position, known, ever, last = memory
+    steps = np.empty(len(nearest))
+    watched = 0
+    for p in range(len(nearest)):
+        seen = nearest[p] < reach
+        sensed[p] = seen
+        if seen and last[p] and contact < nearest[p] < REACT_RANGE:
+            steps[watched] = _distance(particle_xy[p], position[p])
+            watched += 1
+        if seen:
+            position[p] = particle_xy[p]
+            known[p] = ever[p] = True
+        elif known[p]:
+            for r in range(len(robot_xy)):
+                if _distance(position[p], robot_xy[r]) < 0.8 * reach:
+                    known[p] = False
+                    break
+    return steps[:watched]
+
+
+@njit(cache=True)
+def _distance(a, b):
+    """core.vec.norms(a - b) bit for bit, as core.cells measures distances too."""
+    length2 = 0.0
+    for axis in range(len(a)):
+        gap = a[axis] - b[axis]
+        length2 += gap * gap
+    return np.sqrt(length2)
+
+
 def warm_up() -> None:
-    """Compile the map's kernels, or load them from numba's cache, before a first scan."""
-    grid = SharedMap((CELL, CELL), 1.0)
-    grid.integrate_rays(np.zeros((1, 2)), np.ones((1, 2)), np.zeros((1, 1)), mark_free=False)
-    grid.mark_explored(np.zeros((1, 2)), CELL)
+    """Compile the map's and the memory's kernels, or load them from numba's cache,
+    before a first scan."""
+    grid, one = SharedMap((CELL, CELL), 1.0), np.zeros((1, 2))
+    grid.integrate_rays(one, np.ones((1, 2)), np.zeros((1, 1)), mark_free=False)
+    grid.mark_explored(one, CELL)
+    ParticleMemory(1, 1.0).sense(one, one)
 
 
 def grid_index(points: np.ndarray, cell: float, shape) -> tuple[np.ndarray, np.ndarray]:
@@ -272,39 +311,27 @@ class ParticleMemory:
         """Update from the particles within R_part of any robot; returns the sensed mask.
 
         A remembered particle whose last position is in range but which is no
-        longer seen there has moved away; it is forgotten until sensed again. (Rows
-        go through copyto and compress: boolean indexing of rows is several times
-        slower on thousands of particles.)
+        longer seen there has moved away; it is forgotten until sensed again. The
+        particles' speeds are folded in on the way (`top_speed`): those sensed twice
+        in a row that a robot is near enough to stir (REACT_RANGE) but does not touch.
         """
         nearest = nearest_distances(particle_xy, robot_xy, self.range)
-        sensed = nearest < self.range
-        self._measure_speed(sensed, particle_xy, nearest)
-        np.copyto(self.position, particle_xy, where=sensed[:, None])
-        remembered = self.known & ~sensed
-        if remembered.any():
-            stale = nearest_distances(
-                self.position.compress(remembered, axis=0), robot_xy, self.range
-            )
-            gone = stale < 0.8 * self.range
-            self.known[np.flatnonzero(remembered)[gone]] = False
-        self.known |= sensed
-        self.ever_sensed |= sensed
-        return sensed
-
-    def _measure_speed(self, sensed: np.ndarray, particle_xy: np.ndarray, nearest) -> None:
-        """Fold this tick's speeds of the particles sensed twice in a row that a robot
-        is near enough to stir (REACT_RANGE) but does not touch (`nearest`: each
-        particle's distance to the nearest robot, inf beyond R_part)."""
-        watched = sensed & self._last_sensed & (nearest > self.contact)
-        watched &= nearest < REACT_RANGE
-        self._last_sensed = sensed
-        if np.count_nonzero(watched) < 3:
-            return
-        self.watched += 1
-        step = norms(
-            particle_xy.compress(watched, axis=0) - self.position.compress(watched, axis=0)
+        sensed = np.empty(len(nearest), dtype=bool)
+        memory = (self.position, self.known, self.ever_sensed, self._last_sensed)
+        steps = _fold_sensing(
+            float_rows(particle_xy),
+            float_rows(robot_xy),
+            nearest,
+            self.range,
+            self.contact,
+            memory,
+            sensed,
         )
-        self.top_speed = max(self.top_speed, linear_quantile(step, 0.9) / self.dt)
+        self._last_sensed = sensed
+        if len(steps) >= 3:
+            self.watched += 1
+            self.top_speed = max(self.top_speed, linear_quantile(steps, 0.9) / self.dt)
+        return sensed
 
     def clusters(self, exclude: np.ndarray) -> list[ParticleCluster]:
         """Clusters of known particles outside `exclude` (e.g. those already caged)."""
