@@ -61,6 +61,7 @@ from socs_mj.core.cells import linked_labels, nearest_distances
 from socs_mj.core.events import EventLog
 from socs_mj.core.geometry import point_in_polygon
 from socs_mj.core.rays import ray_directions
+from socs_mj.core.vec import length
 from socs_mj.sim.layout import depot_slots
 
 FORMED_ERROR = 0.25  # m: slot error under which a formation counts as formed (settled)
@@ -235,9 +236,7 @@ class FlockController:
     def _measure(self, time_s: float, robot_xy: np.ndarray) -> None:
         """Q, D and D_C (eq. 2-4) and the capacity: what the supervisor decides from."""
         state, s = self.state, self.scenario
-        state.distance_to_goal = float(
-            np.linalg.norm(self.goal - robot_xy[state.members].mean(axis=0))
-        )
+        state.distance_to_goal = length(self.goal - robot_xy[state.members].mean(axis=0))
         state.critical_distance = self.odometer.mean_speed() * (s.supervisor.t_max - time_s)
         state.capacity = self.geometry.capacity(state.flock_size())
 
@@ -358,8 +357,6 @@ def supervisor_input(state: FlockState, time_s: float, arena_size) -> Supervisor
         critical_distance=state.critical_distance,
         collected=state.collected,
         capacity_max=state.capacity,
-        distance_to_temporary_goal=None
-        if goal is None
-        else float(np.linalg.norm(goal.position - state.centre)),
+        distance_to_temporary_goal=None if goal is None else length(goal.position - state.centre),
         arena_diagonal=float(np.hypot(*arena_size[:2])),
     )

@@ -37,7 +37,7 @@ from socs_mj.control.planning import PLANNING_MARGIN
 from socs_mj.control.pushing import Pushing
 from socs_mj.control.state import Formation
 from socs_mj.control.walls import SweepMotion, backing, sweeping
-from socs_mj.core.vec import clamp, clip_speed
+from socs_mj.core.vec import clamp, clip_vector, length
 
 LAG_SCALE = 0.3  # m: slot error that halves the flock's speed
 LAG_RESET = 0.6  # m: slot error at which the formation re-centres on its robots
@@ -94,7 +94,8 @@ class ShapeDynamics:
             if skip.all():
                 return 0.0
             slots, xy = slots[~skip], xy[~skip]
-        lag = float(np.sqrt(((slots - xy) ** 2).sum(axis=1).max()))
+        gap = slots - xy
+        lag = math.sqrt(np.maximum.reduce(np.add.reduce(gap * gap, axis=1)))
         if formed and lag > LAG_RESET:
             flock.centre = flock.centre + (xy - slots).mean(axis=0)
         return lag
@@ -156,7 +157,7 @@ class ShapeDynamics:
         length allows would press it into the passage's walls."""
         turn_rate = min(TURN_RATE, TURN_SHARE * self.slot_speed / max(flock.radius, 1e-9))
         swing = self.geometry.turn(flock, velocity, turn_rate * self.dt) / self.dt * flock.radius
-        return clip_speed(velocity, max(self.slot_speed - swing, 0.0))
+        return clip_vector(velocity, max(self.slot_speed - swing, 0.0))
 
     def _size(self, flock: Formation, load: int, exploiting: bool, caged: int, time_s, squeeze):
         """Open with the load, shrink to the room there is (or deform, where it must)."""
@@ -181,4 +182,4 @@ class ShapeDynamics:
     def delivering(self, flock: Formation, exploiting: bool) -> bool:
         """Near the goal in Exploitation: the arc opens into a pushing line."""
         reach = self.goal_radius + 2 * flock.radius
-        return exploiting and bool(np.linalg.norm(flock.centre - self.goal) < reach)
+        return exploiting and length(flock.centre - self.goal) < reach

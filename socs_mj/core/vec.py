@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -9,6 +11,20 @@ def clip_speed(velocity: np.ndarray, limit: float) -> np.ndarray:
     """Each row of `velocity` scaled down to at most `limit` in length."""
     speed = np.sqrt(np.add.reduce(velocity * velocity, axis=-1, keepdims=True))
     return velocity * np.minimum(1.0, limit / np.maximum(speed, 1e-12))
+
+
+def clip_vector(velocity: np.ndarray, limit: float) -> np.ndarray:
+    """clip_speed of a single vector bit for bit, its length in Python floats (numpy sums
+    a few squares left to right, as here): a third of the cost, every control tick."""
+    speed = math.sqrt(sum(v * v for v in velocity.tolist()))
+    return velocity * min(1.0, limit / max(speed, 1e-12))
+
+
+def length(vector: np.ndarray) -> float:
+    """np.linalg.norm of a float vector bit for bit (its very dot product), without the
+    checks that cost microseconds on the 2- and 3-vectors measured every tick."""
+    flat = vector.ravel(order="K")
+    return math.sqrt(flat.dot(flat))
 
 
 def norms(vectors: np.ndarray) -> np.ndarray:

@@ -42,7 +42,7 @@ from socs_mj.control.geometry.base import (
     within_spacing,
 )
 from socs_mj.control.state import Formation
-from socs_mj.core.vec import clamp
+from socs_mj.core.vec import clamp, length, norms
 
 
 def rim_angle(span: float) -> float:
@@ -152,7 +152,8 @@ def frame(forward: np.ndarray) -> np.ndarray:
     turns; a vertical heading falls back to the y axis. Written out, not np.cross:
     the net is laid every control tick.
     """
-    fx, fy, fz = np.asarray(forward, dtype=float) / max(float(np.linalg.norm(forward)), 1e-12)
+    forward = np.asarray(forward, dtype=float)
+    fx, fy, fz = (forward / max(length(forward), 1e-12)).tolist()
     across = math.hypot(fx, fy)
     if across < 1e-6:
         return np.array([[0.0, 1.0, 0.0], [-fz, 0.0, 0.0], [fx, fy, fz]])
@@ -198,13 +199,13 @@ def _hull_faces(robots: bytes, shape: tuple[int, int]) -> np.ndarray | None:
 def turn_toward(current: np.ndarray, wanted: np.ndarray, max_angle: float) -> np.ndarray:
     """Unit vector `current` rotated toward `wanted` by at most `max_angle` rad."""
     w = np.asarray(wanted, dtype=float)
-    w = w / max(np.linalg.norm(w), 1e-12)
+    w = w / max(length(w), 1e-12)
     cos = clamp(current @ w, -1.0, 1.0)
     angle = math.acos(cos)
     if angle <= max_angle:
         return w
     across = w - cos * current
-    norm = np.linalg.norm(across)
+    norm = length(across)
     if norm < 1e-9:  # straight behind: turn about the horizontal side axis
         across = frame(current)[0]
         norm = 1.0
@@ -254,6 +255,6 @@ class NetGeometry(FormationGeometry):
         """A cap has no single neighbour order: each robot to its nearest fellow."""
         if len(xy) < 2:
             return np.zeros(0)
-        apart = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=2)
+        apart = norms(xy[:, None, :] - xy[None, :, :])
         np.fill_diagonal(apart, np.inf)
         return apart.min(axis=1)
