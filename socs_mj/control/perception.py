@@ -114,12 +114,35 @@ def _distance(a, b):
     return np.sqrt(length2)
 
 
+@njit(cache=True)
+def _free_sides(points, normals, steps, cell, shape, size, obstacle):
+    """SharedMap.free_sides, probing each side step by step up to its first hit: a
+    few thousand probes per supervisor tick, in numpy, had cost more than the rest of
+    a passage's measurement."""
+    sides = np.empty((len(points), 2))
+    for i in range(len(points)):
+        for side in range(2):
+            sides[i, side] = steps[-1]
+            for s in range(len(steps)):
+                along = steps[s] if side == 0 else -steps[s]
+                flat, outside = 0, False
+                for a in range(len(shape)):
+                    probe = points[i, a] + along * normals[i, a]
+                    outside |= probe < 0.0 or probe >= size[a]
+                    flat = flat * shape[a] + min(int(max(probe, 0.0) / cell), shape[a] - 1)
+                if outside or obstacle[flat]:
+                    sides[i, side] = steps[s]
+                    break
+    return sides
+
+
 def warm_up() -> None:
     """Compile the map's and the memory's kernels, or load them from numba's cache,
     before a first scan."""
     grid, one = SharedMap((CELL, CELL), 1.0), np.zeros((1, 2))
     grid.integrate_rays(one, np.ones((1, 2)), np.zeros((1, 1)), mark_free=False)
     grid.mark_explored(one, CELL)
+    grid.free_sides(one, np.ones((1, 2)), CELL)
     ParticleMemory(1, 1.0).sense(one, one)
 
 
@@ -136,6 +159,7 @@ class SharedMap:
         """`size` has 2 or 3 extents: a planar grid or, for dims = 3, voxels."""
         self.cell = cell
         self.shape = tuple(int(np.ceil(s / cell)) for s in size)
+        self._shape = np.array(self.shape)  # as the kernels take it
         self.obstacle = np.zeros(self.shape, dtype=bool)
         self._free = np.zeros(self.shape, dtype=bool)
         self._unmarked: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # scans, for `free`
@@ -163,12 +187,15 @@ class SharedMap:
         to the first mapped obstacle cell (or the arena's edge), each counted up to
         `reach`. A passage is narrow only where both sides are near."""
         steps = np.arange(1, int(np.ceil(reach / self.cell)) + 1) * self.cell
-        along = np.concatenate([steps, -steps])  # both sides probed at once
-        probes = points[:, None, :] + along[None, :, None] * normals[:, None, :]
-        outside = ((probes < 0.0) | (probes >= np.array(self.shape) * self.cell)).any(axis=-1)
-        hit = (self.obstacle[self.cells_of(probes)] | outside).reshape(len(points), 2, len(steps))
-        first = np.where(hit.any(axis=2), hit.argmax(axis=2), len(steps) - 1)
-        return steps[first]
+        return _free_sides(
+            float_rows(points),
+            float_rows(normals),
+            steps,
+            self.cell,
+            self._shape,
+            self._shape * self.cell,
+            self.obstacle.reshape(-1),
+        )
 
     def cell_centres(self, *index: np.ndarray) -> np.ndarray:
         return np.stack([(i + 0.5) * self.cell for i in index], axis=-1)
@@ -195,7 +222,7 @@ class SharedMap:
             float_rows(dists),
             limit,
             self.cell,
-            np.array(self.shape),
+            self._shape,
             self.obstacle.reshape(-1),
         )
         new = fresh.shape[1]
@@ -222,7 +249,7 @@ class SharedMap:
         of cells they cover cost most of a supervisor tick's sensing."""
         _mark_runs(
             self.explored.reshape(-1),
-            np.array(self.shape),
+            self._shape,
             np.ascontiguousarray(centres, dtype=float),
             self.cell,
             self._disc_runs(radius),

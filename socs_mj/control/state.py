@@ -162,7 +162,10 @@ class FlockState:
 
     @property
     def members(self) -> np.ndarray:
-        """Robot indices in slot order, formation after formation."""
+        """Robot indices in slot order, formation after formation (a single formation's
+        own array, read several times a tick: not to be written to)."""
+        if len(self.formations) == 1:
+            return self.formations[0].members
         return np.concatenate([f.members for f in self.formations])
 
     def parked(self, robots: int) -> list[int]:
