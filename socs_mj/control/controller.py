@@ -74,6 +74,7 @@ def warm_up(scenario: Scenario) -> None:
     (voxel if scenario.dims == 3 else lattice).warm_up()  # the navigator's edge weights
     paths.warm_up()
     perception.warm_up()
+    geometry_for(scenario).neighbour_gaps(np.zeros((2, scenario.dims)))  # the spacing rule's
     one = np.zeros((1, scenario.dims))
     nearest_distances(one, one, 1.0)
     linked_labels(one, 1.0)
@@ -334,7 +335,7 @@ class FlockController:
         command = self.commands.parked(self.parking, robot_xy)
         for flock, velocity in zip(self.state.formations, velocities, strict=True):
             members, pushing = flock.members, self.shape.pushes(flock)
-            caged_xy = self.memory.position[flock.caged][: 0 if pushing else None]
+            caged_xy = self.memory.position.compress(flock.caged, axis=0)[: 0 if pushing else None]
             command[members] = self.commands.formation(
                 velocity,
                 self.detours.targets(flock),

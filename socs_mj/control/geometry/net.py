@@ -31,6 +31,7 @@ import functools
 import math
 
 import numpy as np
+from numba import njit
 from scipy.spatial import ConvexHull, QhullError
 
 from socs_mj.control.geometry.base import (
@@ -42,7 +43,7 @@ from socs_mj.control.geometry.base import (
     within_spacing,
 )
 from socs_mj.control.state import Formation
-from socs_mj.core.vec import clamp, length, norms
+from socs_mj.core.vec import clamp, length
 
 
 def rim_angle(span: float) -> float:
@@ -196,6 +197,23 @@ def _hull_faces(robots: bytes, shape: tuple[int, int]) -> np.ndarray | None:
     return faces
 
 
+@njit(cache=True)
+def _nearest_gaps(xy):
+    """Each row's distance to its nearest other row (as core.vec.norms measures it),
+    without the (n, n) array numpy would build for it every tick."""
+    n, dims = xy.shape
+    gaps = np.full(n, np.inf)
+    for i in range(n):
+        for j in range(n):
+            if i != j:
+                length2 = 0.0
+                for axis in range(dims):
+                    gap = xy[i, axis] - xy[j, axis]
+                    length2 += gap * gap
+                gaps[i] = min(gaps[i], np.sqrt(length2))
+    return gaps
+
+
 def turn_toward(current: np.ndarray, wanted: np.ndarray, max_angle: float) -> np.ndarray:
     """Unit vector `current` rotated toward `wanted` by at most `max_angle` rad."""
     w = np.asarray(wanted, dtype=float)
@@ -255,6 +273,4 @@ class NetGeometry(FormationGeometry):
         """A cap has no single neighbour order: each robot to its nearest fellow."""
         if len(xy) < 2:
             return np.zeros(0)
-        apart = norms(xy[:, None, :] - xy[None, :, :])
-        np.fill_diagonal(apart, np.inf)
-        return apart.min(axis=1)
+        return _nearest_gaps(np.ascontiguousarray(xy, dtype=float))
