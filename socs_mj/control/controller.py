@@ -61,7 +61,7 @@ from socs_mj.core.cells import linked_labels, nearest_distances
 from socs_mj.core.events import EventLog
 from socs_mj.core.geometry import point_in_polygon
 from socs_mj.core.rays import ray_directions
-from socs_mj.core.vec import length
+from socs_mj.core.vec import centroid, length
 from socs_mj.sim.layout import depot_slots
 
 FORMED_ERROR = 0.25  # m: slot error under which a formation counts as formed (settled)
@@ -237,7 +237,7 @@ class FlockController:
     def _measure(self, time_s: float, robot_xy: np.ndarray) -> None:
         """Q, D and D_C (eq. 2-4) and the capacity: what the supervisor decides from."""
         state, s = self.state, self.scenario
-        state.distance_to_goal = length(self.goal - robot_xy[state.members].mean(axis=0))
+        state.distance_to_goal = length(self.goal - centroid(robot_xy[state.members]))
         state.critical_distance = self.odometer.mean_speed() * (s.supervisor.t_max - time_s)
         state.capacity = self.geometry.capacity(state.flock_size())
 

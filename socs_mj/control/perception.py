@@ -20,7 +20,7 @@ from numba import njit
 
 from socs_mj.config import Scenario
 from socs_mj.core.cells import linked_labels, nearest_distances
-from socs_mj.core.vec import float_rows
+from socs_mj.core.vec import centroid, float_rows
 
 CELL = 0.1
 CLUSTER_EPS = 1.0
@@ -143,6 +143,7 @@ def warm_up() -> None:
     grid.integrate_rays(one, np.ones((1, 2)), np.zeros((1, 1)), mark_free=False)
     grid.mark_explored(one, CELL)
     grid.free_sides(one, np.ones((1, 2)), CELL)
+    linear_quantile(np.zeros(3), 0.9)
     ParticleMemory(1, 1.0).sense(one, one)
 
 
@@ -369,14 +370,16 @@ class ParticleMemory:
         order = np.argsort(labels, kind="stable")  # each cluster's members in index order
         groups = np.split(ids[order], np.flatnonzero(np.diff(labels[order])) + 1)
         return [
-            ParticleCluster(self.position[members].mean(axis=0), len(members), members)
+            ParticleCluster(centroid(self.position[members]), len(members), members)
             for members in groups
         ]
 
 
+@njit(cache=True)
 def linear_quantile(values: np.ndarray, q: float) -> float:
     """np.quantile(values, q) bit for bit (its default, linear method), without the
-    tens of microseconds its generality costs on a few values every control tick."""
+    tens of microseconds its generality costs on a few values every control tick
+    (compiled: even its own sort and indexing cost microseconds)."""
     ordered = np.sort(values)
     virtual = (len(ordered) - 1) * q
     below = math.floor(virtual)

@@ -32,7 +32,7 @@ from socs_mj.control.geometry.base import FormationGeometry
 from socs_mj.control.perception import ParticleMemory
 from socs_mj.control.potential import FieldGains
 from socs_mj.control.state import Formation
-from socs_mj.core.vec import clamp
+from socs_mj.core.vec import centroid, clamp
 
 FOLLOW_SHARE = 0.5  # of cruise speed: particles seen slower than this are pushed, not led
 PUSH_GAP_SHARE = 0.7  # of a particle's width: the widest gap between robots while pushing
@@ -86,7 +86,7 @@ class Pushing:
         blade."""
         if flock.slots is None:
             return goal
-        return goal + (flock.centre - flock.slots.mean(axis=0))
+        return goal + (flock.centre - centroid(flock.slots))
 
     def reshape(self, flock: Formation, delivering: bool, dt: float) -> None:
         """A tight circle, or (delivering) a flat blade: `along` moves toward its
