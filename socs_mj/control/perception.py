@@ -30,123 +30,6 @@ REACT_RANGE = 1.0  # m from a robot within which a particle that moves at all re
 CONTACT_MARGIN = 0.1  # m beyond touching within which a robot may be pushing a particle
 
 
-@njit(cache=True)
-def _mark_runs(flat, shape, centres, cell, runs):
-    """Set the cells of every run (leading offsets, then the first and last offset on the
-    last axis) around each centre's cell, each axis clipped to the grid, in the
-    C-ordered `flat` view of the grid: one slice per run."""
-    dims = len(shape)
-    last = shape[dims - 1] - 1
-    own = np.empty(dims, dtype=np.int64)
-    for c in range(len(centres)):
-        for a in range(dims):
-            own[a] = min(int(max(centres[c, a], 0.0) / cell), shape[a] - 1)
-        for r in range(len(runs)):
-            base = 0
-            for a in range(dims - 1):
-                base = base * shape[a] + min(max(own[a] + runs[r, a], 0), shape[a] - 1)
-            base *= shape[dims - 1]
-            lo = min(max(own[dims - 1] + runs[r, dims - 1], 0), last)
-            hi = min(max(own[dims - 1] + runs[r, dims], 0), last)
-            flat[base + lo : base + hi + 1] = True
-
-
-@njit(cache=True)
-def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle):
-    """Mark the cells the rays hit (distances in [0, `limit`)) as obstacle in the
-    C-ordered `flat` view of the grid; returns (dims, K) the cells that were not yet,
-    in ray order, a cell two rays hit twice."""
-    dims = len(shape)
-    fresh = np.empty((dims, dists.size), dtype=np.int64)
-    index = np.empty(dists.size, dtype=np.int64)
-    new = 0
-    for i in range(dists.shape[0]):
-        for k in range(dists.shape[1]):
-            dist = dists[i, k]
-            if not (dist >= 0.0 and dist < limit):
-                continue
-            flat = 0
-            for a in range(dims):
-                point = origins[i, a] + directions[k, a] * dist
-                fresh[a, new] = min(int(max(point, 0.0) / cell), shape[a] - 1)
-                flat = flat * shape[a] + fresh[a, new]
-            if not obstacle[flat]:
-                index[new] = flat
-                new += 1
-    obstacle[index[:new]] = True
-    return fresh[:, :new].copy()
-
-
-@njit(cache=True)
-def _fold_sensing(particle_xy, robot_xy, nearest, reach, contact, memory, sensed):
-    """One tick's sensing, particle by particle, into the memory's arrays (`memory`:
-    its positions, known, ever sensed and last sensed; `nearest`: each particle's
-    distance to the nearest robot); returns how far the particles watched for their
-    speed moved since the last tick. One pass instead of some thirty numpy calls on a
-    few dozen particles."""
-    position, known, ever, last = memory
-    steps = np.empty(len(nearest))
-    watched = 0
-    for p in range(len(nearest)):
-        seen = nearest[p] < reach
-        sensed[p] = seen
-        if seen and last[p] and contact < nearest[p] < REACT_RANGE:
-            steps[watched] = _distance(particle_xy[p], position[p])
-            watched += 1
-        if seen:
-            position[p] = particle_xy[p]
-            known[p] = ever[p] = True
-        elif known[p]:
-            for r in range(len(robot_xy)):
-                if _distance(position[p], robot_xy[r]) < 0.8 * reach:
-                    known[p] = False
-                    break
-    return steps[:watched]
-
-
-@njit(cache=True)
-def _distance(a, b):
-    """core.vec.norms(a - b) bit for bit, as core.cells measures distances too."""
-    length2 = 0.0
-    for axis in range(len(a)):
-        gap = a[axis] - b[axis]
-        length2 += gap * gap
-    return np.sqrt(length2)
-
-
-@njit(cache=True)
-def _free_sides(points, normals, steps, cell, shape, size, obstacle):
-    """SharedMap.free_sides, probing each side step by step up to its first hit: a
-    few thousand probes per supervisor tick, in numpy, had cost more than the rest of
-    a passage's measurement."""
-    sides = np.empty((len(points), 2))
-    for i in range(len(points)):
-        for side in range(2):
-            sides[i, side] = steps[-1]
-            for s in range(len(steps)):
-                along = steps[s] if side == 0 else -steps[s]
-                flat, outside = 0, False
-                for a in range(len(shape)):
-                    probe = points[i, a] + along * normals[i, a]
-                    outside |= probe < 0.0 or probe >= size[a]
-                    flat = flat * shape[a] + min(int(max(probe, 0.0) / cell), shape[a] - 1)
-                if outside or obstacle[flat]:
-                    sides[i, side] = steps[s]
-                    break
-    return sides
-
-
-def warm_up() -> None:
-    """Compile the map's and the memory's kernels, or load them from numba's cache,
-    before a first scan."""
-    grid, one = SharedMap((CELL, CELL), 1.0), np.zeros((1, 2))
-    grid.integrate_rays(one, np.ones((1, 2)), np.zeros((1, 1)), mark_free=False)
-    grid.mark_explored(one, CELL)
-    grid.free_sides(one, np.ones((1, 2)), CELL)
-    linear_quantile(np.zeros(3), 0.9)
-    ParticleMemory(1, 1.0).sense(one, one)
-
-
 def grid_index(points: np.ndarray, cell: float, shape) -> tuple[np.ndarray, np.ndarray]:
     """Row and column of the grid cell holding each point, clipped to the grid."""
     idx = (np.maximum(points, 0.0) / cell).astype(int)
@@ -387,3 +270,120 @@ def linear_quantile(values: np.ndarray, q: float) -> float:
     a, b = ordered[below], ordered[min(below + 1, len(ordered) - 1)]
     diff = b - a
     return float(b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma)
+
+
+@njit(cache=True)
+def _mark_runs(flat, shape, centres, cell, runs):
+    """Set the cells of every run (leading offsets, then the first and last offset on the
+    last axis) around each centre's cell, each axis clipped to the grid, in the
+    C-ordered `flat` view of the grid: one slice per run."""
+    dims = len(shape)
+    last = shape[dims - 1] - 1
+    own = np.empty(dims, dtype=np.int64)
+    for c in range(len(centres)):
+        for a in range(dims):
+            own[a] = min(int(max(centres[c, a], 0.0) / cell), shape[a] - 1)
+        for r in range(len(runs)):
+            base = 0
+            for a in range(dims - 1):
+                base = base * shape[a] + min(max(own[a] + runs[r, a], 0), shape[a] - 1)
+            base *= shape[dims - 1]
+            lo = min(max(own[dims - 1] + runs[r, dims - 1], 0), last)
+            hi = min(max(own[dims - 1] + runs[r, dims], 0), last)
+            flat[base + lo : base + hi + 1] = True
+
+
+@njit(cache=True)
+def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle):
+    """Mark the cells the rays hit (distances in [0, `limit`)) in the C-ordered flat
+    view of the obstacle grid; returns (dims, K) those that were not marked yet, in ray
+    order (a new cell two rays hit, twice), as SharedMap.added logs them."""
+    dims = len(shape)
+    fresh = np.empty((dims, dists.size), dtype=np.int64)
+    index = np.empty(dists.size, dtype=np.int64)
+    new = 0
+    for i in range(dists.shape[0]):
+        for k in range(dists.shape[1]):
+            dist = dists[i, k]
+            if not (dist >= 0.0 and dist < limit):
+                continue
+            flat = 0
+            for a in range(dims):
+                point = origins[i, a] + directions[k, a] * dist
+                fresh[a, new] = min(int(max(point, 0.0) / cell), shape[a] - 1)
+                flat = flat * shape[a] + fresh[a, new]
+            if not obstacle[flat]:
+                index[new] = flat
+                new += 1
+    obstacle[index[:new]] = True
+    return fresh[:, :new].copy()
+
+
+@njit(cache=True)
+def _fold_sensing(particle_xy, robot_xy, nearest, reach, contact, memory, sensed):
+    """One tick's sensing, particle by particle, into the memory's arrays (`memory`:
+    its positions, known, ever sensed and last sensed; `nearest`: each particle's
+    distance to the nearest robot); returns how far the particles watched for their
+    speed moved since the last tick. One pass instead of some thirty numpy calls on a
+    few dozen particles."""
+    position, known, ever, last = memory
+    steps = np.empty(len(nearest))
+    watched = 0
+    for p in range(len(nearest)):
+        seen = nearest[p] < reach
+        sensed[p] = seen
+        if seen and last[p] and contact < nearest[p] < REACT_RANGE:
+            steps[watched] = _distance(particle_xy[p], position[p])
+            watched += 1
+        if seen:
+            position[p] = particle_xy[p]
+            known[p] = ever[p] = True
+        elif known[p]:
+            for r in range(len(robot_xy)):
+                if _distance(position[p], robot_xy[r]) < 0.8 * reach:
+                    known[p] = False
+                    break
+    return steps[:watched]
+
+
+@njit(cache=True)
+def _distance(a, b):
+    """core.vec.norms(a - b) bit for bit, as core.cells measures distances too."""
+    length2 = 0.0
+    for axis in range(len(a)):
+        gap = a[axis] - b[axis]
+        length2 += gap * gap
+    return np.sqrt(length2)
+
+
+@njit(cache=True)
+def _free_sides(points, normals, steps, cell, shape, size, obstacle):
+    """SharedMap.free_sides, probing each side step by step up to its first hit: a
+    few thousand probes per supervisor tick, in numpy, had cost more than the rest of
+    a passage's measurement."""
+    sides = np.empty((len(points), 2))
+    for i in range(len(points)):
+        for side in range(2):
+            sides[i, side] = steps[-1]
+            for s in range(len(steps)):
+                along = steps[s] if side == 0 else -steps[s]
+                flat, outside = 0, False
+                for a in range(len(shape)):
+                    probe = points[i, a] + along * normals[i, a]
+                    outside |= probe < 0.0 or probe >= size[a]
+                    flat = flat * shape[a] + min(int(max(probe, 0.0) / cell), shape[a] - 1)
+                if outside or obstacle[flat]:
+                    sides[i, side] = steps[s]
+                    break
+    return sides
+
+
+def warm_up() -> None:
+    """Compile the map's and the memory's kernels, or load them from numba's cache,
+    before a first scan."""
+    grid, one = SharedMap((CELL, CELL), 1.0), np.zeros((1, 2))
+    grid.integrate_rays(one, np.ones((1, 2)), np.zeros((1, 1)), mark_free=False)
+    grid.mark_explored(one, CELL)
+    grid.free_sides(one, np.ones((1, 2)), CELL)
+    linear_quantile(np.zeros(3), 0.9)
+    ParticleMemory(1, 1.0).sense(one, one)
