@@ -86,8 +86,9 @@ class FormationGeometry(ABC):
         self.span = math.radians(scenario.flock.arc_span_deg)
         f = scenario.flock
         self.sizing = Sizing(f.d_rmin, f.d_rmax, self.safety_radius, self.robot_radius, self.span)
-        # One geometry per episode and a few flock sizes: cache per instance.
+        # One geometry per episode and a few flock sizes and loads: cache per instance.
         self.capacity = functools.cache(self.capacity_of)
+        self.load_radius = functools.cache(self._load_radius)
         self.radius_range = functools.cache(self._radius_range)
         self.nominal_radius = functools.cache(self._nominal_radius)
 
@@ -101,8 +102,9 @@ class FormationGeometry(ABC):
         """Radius at which the formation's n robots stand `spacing` apart."""
         return self.radius_rule(n, spacing, self.span)
 
-    def load_radius(self, load: int, n: int) -> float:
-        """Smallest radius whose cage holds `load`, within the spacing limits."""
+    def _load_radius(self, load: int, n: int) -> float:
+        """Smallest radius whose cage holds `load`, within the spacing limits (asked
+        every control tick: `load_radius` caches it)."""
         return self.load_rule(load, n, self.sizing)
 
     def _radius_range(self, n: int) -> tuple[float, float]:
