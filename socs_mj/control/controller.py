@@ -33,6 +33,7 @@ import math
 import numpy as np
 
 from socs_mj.config import Scenario
+from socs_mj.control import perception
 from socs_mj.control.actions.expansion import Expansion
 from socs_mj.control.actions.split_merge import SplitMerge
 from socs_mj.control.deformation import Deformation
@@ -60,6 +61,7 @@ from socs_mj.core.cells import linked_labels, nearest_distances
 from socs_mj.core.events import EventLog
 from socs_mj.core.geometry import point_in_polygon
 from socs_mj.core.rays import ray_directions
+from socs_mj.core.vec import centroid, length
 from socs_mj.sim.layout import depot_slots
 
 FORMED_ERROR = 0.25  # m: slot error under which a formation counts as formed (settled)
@@ -71,6 +73,8 @@ def warm_up(scenario: Scenario) -> None:
     episode's first tick pays for loading them."""
     (voxel if scenario.dims == 3 else lattice).warm_up()  # the navigator's edge weights
     paths.warm_up()
+    perception.warm_up()
+    geometry_for(scenario).neighbour_gaps(np.zeros((2, scenario.dims)))  # the spacing rule's
     one = np.zeros((1, scenario.dims))
     nearest_distances(one, one, 1.0)
     linked_labels(one, 1.0)
@@ -233,9 +237,7 @@ class FlockController:
     def _measure(self, time_s: float, robot_xy: np.ndarray) -> None:
         """Q, D and D_C (eq. 2-4) and the capacity: what the supervisor decides from."""
         state, s = self.state, self.scenario
-        state.distance_to_goal = float(
-            np.linalg.norm(self.goal - robot_xy[state.members].mean(axis=0))
-        )
+        state.distance_to_goal = length(self.goal - centroid(robot_xy[state.members]))
         state.critical_distance = self.odometer.mean_speed() * (s.supervisor.t_max - time_s)
         state.capacity = self.geometry.capacity(state.flock_size())
 
@@ -333,7 +335,7 @@ class FlockController:
         command = self.commands.parked(self.parking, robot_xy)
         for flock, velocity in zip(self.state.formations, velocities, strict=True):
             members, pushing = flock.members, self.shape.pushes(flock)
-            caged_xy = self.memory.position[flock.caged][: 0 if pushing else None]
+            caged_xy = self.memory.position.compress(flock.caged, axis=0)[: 0 if pushing else None]
             command[members] = self.commands.formation(
                 velocity,
                 self.detours.targets(flock),
@@ -356,8 +358,6 @@ def supervisor_input(state: FlockState, time_s: float, arena_size) -> Supervisor
         critical_distance=state.critical_distance,
         collected=state.collected,
         capacity_max=state.capacity,
-        distance_to_temporary_goal=None
-        if goal is None
-        else float(np.linalg.norm(goal.position - state.centre)),
+        distance_to_temporary_goal=None if goal is None else length(goal.position - state.centre),
         arena_diagonal=float(np.hypot(*arena_size[:2])),
     )

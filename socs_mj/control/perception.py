@@ -16,10 +16,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from socs_mj.config import Scenario
 from socs_mj.core.cells import linked_labels, nearest_distances
-from socs_mj.core.vec import norms
+from socs_mj.core.vec import centroid, float_rows
 
 CELL = 0.1
 CLUSTER_EPS = 1.0
@@ -42,6 +43,7 @@ class SharedMap:
         """`size` has 2 or 3 extents: a planar grid or, for dims = 3, voxels."""
         self.cell = cell
         self.shape = tuple(int(np.ceil(s / cell)) for s in size)
+        self._shape = np.array(self.shape)  # as the kernels take it
         self.obstacle = np.zeros(self.shape, dtype=bool)
         self._free = np.zeros(self.shape, dtype=bool)
         self._unmarked: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # scans, for `free`
@@ -69,12 +71,15 @@ class SharedMap:
         to the first mapped obstacle cell (or the arena's edge), each counted up to
         `reach`. A passage is narrow only where both sides are near."""
         steps = np.arange(1, int(np.ceil(reach / self.cell)) + 1) * self.cell
-        along = np.concatenate([steps, -steps])  # both sides probed at once
-        probes = points[:, None, :] + along[None, :, None] * normals[:, None, :]
-        outside = ((probes < 0.0) | (probes >= np.array(self.shape) * self.cell)).any(axis=-1)
-        hit = (self.obstacle[self.cells_of(probes)] | outside).reshape(len(points), 2, len(steps))
-        first = np.where(hit.any(axis=2), hit.argmax(axis=2), len(steps) - 1)
-        return steps[first]
+        return _free_sides(
+            float_rows(points),
+            float_rows(normals),
+            steps,
+            self.cell,
+            self._shape,
+            self._shape * self.cell,
+            self.obstacle.reshape(-1),
+        )
 
     def cell_centres(self, *index: np.ndarray) -> np.ndarray:
         return np.stack([(i + 0.5) * self.cell for i in index], axis=-1)
@@ -88,22 +93,26 @@ class SharedMap:
         a lower rate (`mark_free`), and they are marked only once read (`free`).
         Returns the number of new obstacle cells.
         """
-        hit = (dists >= 0.0) & (dists < self.max_range - 1e-6)
+        limit = self.max_range - 1e-6
         if mark_free:
+            hit = (dists >= 0.0) & (dists < limit)
             reach = np.where(hit, dists, self.max_range)
             self._unmarked.append((np.array(origins, dtype=float), np.array(directions), reach))
             if len(self._unmarked) > FREE_BACKLOG:
                 self._mark_unmarked()
-        if not hit.any():
-            return 0
-        hits = origins[:, None, :] + directions[None, :, :] * dists[..., None]
-        cells = self.cells_of(hits[hit])
-        fresh = ~self.obstacle[cells]
-        new = int(np.count_nonzero(fresh))
+        fresh = _mark_hits(
+            float_rows(origins),
+            float_rows(directions),
+            float_rows(dists),
+            limit,
+            self.cell,
+            self._shape,
+            self.obstacle.reshape(-1),
+        )
+        new = fresh.shape[1]
         if new:
-            self.obstacle[cells] = True
             self.version += 1
-            self.added.append((self.version, tuple(axis[fresh] for axis in cells)))
+            self.added.append((self.version, tuple(fresh)))
         return new
 
     def _mark_unmarked(self) -> None:
@@ -120,33 +129,28 @@ class SharedMap:
 
     def mark_explored(self, centres: np.ndarray, radius: float) -> None:
         """Mark the cells within `radius` of each centre as explored (discs clipped to the
-        grid; those clear of its edges by flat index, three times faster)."""
-        disc = self._disc(radius)
-        cells = self.cells_of(centres)
-        r = int(np.ceil(radius / self.cell))
-        explored = self.explored
-        if explored.flags.c_contiguous and all(
-            len(i) and i.min() >= r and i.max() < n - r
-            for i, n in zip(cells, self.shape, strict=True)
-        ):
-            strides = np.array(explored.strides) // explored.itemsize
-            flat = np.ravel_multi_index(cells, self.shape)[:, None] + (disc @ strides)[None, :]
-            explored.reshape(-1)[flat.ravel()] = True
-            return
-        explored[
-            tuple(
-                np.clip(i[:, None] + disc[None, :, a], 0, n - 1)
-                for a, (i, n) in enumerate(zip(cells, self.shape, strict=True))
-            )
-        ] = True
+        grid), a slice per row of each disc: numpy's index arithmetic on the thousands
+        of cells they cover cost most of a supervisor tick's sensing."""
+        _mark_runs(
+            self.explored.reshape(-1),
+            self._shape,
+            np.ascontiguousarray(centres, dtype=float),
+            self.cell,
+            self._disc_runs(radius),
+        )
 
-    def _disc(self, radius: float) -> np.ndarray:
-        """Cell offsets within `radius`: a disc, or a ball for voxels."""
+    def _disc_runs(self, radius: float) -> np.ndarray:
+        """The cell offsets within `radius` (a disc, or a ball for voxels) as runs along
+        the last axis: (K, dims + 1) leading offsets, first and last offset. Each row of
+        a disc is one run, as a disc is convex."""
         if radius not in self._disc_cache:
             r = int(np.ceil(radius / self.cell))
             dims = len(self.shape)
             grid = np.mgrid[(slice(-r, r + 1),) * dims].reshape(dims, -1).T
-            self._disc_cache[radius] = grid[np.hypot.reduce(grid, axis=1) * self.cell <= radius]
+            disc = grid[np.hypot.reduce(grid, axis=1) * self.cell <= radius]
+            lead, first = np.unique(disc[:, :-1], axis=0, return_index=True)
+            ends = np.r_[first[1:], len(disc)] - 1
+            self._disc_cache[radius] = np.c_[lead, disc[first, -1], disc[ends, -1]]
         return self._disc_cache[radius]
 
     def obstacle_points(self, near: np.ndarray | None = None, reach: float = 0.0) -> np.ndarray:
@@ -218,39 +222,27 @@ class ParticleMemory:
         """Update from the particles within R_part of any robot; returns the sensed mask.
 
         A remembered particle whose last position is in range but which is no
-        longer seen there has moved away; it is forgotten until sensed again. (Rows
-        go through copyto and compress: boolean indexing of rows is several times
-        slower on thousands of particles.)
+        longer seen there has moved away; it is forgotten until sensed again. The
+        particles' speeds are folded in on the way (`top_speed`): those sensed twice
+        in a row that a robot is near enough to stir (REACT_RANGE) but does not touch.
         """
         nearest = nearest_distances(particle_xy, robot_xy, self.range)
-        sensed = nearest < self.range
-        self._measure_speed(sensed, particle_xy, nearest)
-        np.copyto(self.position, particle_xy, where=sensed[:, None])
-        remembered = self.known & ~sensed
-        if remembered.any():
-            stale = nearest_distances(
-                self.position.compress(remembered, axis=0), robot_xy, self.range
-            )
-            gone = stale < 0.8 * self.range
-            self.known[np.flatnonzero(remembered)[gone]] = False
-        self.known |= sensed
-        self.ever_sensed |= sensed
-        return sensed
-
-    def _measure_speed(self, sensed: np.ndarray, particle_xy: np.ndarray, nearest) -> None:
-        """Fold this tick's speeds of the particles sensed twice in a row that a robot
-        is near enough to stir (REACT_RANGE) but does not touch (`nearest`: each
-        particle's distance to the nearest robot, inf beyond R_part)."""
-        watched = sensed & self._last_sensed & (nearest > self.contact)
-        watched &= nearest < REACT_RANGE
-        self._last_sensed = sensed
-        if np.count_nonzero(watched) < 3:
-            return
-        self.watched += 1
-        step = norms(
-            particle_xy.compress(watched, axis=0) - self.position.compress(watched, axis=0)
+        sensed = np.empty(len(nearest), dtype=bool)
+        memory = (self.position, self.known, self.ever_sensed, self._last_sensed)
+        steps = _fold_sensing(
+            float_rows(particle_xy),
+            float_rows(robot_xy),
+            nearest,
+            self.range,
+            self.contact,
+            memory,
+            sensed,
         )
-        self.top_speed = max(self.top_speed, linear_quantile(step, 0.9) / self.dt)
+        self._last_sensed = sensed
+        if len(steps) >= 3:
+            self.watched += 1
+            self.top_speed = max(self.top_speed, linear_quantile(steps, 0.9) / self.dt)
+        return sensed
 
     def clusters(self, exclude: np.ndarray) -> list[ParticleCluster]:
         """Clusters of known particles outside `exclude` (e.g. those already caged)."""
@@ -261,14 +253,16 @@ class ParticleMemory:
         order = np.argsort(labels, kind="stable")  # each cluster's members in index order
         groups = np.split(ids[order], np.flatnonzero(np.diff(labels[order])) + 1)
         return [
-            ParticleCluster(self.position[members].mean(axis=0), len(members), members)
+            ParticleCluster(centroid(self.position[members]), len(members), members)
             for members in groups
         ]
 
 
+@njit(cache=True)
 def linear_quantile(values: np.ndarray, q: float) -> float:
     """np.quantile(values, q) bit for bit (its default, linear method), without the
-    tens of microseconds its generality costs on a few values every control tick."""
+    tens of microseconds its generality costs on a few values every control tick
+    (compiled: even its own sort and indexing cost microseconds)."""
     ordered = np.sort(values)
     virtual = (len(ordered) - 1) * q
     below = math.floor(virtual)
@@ -276,3 +270,120 @@ def linear_quantile(values: np.ndarray, q: float) -> float:
     a, b = ordered[below], ordered[min(below + 1, len(ordered) - 1)]
     diff = b - a
     return float(b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma)
+
+
+@njit(cache=True)
+def _mark_runs(flat, shape, centres, cell, runs):
+    """Set the cells of every run (leading offsets, then the first and last offset on the
+    last axis) around each centre's cell, each axis clipped to the grid, in the
+    C-ordered `flat` view of the grid: one slice per run."""
+    dims = len(shape)
+    last = shape[dims - 1] - 1
+    own = np.empty(dims, dtype=np.int64)
+    for c in range(len(centres)):
+        for a in range(dims):
+            own[a] = min(int(max(centres[c, a], 0.0) / cell), shape[a] - 1)
+        for r in range(len(runs)):
+            base = 0
+            for a in range(dims - 1):
+                base = base * shape[a] + min(max(own[a] + runs[r, a], 0), shape[a] - 1)
+            base *= shape[dims - 1]
+            lo = min(max(own[dims - 1] + runs[r, dims - 1], 0), last)
+            hi = min(max(own[dims - 1] + runs[r, dims], 0), last)
+            flat[base + lo : base + hi + 1] = True
+
+
+@njit(cache=True)
+def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle):
+    """Mark the cells the rays hit (distances in [0, `limit`)) in the C-ordered flat
+    view of the obstacle grid; returns (dims, K) those that were not marked yet, in ray
+    order (a new cell two rays hit, twice), as SharedMap.added logs them."""
+    dims = len(shape)
+    fresh = np.empty((dims, dists.size), dtype=np.int64)
+    index = np.empty(dists.size, dtype=np.int64)
+    new = 0
+    for i in range(dists.shape[0]):
+        for k in range(dists.shape[1]):
+            dist = dists[i, k]
+            if not (dist >= 0.0 and dist < limit):
+                continue
+            flat = 0
+            for a in range(dims):
+                point = origins[i, a] + directions[k, a] * dist
+                fresh[a, new] = min(int(max(point, 0.0) / cell), shape[a] - 1)
+                flat = flat * shape[a] + fresh[a, new]
+            if not obstacle[flat]:
+                index[new] = flat
+                new += 1
+    obstacle[index[:new]] = True
+    return fresh[:, :new].copy()
+
+
+@njit(cache=True)
+def _fold_sensing(particle_xy, robot_xy, nearest, reach, contact, memory, sensed):
+    """One tick's sensing, particle by particle, into the memory's arrays (`memory`:
+    its positions, known, ever sensed and last sensed; `nearest`: each particle's
+    distance to the nearest robot); returns how far the particles watched for their
+    speed moved since the last tick. One pass instead of some thirty numpy calls on a
+    few dozen particles."""
+    position, known, ever, last = memory
+    steps = np.empty(len(nearest))
+    watched = 0
+    for p in range(len(nearest)):
+        seen = nearest[p] < reach
+        sensed[p] = seen
+        if seen and last[p] and contact < nearest[p] < REACT_RANGE:
+            steps[watched] = _distance(particle_xy[p], position[p])
+            watched += 1
+        if seen:
+            position[p] = particle_xy[p]
+            known[p] = ever[p] = True
+        elif known[p]:
+            for r in range(len(robot_xy)):
+                if _distance(position[p], robot_xy[r]) < 0.8 * reach:
+                    known[p] = False
+                    break
+    return steps[:watched]
+
+
+@njit(cache=True)
+def _distance(a, b):
+    """core.vec.norms(a - b) bit for bit, as core.cells measures distances too."""
+    length2 = 0.0
+    for axis in range(len(a)):
+        gap = a[axis] - b[axis]
+        length2 += gap * gap
+    return np.sqrt(length2)
+
+
+@njit(cache=True)
+def _free_sides(points, normals, steps, cell, shape, size, obstacle):
+    """SharedMap.free_sides, probing each side step by step up to its first hit: a
+    few thousand probes per supervisor tick, in numpy, had cost more than the rest of
+    a passage's measurement."""
+    sides = np.empty((len(points), 2))
+    for i in range(len(points)):
+        for side in range(2):
+            sides[i, side] = steps[-1]
+            for s in range(len(steps)):
+                along = steps[s] if side == 0 else -steps[s]
+                flat, outside = 0, False
+                for a in range(len(shape)):
+                    probe = points[i, a] + along * normals[i, a]
+                    outside |= probe < 0.0 or probe >= size[a]
+                    flat = flat * shape[a] + min(int(max(probe, 0.0) / cell), shape[a] - 1)
+                if outside or obstacle[flat]:
+                    sides[i, side] = steps[s]
+                    break
+    return sides
+
+
+def warm_up() -> None:
+    """Compile the map's and the memory's kernels, or load them from numba's cache,
+    before a first scan."""
+    grid, one = SharedMap((CELL, CELL), 1.0), np.zeros((1, 2))
+    grid.integrate_rays(one, np.ones((1, 2)), np.zeros((1, 1)), mark_free=False)
+    grid.mark_explored(one, CELL)
+    grid.free_sides(one, np.ones((1, 2)), CELL)
+    linear_quantile(np.zeros(3), 0.9)
+    ParticleMemory(1, 1.0).sense(one, one)
