@@ -128,9 +128,9 @@ class SocsTask(base.Task):
         )
 
     def _observe(self, physics: SocsPhysics) -> None:
-        metrics, state = self.metrics, self.record
+        metrics, state, t = self.metrics, self.record, physics.time()
         metrics.update(
-            physics.time(),
+            t,
             physics.robot_qpos,
             state.groups,
             physics.particle_qpos,
@@ -140,7 +140,7 @@ class SocsTask(base.Task):
         )
         metrics.reached_goal = metrics.centre_in_goal()
         self._unloaded = self.delivery.unloaded(
-            physics.time(), metrics.reached_goal, state.caged, physics.particle_qpos
+            t, metrics.reached_goal, state.caged, physics.particle_qpos
         )
 
     @property

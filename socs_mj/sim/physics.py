@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+from absl import logging
 from dm_control import mujoco as dm_mujoco
-from dm_control.mujoco import wrapper
+from dm_control.mujoco import engine, wrapper
+from dm_control.rl import control
 
 from socs_mj.config import Scenario
 from socs_mj.sim.scene import scene_xml
@@ -86,18 +88,38 @@ class SocsPhysics(dm_mujoco.Physics):
         mj_step evaluates sensors before it integrates, so the rangefinders are
         computed after the last substep (kinematics, then the position-stage
         sensors) to describe the state the controller will see. One invalid-state
-        check (dm_control's PhysicsError on a MuJoCo warning) covers the call.
+        check covers the call: dm_control's check_invalid_state, with the warning
+        counts compared as bytes so that a tick without a warning skips its context
+        manager and numpy calls.
         """
         model, data = self.model.ptr, self.data.ptr
-        with self.check_invalid_state():
-            flags = model.opt.disableflags
-            model.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_SENSOR
-            try:
-                mujoco.mj_step(model, data, nstep)
-            finally:
-                model.opt.disableflags = flags
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_sensorPos(model, data)
+        before = self._warnings.tobytes()
+        flags = model.opt.disableflags
+        model.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_SENSOR
+        try:
+            mujoco.mj_step(model, data, nstep)
+        finally:
+            model.opt.disableflags = flags
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_sensorPos(model, data)
+        if self._warnings.tobytes() != before:
+            self._report_new_warnings(np.frombuffer(before, self._warnings.dtype))
+
+    def _report_new_warnings(self, before: np.ndarray) -> None:
+        """dm_control's PhysicsError (or, under suppress_physics_errors, its logged
+        warning) naming the warnings whose counts grew since `before`."""
+        grew = self._warnings > before
+        if grew.any():
+            names = np.compress(grew, list(mujoco.mjtWarning.__members__))
+            message = engine._INVALID_PHYSICS_STATE.format(warning_names=", ".join(names))
+            if self._warnings_cause_exception:
+                raise control.PhysicsError(message)
+            logging.warning(message)
+
+    def time(self) -> float:
+        """Episode time in seconds: dm_control's, read off MuJoCo's own data (its
+        wrapper's attribute lookup is most of the call, several times a tick)."""
+        return self.data.ptr.time
 
     def robot_xy(self) -> np.ndarray:
         return self.robot_qpos
