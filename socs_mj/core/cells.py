@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 MAX_CELLS = 1 << 22  # a grid with more cells (points strewn far apart) gets wider ones
+SCAN_OTHERS = 24  # up to this many others, scanning them all beats building a cell list
 
 
 def nearest_distances(points: np.ndarray, others: np.ndarray, reach: float) -> np.ndarray:
@@ -83,20 +84,39 @@ def near(points, row, grid, found):
 
 @njit(cache=True)
 def _nearest_distances(points, others, reach):
+    if len(others) > SCAN_OTHERS:
+        return _nearest_in_cells(points, others, reach)
+    nearest = np.full(len(points), np.inf)
+    for p in range(len(points)):
+        least = np.inf
+        for k in range(len(others)):
+            least = min(least, _length2(points, p, others, k))
+        dist = np.sqrt(least)  # the least root is the root of the least square
+        if dist < reach:
+            nearest[p] = dist
+    return nearest
+
+
+@njit(cache=True)
+def _nearest_in_cells(points, others, reach):
     nearest = np.full(len(points), np.inf)
     cells = grid(others, reach)
     found = np.empty(len(others), dtype=np.int64)
     for p in range(len(points)):
         for s in range(near(points, p, cells, found)):
-            k = found[s]
-            length2 = 0.0
-            for axis in range(points.shape[1]):
-                gap = points[p, axis] - others[k, axis]
-                length2 += gap * gap
-            dist = np.sqrt(length2)
+            dist = np.sqrt(_length2(points, p, others, found[s]))
             if dist < reach and dist < nearest[p]:
                 nearest[p] = dist
     return nearest
+
+
+@njit(cache=True)
+def _length2(points, p, others, k):
+    length2 = 0.0
+    for axis in range(points.shape[1]):
+        gap = points[p, axis] - others[k, axis]
+        length2 += gap * gap
+    return length2
 
 
 def linked_labels(points: np.ndarray, reach: float) -> np.ndarray:
