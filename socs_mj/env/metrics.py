@@ -62,7 +62,9 @@ class EpisodeMetrics:
             self.ever_collected = np.zeros(m, dtype=bool)
         if self.entered_at is None:
             self.entered_at = np.full((m, self.scenario.dims), np.nan)
-        self.in_goal(np.zeros((0, self.scenario.dims)))  # compiles (or loads) it now, not on a tick
+        nothing = np.zeros((0, self.scenario.dims))  # compiles (or loads) them now, not on a tick
+        self.in_goal(nothing)
+        _count_within(nothing, *self._goal)
 
     def update(
         self,
@@ -102,7 +104,7 @@ class EpisodeMetrics:
         if slow:
             self._collect(robot_xy, groups, particle_xy)
         self.ticks += 1
-        self._deliver(int(np.count_nonzero(self.in_goal(particle_xy))))
+        self._deliver(_count_within(np.ascontiguousarray(particle_xy, dtype=float), *self._goal))
         if slow and caged is not None:
             self._watch_cage(caged)
         self.max_penetration_m = max(self.max_penetration_m, penetration)
@@ -192,7 +194,16 @@ class EpisodeMetrics:
         return np.asarray(goal.center, dtype=float), goal.radius**2
 
     def centre_in_goal(self) -> bool:
-        return self.last_centre is not None and bool(self.in_goal(self.last_centre[None])[0])
+        """in_goal of the flock's centre in plain floats (the same squares summed in
+        the same order): asked every control tick, of a single point."""
+        if self.last_centre is None:
+            return False
+        centre, radius2 = self._goal
+        length2 = 0.0
+        for here, there in zip(self.last_centre.tolist(), centre.tolist(), strict=True):
+            gap = here - there
+            length2 += gap * gap
+        return length2 < radius2
 
     @property
     def gain(self) -> float:
@@ -212,12 +223,26 @@ def _within(points, centre, radius2):
     as the numpy row sum they replaced does, so the same bits."""
     inside = np.empty(len(points), dtype=np.bool_)
     for p in range(len(points)):
-        length2 = 0.0
-        for axis in range(points.shape[1]):
-            gap = points[p, axis] - centre[axis]
-            length2 += gap * gap
-        inside[p] = length2 < radius2
+        inside[p] = _length2(points, p, centre) < radius2
     return inside
+
+
+@njit(cache=True)
+def _count_within(points, centre, radius2):
+    """How many of the points _within finds: the count every control tick asks for."""
+    count = 0
+    for p in range(len(points)):
+        count += _length2(points, p, centre) < radius2
+    return count
+
+
+@njit(cache=True)
+def _length2(points, p, centre):
+    length2 = 0.0
+    for axis in range(points.shape[1]):
+        gap = points[p, axis] - centre[axis]
+        length2 += gap * gap
+    return length2
 
 
 def summary(
