@@ -18,7 +18,7 @@ from socs_mj.config.reach import unreachable_particles
 from socs_mj.control.geometry import FormationGeometry, geometry_for
 from socs_mj.control.state import FlockOutcome
 from socs_mj.core.events import ACTION_KINDS, Event, EventLog
-from socs_mj.core.vec import centroid, norms
+from socs_mj.core.vec import centroid
 
 CARRY_M = 1.0  # m a particle must be carried inside the flock to count as collected
 
@@ -65,6 +65,7 @@ class EpisodeMetrics:
         nothing = np.zeros((0, self.scenario.dims))  # compiles (or loads) them now, not on a tick
         self.in_goal(nothing)
         _count_within(nothing, *self._goal)
+        _carry(np.zeros(0, dtype=bool), nothing, nothing.copy(), np.zeros(0, dtype=bool), 1.0)
 
     def update(
         self,
@@ -116,20 +117,15 @@ class EpisodeMetrics:
         its cage without letting it out: a cage that passes over particles which do
         not follow it has not collected them.
         """
-        before = int(np.count_nonzero(self.ever_collected))
         inside = np.zeros(len(particle_xy), dtype=bool)
         for group in groups:
             if len(group) >= 3 and len(particle_xy):
                 inside |= self.caged_by(particle_xy, robot_xy[group])
-        entering = inside & np.isnan(self.entered_at[:, 0])
-        self.entered_at[entering] = particle_xy[entering]
-        self.entered_at[~inside] = np.nan
-        carried = norms(particle_xy - self.entered_at) >= CARRY_M
-        self.ever_collected |= inside & carried
-        self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
-        total = int(np.count_nonzero(self.ever_collected))
-        if total > before:
+        points = np.ascontiguousarray(particle_xy, dtype=float)
+        if _carry(inside, points, self.entered_at, self.ever_collected, CARRY_M):
+            total = int(np.count_nonzero(self.ever_collected))
             self.events.emit(self.time_s, "collected", total=total)
+        self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
 
     def _deliver(self, delivered: int) -> None:
         if delivered != self.delivered:
@@ -214,6 +210,24 @@ class EpisodeMetrics:
         return self.scenario.scoring.penalty_per_s * max(
             0.0, self.time_s - self.scenario.supervisor.t_max
         )
+
+
+@njit(cache=True)
+def _carry(inside, points, entered_at, ever_collected, carry):
+    """Fold one slow check into where each caged particle entered (NaN once out) and
+    which were carried `carry` inside; return how many are newly collected. The
+    distance's squares add up axis by axis, as core.vec.norms does, so the same bits."""
+    newly = 0
+    for p in range(len(points)):
+        if not inside[p]:
+            entered_at[p, :] = np.nan
+            continue
+        if np.isnan(entered_at[p, 0]):
+            entered_at[p, :] = points[p, :]
+        if not ever_collected[p] and np.sqrt(_length2(points, p, entered_at[p])) >= carry:
+            ever_collected[p] = True
+            newly += 1
+    return newly
 
 
 @njit(cache=True)
