@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from absl import logging
 from dm_control import mujoco as dm_mujoco
-from dm_control.mujoco import engine, wrapper
-from dm_control.rl import control
+from dm_control.mujoco import wrapper
 
 from socs_mj.config import Scenario
 from socs_mj.sim.scene import scene_xml
+
+SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
 
 class SocsPhysics(dm_mujoco.Physics):
@@ -81,40 +81,41 @@ class SocsPhysics(dm_mujoco.Physics):
         self.robot_ctrl = data.ctrl.reshape(n, d)
         self.range_data = data.sensordata.reshape(n, k)
         self.particle_damping = float(self.model.ptr.dof_damping[split]) if m else 0.0
+        self.options = self.model.ptr.opt
+        self.warning_counts = self.data.warning.number  # what check_invalid_state compares
 
     def step(self, nstep: int = 1) -> None:
         """Advance `nstep` substeps with sensors off, then read the sensors once.
 
         mj_step evaluates sensors before it integrates, so the rangefinders are
         computed after the last substep (kinematics, then the position-stage
-        sensors) to describe the state the controller will see. One invalid-state
-        check covers the call: dm_control's check_invalid_state, with the warning
-        counts compared as bytes so that a tick without a warning skips its context
-        manager and numpy calls.
+        sensors) to describe the state the controller will see. Only a tick whose
+        warning counts changed goes through dm_control's invalid-state check
+        (_check_warnings): its context manager and numpy calls cost more than a
+        comparison of the counts' bytes.
         """
-        model, data = self.model.ptr, self.data.ptr
-        before = self._warnings.tobytes()
-        flags = model.opt.disableflags
-        model.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_SENSOR
+        model, data, options = self.model.ptr, self.data.ptr, self.options
+        before = self.warning_counts.tobytes()
+        flags = options.disableflags
+        options.disableflags = flags | SENSORS_OFF
         try:
             mujoco.mj_step(model, data, nstep)
         finally:
-            model.opt.disableflags = flags
+            options.disableflags = flags
         mujoco.mj_kinematics(model, data)
         mujoco.mj_sensorPos(model, data)
-        if self._warnings.tobytes() != before:
-            self._report_new_warnings(np.frombuffer(before, self._warnings.dtype))
+        if self.warning_counts.tobytes() != before:
+            self._check_warnings(before)
 
-    def _report_new_warnings(self, before: np.ndarray) -> None:
-        """dm_control's PhysicsError (or, under suppress_physics_errors, its logged
-        warning) naming the warnings whose counts grew since `before`."""
-        grew = self._warnings > before
-        if grew.any():
-            names = np.compress(grew, list(mujoco.mjtWarning.__members__))
-            message = engine._INVALID_PHYSICS_STATE.format(warning_names=", ".join(names))
-            if self._warnings_cause_exception:
-                raise control.PhysicsError(message)
-            logging.warning(message)
+    def _check_warnings(self, before: bytes) -> None:
+        """dm_control's check_invalid_state over the tick just run: the counts are put
+        back as they were before it, then set to now inside the check, which so raises
+        its PhysicsError (or logs under suppress_physics_errors) for those that grew."""
+        counts = self.warning_counts
+        now = counts.copy()
+        counts[:] = np.frombuffer(before, counts.dtype)
+        with self.check_invalid_state():
+            counts[:] = now
 
     def time(self) -> float:
         """Episode time in seconds: dm_control's, read off MuJoCo's own data (its
