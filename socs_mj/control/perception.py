@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from socs_mj.config import Scenario
-from socs_mj.core.cells import linked_labels, nearest_distances
+from socs_mj.core.cells import linked_labels, nearest_within
 from socs_mj.core.vec import centroid, float_rows
 
 CELL = 0.1
@@ -226,17 +226,10 @@ class ParticleMemory:
         particles' speeds are folded in on the way (`top_speed`): those sensed twice
         in a row that a robot is near enough to stir (REACT_RANGE) but does not touch.
         """
-        nearest = nearest_distances(particle_xy, robot_xy, self.range)
-        sensed = np.empty(len(nearest), dtype=bool)
+        sensed = np.empty(len(particle_xy), dtype=bool)
         memory = (self.position, self.known, self.ever_sensed, self._last_sensed)
         steps = _fold_sensing(
-            float_rows(particle_xy),
-            float_rows(robot_xy),
-            nearest,
-            self.range,
-            self.contact,
-            memory,
-            sensed,
+            float_rows(particle_xy), float_rows(robot_xy), self.range, self.contact, memory, sensed
         )
         self._last_sensed = sensed
         if len(steps) >= 3:
@@ -320,13 +313,13 @@ def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle):
 
 
 @njit(cache=True)
-def _fold_sensing(particle_xy, robot_xy, nearest, reach, contact, memory, sensed):
+def _fold_sensing(particle_xy, robot_xy, reach, contact, memory, sensed):
     """One tick's sensing, particle by particle, into the memory's arrays (`memory`:
-    its positions, known, ever sensed and last sensed; `nearest`: each particle's
-    distance to the nearest robot); returns how far the particles watched for their
-    speed moved since the last tick. One pass instead of some thirty numpy calls on a
-    few dozen particles."""
+    its positions, known, ever sensed and last sensed); returns how far the particles
+    watched for their speed moved since the last tick. One pass instead of some thirty
+    numpy calls on a few dozen particles."""
     position, known, ever, last = memory
+    nearest = nearest_within(particle_xy, robot_xy, reach)
     steps = np.empty(len(nearest))
     watched = 0
     for p in range(len(nearest)):

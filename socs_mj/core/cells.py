@@ -18,7 +18,7 @@ SCAN_OTHERS = 24  # up to this many others, scanning them all beats building a c
 def nearest_distances(points: np.ndarray, others: np.ndarray, reach: float) -> np.ndarray:
     """(P,) distance from each point to the nearest of `others` within `reach`; inf
     where none is that near."""
-    return _nearest_distances(
+    return nearest_within(
         np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(others, dtype=float), reach
     )
 
@@ -83,7 +83,8 @@ def near(points, row, grid, found):
 
 
 @njit(cache=True)
-def _nearest_distances(points, others, reach):
+def nearest_within(points, others, reach):
+    """nearest_distances compiled, for kernels that sense with it (float rows only)."""
     if len(others) > SCAN_OTHERS:
         return _nearest_in_cells(points, others, reach)
     nearest = np.full(len(points), np.inf)
