@@ -65,6 +65,7 @@ class EpisodeMetrics:
         nothing = np.zeros((0, self.scenario.dims))  # compiles (or loads) them now, not on a tick
         self.in_goal(nothing)
         _count_within(nothing, *self._goal)
+        _in_band(np.zeros(0), 0.0, 1.0)
         _carry(np.zeros(0, dtype=bool), nothing, nothing.copy(), np.zeros(0, dtype=bool), 1.0)
 
     def update(
@@ -160,9 +161,7 @@ class EpisodeMetrics:
         flock = self.scenario.flock
         for group in groups:
             gaps = self.geometry.neighbour_gaps(robot_xy[group])
-            if len(gaps) and (
-                np.minimum.reduce(gaps) < flock.d_rmin or np.maximum.reduce(gaps) > flock.d_rmax
-            ):
+            if not _in_band(gaps, flock.d_rmin, flock.d_rmax):
                 return False
         return True
 
@@ -210,6 +209,18 @@ class EpisodeMetrics:
         return self.scenario.scoring.penalty_per_s * max(
             0.0, self.time_s - self.scenario.supervisor.t_max
         )
+
+
+@njit(cache=True)
+def _in_band(gaps, low, high):
+    """Whether no gap is below `low` or above `high`, as the numpy min and max tests it
+    replaced (two reductions each tick) decide: any NaN makes both NaN, which passes."""
+    inside = True
+    for gap in gaps:
+        if np.isnan(gap):
+            return True
+        inside = inside and low <= gap <= high
+    return inside
 
 
 @njit(cache=True)
