@@ -325,7 +325,7 @@ class FlockController:
             flock, velocity, exploiting, load, state.collected, time_s, squeeze
         )
         if state.formed and flock is state.first:
-            self.odometer.advance(math.hypot(*velocity))
+            self.odometer.advance(math.hypot(*velocity.tolist()))
         flock.slots = self.geometry.slots(flock)
         return velocity
 

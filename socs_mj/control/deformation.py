@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from socs_mj.config import Scenario
 from socs_mj.control.geometry import arc
@@ -39,6 +40,8 @@ DEFORM_MARGIN = 0.15  # m a deformed arc keeps inside the passage, for its robot
 CENTRING_RATE = 0.5  # 1/s: how fast a deformed arc closes its offset from the midline
 CENTRING_SPEED = 0.1  # m/s: at most
 DEAD_END = 2.0  # m short of an obstacle straight ahead where looking for passages stops
+STILL = np.zeros(2)  # the centring of an arc that is not deformed (read-only, asked every tick)
+STILL.flags.writeable = False
 
 
 class Deformation:
@@ -71,7 +74,7 @@ class Deformation:
         if flock.waypoint is None:
             return
         offset = flock.waypoint - flock.centre
-        dist = math.hypot(*offset)
+        dist = math.hypot(*offset.tolist())
         if dist < 1e-6:
             return
         unit = offset / dist
@@ -85,7 +88,7 @@ class Deformation:
         widest = self.geometry.radius_range(flock.size)[1] + clear
         normal = np.array([-unit[1], unit[0]])
         shared_map = self.navigator.map
-        sides = shared_map.free_sides(points, np.broadcast_to(normal, points.shape), 2.0 * widest)
+        sides = shared_map.free_sides(points, normal[None].repeat(len(points), 0), 2.0 * widest)
         width = sides.sum(axis=1)
         narrow = width < 2.0 * widest
         if not narrow.any():
@@ -111,12 +114,9 @@ class Deformation:
         edge, since a corner the line runs into is no passage (and beyond lies an
         obstacle's unmapped inside, or nothing)."""
         steps = np.arange(0.0, length + DEAD_END + 1e-9, LOOKAHEAD_STEP)
-        points = start[None, :] + steps[:, None] * unit[None, :]
-        outside = ((points < 0.0) | (points >= self.arena)).any(axis=1)
+        points, outside = _line_points(start, unit, steps, self.arena)
         nav = self.navigator
-        blocked = (nav.clearance_of(points) < nav.cell) | outside
-        end = steps[int(blocked.argmax())] - DEAD_END if blocked.any() else length
-        return points[steps <= end]
+        return points[: _passable(steps, nav.clearance_of(points), nav.cell, outside, length)]
 
     # --------------------------------------------------------------- shaping
     def narrowest_clearance(self, flock: Formation) -> float:
@@ -168,7 +168,34 @@ class Deformation:
         cells, its centre may pass off-centre, and its tips then catch the walls."""
         passage = flock.passage
         if not flock.deformed or passage is None:
-            return np.zeros_like(flock.centre)
+            return STILL
         across = float((passage.middle - flock.centre) @ passage.normal)
         speed = clamp(CENTRING_RATE * across, -CENTRING_SPEED, CENTRING_SPEED)
         return speed * passage.normal
+
+
+@njit(cache=True)
+def _line_points(start, unit, steps, arena):
+    """The points `steps` along `unit` from `start`, and which lie off the arena."""
+    points = np.empty((len(steps), 2))
+    outside = np.zeros(len(steps), dtype=np.bool_)
+    for i in range(len(steps)):
+        for axis in range(2):
+            points[i, axis] = start[axis] + steps[i] * unit[axis]
+            outside[i] |= points[i, axis] < 0.0 or points[i, axis] >= arena[axis]
+    return points, outside
+
+
+@njit(cache=True)
+def _passable(steps, clearance, cell, outside, length):
+    """How many of the line's points lie before DEAD_END short of its first blocked one
+    (all up to `length` where none is)."""
+    end = length
+    for i in range(len(steps)):
+        if clearance[i] < cell or outside[i]:
+            end = steps[i] - DEAD_END
+            break
+    count = 0
+    while count < len(steps) and steps[count] <= end:
+        count += 1
+    return count

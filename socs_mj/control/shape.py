@@ -37,7 +37,7 @@ from socs_mj.control.planning import PLANNING_MARGIN
 from socs_mj.control.pushing import Pushing
 from socs_mj.control.state import Formation
 from socs_mj.control.walls import SweepMotion, backing, sweeping
-from socs_mj.core.vec import clamp, clip_vector, length
+from socs_mj.core.vec import clamp, clip_vector, largest_distance, length
 
 LAG_SCALE = 0.3  # m: slot error that halves the flock's speed
 LAG_RESET = 0.6  # m: slot error at which the formation re-centres on its robots
@@ -94,8 +94,7 @@ class ShapeDynamics:
             if skip.all():
                 return 0.0
             slots, xy = slots[~skip], xy[~skip]
-        gap = slots - xy
-        lag = math.sqrt(np.maximum.reduce(np.add.reduce(gap * gap, axis=1)))
+        lag = largest_distance(slots, xy)
         if formed and lag > LAG_RESET:
             flock.centre = flock.centre + (xy - slots).mean(axis=0)
         return lag
@@ -110,7 +109,7 @@ class ShapeDynamics:
         if flock.waypoint is None:
             return np.zeros_like(flock.centre)
         offset = flock.waypoint - flock.centre
-        dist = math.hypot(*offset)
+        dist = math.hypot(*offset.tolist())
         if self.pushes(flock):
             speed *= self.pushing.speed_share(flock, self.delivering(flock, exploiting))
         if flock.merging:
@@ -134,7 +133,7 @@ class ShapeDynamics:
         (`squeeze`: to its tightest circle, to get unstuck); returns the velocity the
         centre moved at, slowed by the turn (the robots' common velocity). A wall sweep
         holds the size, and backing off the wall the heading too."""
-        if math.hypot(*velocity) > 1e-3 and not backing(flock):
+        if math.hypot(*velocity.tolist()) > 1e-3 and not backing(flock):
             velocity = self._turn(flock, velocity)
         flock.centre = flock.centre + velocity * self.dt
         if self.pushes(flock):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 
 def clip_speed(velocity: np.ndarray, limit: float) -> np.ndarray:
@@ -31,6 +32,21 @@ def norms(vectors: np.ndarray) -> np.ndarray:
     """np.linalg.norm(vectors, axis=-1) bit for bit, without its checks (several
     microseconds a call, on the few rows the controller measures each tick)."""
     return np.sqrt(np.add.reduce(vectors * vectors, axis=-1))
+
+
+@njit(cache=True)
+def largest_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """The longest of norms(a - b) bit for bit (its squares summed in the same order),
+    compiled: a tenth of the four numpy calls on the few rows the lag reads each tick."""
+    n, dims = a.shape
+    top = 0.0
+    for i in range(n):
+        length2 = 0.0
+        for axis in range(dims):
+            gap = a[i, axis] - b[i, axis]
+            length2 += gap * gap
+        top = max(top, length2)
+    return np.sqrt(top)
 
 
 def centroid(points: np.ndarray) -> np.ndarray:

@@ -111,10 +111,19 @@ def _slot_offsets(n: int, span: float) -> np.ndarray:
 
 def arc_slots(center: np.ndarray, heading: float, radius: float, n: int, span: float) -> np.ndarray:
     """(n, 2) slot positions of an arc around `center` whose mouth faces `heading`."""
+    return np.asarray(center)[None, :2] + _arc_offsets(heading, radius, n, span)
+
+
+@functools.lru_cache(maxsize=4)
+def _arc_offsets(heading: float, radius: float, n: int, span: float) -> np.ndarray:
+    """The slots' offsets from the centre (cached, read-only: a formation that neither
+    turns nor resizes, a third of its ticks, lays the same arc again)."""
     angles = slot_angles(n, heading, span)
     unit = np.empty((len(angles), 2))  # np.stack's overhead is most of a small arc's cost
     unit[:, 0], unit[:, 1] = np.cos(angles), np.sin(angles)
-    return np.asarray(center)[None, :2] + radius * unit
+    offsets = radius * unit
+    offsets.flags.writeable = False
+    return offsets
 
 
 def mouth_half_angle(span: float) -> float:
