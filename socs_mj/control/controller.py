@@ -33,7 +33,7 @@ import math
 import numpy as np
 
 from socs_mj.config import Scenario
-from socs_mj.control import perception
+from socs_mj.control import deformation, perception
 from socs_mj.control.actions.expansion import Expansion
 from socs_mj.control.actions.split_merge import SplitMerge
 from socs_mj.control.deformation import Deformation
@@ -61,7 +61,7 @@ from socs_mj.core.cells import linked_labels, nearest_distances
 from socs_mj.core.events import EventLog
 from socs_mj.core.geometry import point_in_polygon
 from socs_mj.core.rays import ray_directions
-from socs_mj.core.vec import centroid, length
+from socs_mj.core.vec import centroid, clip_vector, largest_distance, length
 from socs_mj.sim.layout import depot_slots
 
 FORMED_ERROR = 0.25  # m: slot error under which a formation counts as formed (settled)
@@ -76,6 +76,9 @@ def warm_up(scenario: Scenario) -> None:
     perception.warm_up()
     geometry_for(scenario).neighbour_gaps(np.zeros((2, scenario.dims)))  # the spacing rule's
     one = np.zeros((1, scenario.dims))
+    largest_distance(one, one), clip_vector(one[0], 1.0), centroid(one)  # every tick's shape
+    if scenario.dims == 2:
+        deformation.warm_up()
     nearest_distances(one, one, 1.0)
     linked_labels(one, 1.0)
     point_in_polygon(one[:, :2], [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])

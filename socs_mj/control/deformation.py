@@ -59,7 +59,7 @@ class Deformation:
         self.events = events
         self.robot_radius = scenario.robots.radius
         self.safety_radius = scenario.particles.safety_radius
-        self.arena = np.asarray(scenario.arena.size[:2])
+        self.arena = np.asarray(scenario.arena.size[:2], dtype=float)
         self.dt = 1.0 / scenario.sim.control_hz
 
     # --------------------------------------------------------------- sensing
@@ -199,3 +199,11 @@ def _passable(steps, clearance, cell, outside, length):
     while count < len(steps) and steps[count] <= end:
         count += 1
     return count
+
+
+def warm_up() -> None:
+    """Compile the passage probe's kernels, or load them from numba's cache, before
+    a first plan."""
+    steps, one = np.zeros(1), np.zeros(2)
+    _, outside = _line_points(one, one, steps, one)
+    _passable(steps, steps, 1.0, outside, 0.0)

@@ -139,13 +139,26 @@ def _add_obstacle_push(ranges, directions, radius, influence, gain, push):
 
 @njit(cache=True)
 def _formation_commands(
-    velocity, slot_gain, slots, xy, others, profile, ranges, directions, obstacle, max_speed
+    velocity,
+    slot_gain,
+    slots,
+    xy,
+    robot_xy,
+    caged_xy,
+    profile,
+    ranges,
+    directions,
+    obstacle,
+    max_speed,
 ):
     """The formation's commands: common velocity, slot attraction and the pushes,
-    each row clipped to `max_speed` (core.vec.clip_speed)."""
+    each row clipped to `max_speed` (core.vec.clip_speed). The robots' pushes then
+    the caged particles', as one pass over the rows of `profile` adds them."""
     n, d = xy.shape
     command = np.zeros((n, d))
-    _add_repulsion(xy, others, profile[0], profile[1], profile[2], command)
+    m = len(robot_xy)
+    _add_repulsion(xy, robot_xy, profile[0, :m], profile[1, :m], profile[2, :m], command)
+    _add_repulsion(xy, caged_xy, profile[0, m:], profile[1, m:], profile[2, m:], command)
     _add_obstacle_push(ranges, directions, obstacle[0], obstacle[1], obstacle[2], command)
     for i in range(n):
         length2 = 0.0
@@ -181,7 +194,8 @@ class Commands:
             gains.slot,
             float_rows(slots),
             float_rows(xy),
-            np.concatenate([robot_xy, caged_xy]),
+            float_rows(robot_xy),
+            float_rows(caged_xy),
             _neighbour_profile(len(robot_xy), len(caged_xy), r, self.particle_radius, gains),
             float_rows(ranges),
             self.directions,
@@ -198,5 +212,18 @@ class Commands:
         obstacle_repulsion(none, self.directions, self.robot_radius, self.gains)
 
     def parked(self, parking: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
-        """Robots in the depot hold their slots (np.clip's values, without its wrapper)."""
-        return self.gains.slot * np.minimum(np.maximum(parking - robot_xy, -PARK_STEP), PARK_STEP)
+        """Robots in the depot hold their slots."""
+        return _parked_commands(float_rows(parking), float_rows(robot_xy), self.gains.slot)
+
+
+@njit(cache=True)
+def _parked_commands(parking, robot_xy, slot_gain):
+    """Each robot's slot attraction, its error clipped to PARK_STEP (np.clip's values),
+    compiled: every robot's command starts from it every control tick."""
+    n, d = robot_xy.shape
+    command = np.empty((n, d))
+    for i in range(n):
+        for axis in range(d):
+            error = min(max(parking[i, axis] - robot_xy[i, axis], -PARK_STEP), PARK_STEP)
+            command[i, axis] = slot_gain * error
+    return command

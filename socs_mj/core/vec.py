@@ -14,11 +14,14 @@ def clip_speed(velocity: np.ndarray, limit: float) -> np.ndarray:
     return velocity * np.minimum(1.0, limit / np.maximum(speed, 1e-12))
 
 
+@njit(cache=True)
 def clip_vector(velocity: np.ndarray, limit: float) -> np.ndarray:
-    """clip_speed of a single vector bit for bit, its length in Python floats (numpy sums
-    a few squares left to right, as here): a third of the cost, every control tick."""
-    speed = math.sqrt(sum(v * v for v in velocity.tolist()))
-    return velocity * min(1.0, limit / max(speed, 1e-12))
+    """clip_speed of a single vector bit for bit (numpy sums a few squares left to
+    right, as here), compiled: a tenth of the cost, every control tick."""
+    length2 = 0.0
+    for v in velocity:
+        length2 += v * v
+    return velocity * min(1.0, limit / max(np.sqrt(length2), 1e-12))
 
 
 def length(vector: np.ndarray) -> float:
@@ -49,10 +52,16 @@ def largest_distance(a: np.ndarray, b: np.ndarray) -> float:
     return np.sqrt(top)
 
 
+@njit(cache=True)
 def centroid(points: np.ndarray) -> np.ndarray:
-    """points.mean(axis=0) bit for bit (the same sum over the same count), without the
-    overhead of np.mean's generality."""
-    return np.add.reduce(points, axis=0) / len(points)
+    """points.mean(axis=0) of C-ordered rows bit for bit (numpy adds such rows one
+    after the other, as here, over the same count), compiled: a fraction of the cost."""
+    if len(points) == 0:  # np.mean's nan, not a read past the end
+        return np.full(points.shape[1], np.nan)
+    total = points[0].copy()
+    for i in range(1, len(points)):
+        total += points[i]
+    return total / len(points)
 
 
 def clamp(value: float, lo: float, hi: float) -> float:
