@@ -45,7 +45,7 @@ from socs_mj.control.exploration import (
     announce_goal,
     report_wall_clusters,
 )
-from socs_mj.control.geometry import FormationGeometry, geometry_for
+from socs_mj.control.geometry import FormationGeometry, arc, geometry_for
 from socs_mj.control.navigation import Navigator, lattice, navigator_for, voxel
 from socs_mj.control.odometer import Odometer
 from socs_mj.control.perception import ParticleMemory
@@ -79,6 +79,7 @@ def warm_up(scenario: Scenario) -> None:
     largest_distance(one, one), clip_vector(one[0], 1.0), centroid(one)  # every tick's shape
     if scenario.dims == 2:
         deformation.warm_up()
+        arc.arc_slots(one[0], 0.0, 1.0, 2, 1.0)
     nearest_distances(one, one, 1.0)
     linked_labels(one, 1.0)
     point_in_polygon(one[:, :2], [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])

@@ -29,6 +29,7 @@ import functools
 import math
 
 import numpy as np
+from numba import njit
 
 from socs_mj.control.geometry.base import (
     MIN_FLOCK,
@@ -93,37 +94,31 @@ def radius_for_load(load: int, n: int, sizing: Sizing) -> float:
     return within_spacing(r_in + sizing.robot_radius + s, n, sizing, arc_radius)
 
 
-def slot_angles(n: int, heading: float, span: float) -> np.ndarray:
-    """Slot angles from one tip of the arc to the other, centred on the back."""
-    back = heading + math.pi
-    if n == 1:
-        return np.array([back])
-    return back + _slot_offsets(n, span)
-
-
 @functools.lru_cache(maxsize=64)
 def _slot_offsets(n: int, span: float) -> np.ndarray:
     """Slot angles relative to the back of the arc (cached: the arc is laid every tick)."""
-    offsets = span * (np.arange(n) / (n - 1) - 0.5)
+    offsets = np.zeros(1) if n == 1 else span * (np.arange(n) / (n - 1) - 0.5)
     offsets.flags.writeable = False
     return offsets
 
 
 def arc_slots(center: np.ndarray, heading: float, radius: float, n: int, span: float) -> np.ndarray:
     """(n, 2) slot positions of an arc around `center` whose mouth faces `heading`."""
-    return np.asarray(center)[None, :2] + _arc_offsets(heading, radius, n, span)
+    centre = np.asarray(center, dtype=float)
+    return _arc_points(centre, heading + math.pi, _slot_offsets(n, span), radius)
 
 
-@functools.lru_cache(maxsize=4)
-def _arc_offsets(heading: float, radius: float, n: int, span: float) -> np.ndarray:
-    """The slots' offsets from the centre (cached, read-only: a formation that neither
-    turns nor resizes, a third of its ticks, lays the same arc again)."""
-    angles = slot_angles(n, heading, span)
-    unit = np.empty((len(angles), 2))  # np.stack's overhead is most of a small arc's cost
-    unit[:, 0], unit[:, 1] = np.cos(angles), np.sin(angles)
-    offsets = radius * unit
-    offsets.flags.writeable = False
-    return offsets
+@njit(cache=True)
+def _arc_points(centre, back, offsets, radius):
+    """The slots at `offsets` from the back, compiled: numpy's dozen calls on a few
+    slots were most of laying the arc. libm's cos and sin, as numpy's on contiguous
+    arrays here (numpy's strided loops differ)."""
+    points = np.empty((len(offsets), 2))
+    for i in range(len(offsets)):
+        angle = back + offsets[i]
+        points[i, 0] = centre[0] + radius * np.cos(angle)
+        points[i, 1] = centre[1] + radius * np.sin(angle)
+    return points
 
 
 def mouth_half_angle(span: float) -> float:
