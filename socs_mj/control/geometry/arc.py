@@ -41,7 +41,7 @@ from socs_mj.control.geometry.base import (
 )
 from socs_mj.control.state import Formation
 from socs_mj.core.geometry import point_in_polygon
-from socs_mj.core.vec import clamp, norms
+from socs_mj.core.vec import clamp
 
 SPACING_SLACK = 0.05  # m the widest arc's slots stay under D_Rmax: robots lag their slots
 
@@ -271,4 +271,18 @@ class ArcGeometry(FormationGeometry):
 
     def neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
         """Along the arc, robot to robot in slot order."""
-        return norms(xy[1:] - xy[:-1])
+        return _successive_gaps(np.ascontiguousarray(xy, dtype=float))
+
+
+@njit(cache=True)
+def _successive_gaps(xy):
+    """norms(xy[1:] - xy[:-1]) bit for bit (the same squares, summed in the same order),
+    compiled: the metrics' spacing rule reads it every tick."""
+    gaps = np.empty(max(len(xy) - 1, 0))
+    for i in range(len(gaps)):
+        length2 = 0.0
+        for axis in range(xy.shape[1]):
+            gap = xy[i + 1, axis] - xy[i, axis]
+            length2 += gap * gap
+        gaps[i] = np.sqrt(length2)
+    return gaps
