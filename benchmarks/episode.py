@@ -12,8 +12,9 @@
 Each measurement is repeated (--repeat, interleaved) and the fastest kept. Prints one
 readable line per measurement and, last, one JSON object: realtime_factor (simulated s /
 wall s of the full episode), overhead_ratio (full episode wall / controller-free wall),
-raw_mj_step_ratio (full episode wall / raw mj_step wall), the wall times, sim_time_s,
-scenario, seed.
+raw_mj_step_ratio (full episode wall / raw mj_step wall), controller_ms_per_tick (the
+episode's wall time outside SocsPhysics.step per control tick: the controller, the
+particles, the metrics and dm_control's step), the wall times, sim_time_s, scenario, seed.
 
     MUJOCO_GL=disable python benchmarks/episode.py [--scenario paper_fig8] [--seed 0]
 
@@ -38,15 +39,32 @@ from socs_mj.env.task import SocsTask, environment  # noqa: E402
 from socs_mj.sim.physics import SocsPhysics  # noqa: E402
 
 
-def time_episode(scenario, seed: int) -> tuple[float, float, dict]:
-    """Wall seconds, simulated seconds and summary of one full episode (reset included)."""
+class _TimedStep:
+    """Wraps one physics' step to add up its wall time and count its calls: the rest of
+    an episode's wall time is what the controller, the particles and the task cost."""
+
+    def __init__(self, physics):
+        self.step, self.wall, self.calls = physics.step, 0.0, 0
+
+    def __call__(self, nstep: int = 1) -> None:
+        start = time.perf_counter()
+        self.step(nstep)
+        self.wall += time.perf_counter() - start
+        self.calls += 1
+
+
+def time_episode(scenario, seed: int) -> tuple[float, float, float, dict]:
+    """Wall seconds, simulated seconds, the wall seconds outside the physics per
+    control tick, and the summary of one full episode (reset included)."""
     env = environment(scenario, seed)
+    timed = env.physics.step = _TimedStep(env.physics)
     start = time.perf_counter()
     step = env.reset()
     while not step.last():
         step = env.step()
     wall = time.perf_counter() - start
-    return wall, float(env.physics.time()), env.task.summary(env.physics)
+    per_tick = (wall - timed.wall) / max(timed.calls, 1)
+    return wall, float(env.physics.time()), per_tick, env.task.summary(env.physics)
 
 
 def _initial_physics(scenario, seed: int) -> SocsPhysics:
@@ -93,15 +111,17 @@ def main(argv: list[str] | None = None) -> dict:
 
     runs = []
     for _ in range(args.repeat):
-        episode_wall, sim_time, summary = time_episode(scenario, seed)
+        episode_wall, sim_time, per_tick, summary = time_episode(scenario, seed)
         free_wall = time_controller_free(scenario, seed, sim_time)
         raw_wall = time_raw_mj_step(scenario, seed, sim_time)
-        runs.append((episode_wall, free_wall, raw_wall))
-    episode_wall, free_wall, raw_wall = (min(column) for column in zip(*runs, strict=True))
+        runs.append((episode_wall, free_wall, raw_wall, per_tick))
+    columns = zip(*runs, strict=True)
+    episode_wall, free_wall, raw_wall, per_tick = (min(column) for column in columns)
     print(
         f"episode          {scenario.name} seed {seed}: {sim_time:.1f} s simulated in "
         f"{episode_wall:.2f} s wall ({sim_time / episode_wall:.0f}x real time); "
-        f"reached_goal {summary['reached_goal']}, net_score {summary['net_score']}"
+        f"reached_goal {summary['reached_goal']}, net_score {summary['net_score']}; "
+        f"{per_tick * 1e3:.3f} ms a control tick outside the physics"
     )
     print(
         f"controller-free  same physics, same stepping: {free_wall:.2f} s wall "
@@ -115,6 +135,7 @@ def main(argv: list[str] | None = None) -> dict:
         "realtime_factor": sim_time / episode_wall,
         "overhead_ratio": episode_wall / free_wall,
         "raw_mj_step_ratio": episode_wall / raw_wall,
+        "controller_ms_per_tick": per_tick * 1e3,
         "episode_wall_s": episode_wall,
         "controller_free_wall_s": free_wall,
         "raw_mj_step_wall_s": raw_wall,

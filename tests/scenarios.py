@@ -48,3 +48,27 @@ supervisor_hz = 2.0
 d_rmin = 0.6
 d_rmax = 1.2
 {walls}"""
+
+
+def small_flock(name: str, t_max: float) -> str:
+    """8 x 8 m, 6 robots and one cluster of 8 moving particles, every controller key at
+    its default: a whole run in a few seconds."""
+    return f"""
+name = "{name}"
+[arena]
+size = [8.0, 8.0]
+[robots]
+count = 6
+[depot]
+center = [4.0, 1.0]
+size = [3.0, 1.5]
+[goal]
+center = [4.0, 6.5]
+radius = 1.0
+[supervisor]
+t_max = {t_max}
+[[particles.clusters]]
+center = [2.0, 4.0]
+count = 8
+spread = 0.4
+"""

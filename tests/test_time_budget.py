@@ -6,6 +6,7 @@ import importlib.util
 from pathlib import Path
 
 import pytest
+from scenarios import small_flock
 
 from socs_mj.config import parse_scenario
 
@@ -14,29 +15,9 @@ spec = importlib.util.spec_from_file_location("time_budget", SCRIPT)
 time_budget = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(time_budget)
 
-SMALL = """
-name = "small"
-[arena]
-size = [8.0, 8.0]
-[robots]
-count = 6
-[depot]
-center = [4.0, 1.0]
-size = [3.0, 1.5]
-[goal]
-center = [4.0, 6.5]
-radius = 1.0
-[supervisor]
-t_max = 60.0
-[[particles.clusters]]
-center = [2.0, 4.0]
-count = 8
-spread = 0.4
-"""
-
 
 def test_the_budget_covers_the_whole_run_and_its_speeds_are_possible():
-    scenario = parse_scenario(SMALL)
+    scenario = parse_scenario(small_flock("small", 60.0))
     budget = time_budget.budget(scenario, seed=0)
     result = time_budget.environment(scenario, 0)
     step = result.reset()

@@ -1,0 +1,29 @@
+"""benchmarks/episode.py splits an episode's wall time between the physics and the rest."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+from scenarios import small_flock
+
+from socs_mj.config import parse_scenario
+
+BENCHMARKS = Path(__file__).parents[1] / "benchmarks"
+sys.path.insert(0, str(BENCHMARKS))  # episode.py imports scenes.py beside it
+spec = importlib.util.spec_from_file_location("episode_benchmark", BENCHMARKS / "episode.py")
+episode = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(episode)
+
+
+def test_the_time_outside_the_physics_is_part_of_the_episode_and_the_run_is_the_same():
+    scenario = parse_scenario(small_flock("small", 30.0))
+    wall, sim_time, per_tick, summary = episode.time_episode(scenario, seed=0)
+    ticks = round(sim_time / (scenario.sim.steps_per_control * scenario.sim.timestep))
+    assert 0.0 < per_tick * ticks < wall
+    plain = episode.environment(scenario, 0)
+    step = plain.reset()
+    while not step.last():
+        step = plain.step()
+    assert plain.task.summary(plain.physics) == summary  # timing the steps changes nothing
