@@ -20,7 +20,7 @@ from numba import njit
 
 from socs_mj.config import Scenario
 from socs_mj.core.cells import linked_labels, nearest_within
-from socs_mj.core.vec import centroid, float_rows
+from socs_mj.core.vec import centroid, float_rows, squared_distance
 
 CELL = 0.1
 CLUSTER_EPS = 1.0
@@ -134,7 +134,7 @@ class SharedMap:
         _mark_runs(
             self.explored.reshape(-1),
             self._shape,
-            np.ascontiguousarray(centres, dtype=float),
+            float_rows(centres),
             self.cell,
             self._disc_runs(radius),
         )
@@ -326,27 +326,17 @@ def _fold_sensing(particle_xy, robot_xy, reach, contact, memory, sensed):
         seen = nearest[p] < reach
         sensed[p] = seen
         if seen and last[p] and contact < nearest[p] < REACT_RANGE:
-            steps[watched] = _distance(particle_xy[p], position[p])
+            steps[watched] = np.sqrt(squared_distance(particle_xy[p], position[p]))
             watched += 1
         if seen:
             position[p] = particle_xy[p]
             known[p] = ever[p] = True
         elif known[p]:
             for r in range(len(robot_xy)):
-                if _distance(position[p], robot_xy[r]) < 0.8 * reach:
+                if np.sqrt(squared_distance(position[p], robot_xy[r])) < 0.8 * reach:
                     known[p] = False
                     break
     return steps[:watched]
-
-
-@njit(cache=True)
-def _distance(a, b):
-    """core.vec.norms(a - b) bit for bit, as core.cells measures distances too."""
-    length2 = 0.0
-    for axis in range(len(a)):
-        gap = a[axis] - b[axis]
-        length2 += gap * gap
-    return np.sqrt(length2)
 
 
 @njit(cache=True)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from socs_mj.core.vec import float_rows, squared_distance
+
 MAX_CELLS = 1 << 22  # a grid with more cells (points strewn far apart) gets wider ones
 SCAN_OTHERS = 24  # up to this many others, scanning them all beats building a cell list
 
@@ -18,9 +20,7 @@ SCAN_OTHERS = 24  # up to this many others, scanning them all beats building a c
 def nearest_distances(points: np.ndarray, others: np.ndarray, reach: float) -> np.ndarray:
     """(P,) distance from each point to the nearest of `others` within `reach`; inf
     where none is that near."""
-    return nearest_within(
-        np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(others, dtype=float), reach
-    )
+    return nearest_within(float_rows(points), float_rows(others), reach)
 
 
 @njit(cache=True)
@@ -91,7 +91,7 @@ def nearest_within(points, others, reach):
     for p in range(len(points)):
         least = np.inf
         for k in range(len(others)):
-            least = min(least, _length2(points, p, others, k))
+            least = min(least, squared_distance(points[p], others[k]))
         dist = np.sqrt(least)  # the least root is the root of the least square
         if dist < reach:
             nearest[p] = dist
@@ -105,19 +105,10 @@ def _nearest_in_cells(points, others, reach):
     found = np.empty(len(others), dtype=np.int64)
     for p in range(len(points)):
         for s in range(near(points, p, cells, found)):
-            dist = np.sqrt(_length2(points, p, others, found[s]))
+            dist = np.sqrt(squared_distance(points[p], others[found[s]]))
             if dist < reach and dist < nearest[p]:
                 nearest[p] = dist
     return nearest
-
-
-@njit(cache=True)
-def _length2(points, p, others, k):
-    length2 = 0.0
-    for axis in range(points.shape[1]):
-        gap = points[p, axis] - others[k, axis]
-        length2 += gap * gap
-    return length2
 
 
 def linked_labels(points: np.ndarray, reach: float) -> np.ndarray:

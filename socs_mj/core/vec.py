@@ -38,17 +38,24 @@ def norms(vectors: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def squared_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """The squared distance of two rows, its squares summed axis by axis: the order
+    numpy's row sums (norms) add in, so every compiled distance built on it matches
+    them bit for bit."""
+    total = 0.0
+    for axis in range(len(a)):
+        gap = a[axis] - b[axis]
+        total += gap * gap
+    return total
+
+
+@njit(cache=True)
 def largest_distance(a: np.ndarray, b: np.ndarray) -> float:
     """The longest of norms(a - b) bit for bit (its squares summed in the same order),
     compiled: a tenth of the four numpy calls on the few rows the lag reads each tick."""
-    n, dims = a.shape
     top = 0.0
-    for i in range(n):
-        length2 = 0.0
-        for axis in range(dims):
-            gap = a[i, axis] - b[i, axis]
-            length2 += gap * gap
-        top = max(top, length2)
+    for i in range(len(a)):
+        top = max(top, squared_distance(a[i], b[i]))
     return np.sqrt(top)
 
 

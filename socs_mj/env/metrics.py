@@ -18,7 +18,7 @@ from socs_mj.config.reach import unreachable_particles
 from socs_mj.control.geometry import FormationGeometry, geometry_for
 from socs_mj.control.state import FlockOutcome
 from socs_mj.core.events import ACTION_KINDS, Event, EventLog
-from socs_mj.core.vec import centroid
+from socs_mj.core.vec import centroid, float_rows, squared_distance
 
 CARRY_M = 1.0  # m a particle must be carried inside the flock to count as collected
 
@@ -106,7 +106,7 @@ class EpisodeMetrics:
         if slow:
             self._collect(robot_xy, groups, particle_xy)
         self.ticks += 1
-        self._deliver(_count_within(np.ascontiguousarray(particle_xy, dtype=float), *self._goal))
+        self._deliver(_count_within(float_rows(particle_xy), *self._goal))
         if slow and caged is not None:
             self._watch_cage(caged)
         self.max_penetration_m = max(self.max_penetration_m, penetration)
@@ -122,8 +122,7 @@ class EpisodeMetrics:
         for group in groups:
             if len(group) >= 3 and len(particle_xy):
                 inside |= self.caged_by(particle_xy, robot_xy[group])
-        points = np.ascontiguousarray(particle_xy, dtype=float)
-        if _carry(inside, points, self.entered_at, self.ever_collected, CARRY_M):
+        if _carry(inside, float_rows(particle_xy), self.entered_at, self.ever_collected, CARRY_M):
             total = int(np.count_nonzero(self.ever_collected))
             self.events.emit(self.time_s, "collected", total=total)
         self.nonfinite |= not (np.isfinite(robot_xy).all() and np.isfinite(particle_xy).all())
@@ -181,7 +180,7 @@ class EpisodeMetrics:
 
     def in_goal(self, points: np.ndarray) -> np.ndarray:
         """Points in the goal region: its disc, or in 3D the ship's ball."""
-        return _within(np.ascontiguousarray(points, dtype=float), *self._goal)
+        return _within(float_rows(points), *self._goal)
 
     @functools.cached_property
     def _goal(self) -> tuple[np.ndarray, float]:
@@ -189,16 +188,10 @@ class EpisodeMetrics:
         return np.asarray(goal.center, dtype=float), goal.radius**2
 
     def centre_in_goal(self) -> bool:
-        """in_goal of the flock's centre in plain floats (the same squares summed in
-        the same order): asked every control tick, of a single point."""
+        """in_goal of the flock's centre (a fresh float row: centroid's)."""
         if self.last_centre is None:
             return False
-        centre, radius2 = self._goal
-        length2 = 0.0
-        for here, there in zip(self.last_centre.tolist(), centre.tolist(), strict=True):
-            gap = here - there
-            length2 += gap * gap
-        return length2 < radius2
+        return _count_within(self.last_centre[None], *self._goal) == 1
 
     @property
     def gain(self) -> float:
@@ -235,7 +228,7 @@ def _carry(inside, points, entered_at, ever_collected, carry):
             continue
         if np.isnan(entered_at[p, 0]):
             entered_at[p, :] = points[p, :]
-        if not ever_collected[p] and np.sqrt(_length2(points, p, entered_at[p])) >= carry:
+        if not ever_collected[p] and np.sqrt(squared_distance(points[p], entered_at[p])) >= carry:
             ever_collected[p] = True
             newly += 1
     return newly
@@ -248,7 +241,7 @@ def _within(points, centre, radius2):
     as the numpy row sum they replaced does, so the same bits."""
     inside = np.empty(len(points), dtype=np.bool_)
     for p in range(len(points)):
-        inside[p] = _length2(points, p, centre) < radius2
+        inside[p] = squared_distance(points[p], centre) < radius2
     return inside
 
 
@@ -257,17 +250,8 @@ def _count_within(points, centre, radius2):
     """How many of the points _within finds: the count every control tick asks for."""
     count = 0
     for p in range(len(points)):
-        count += _length2(points, p, centre) < radius2
+        count += squared_distance(points[p], centre) < radius2
     return count
-
-
-@njit(cache=True)
-def _length2(points, p, centre):
-    length2 = 0.0
-    for axis in range(points.shape[1]):
-        gap = points[p, axis] - centre[axis]
-        length2 += gap * gap
-    return length2
 
 
 def summary(

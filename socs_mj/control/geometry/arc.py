@@ -41,7 +41,7 @@ from socs_mj.control.geometry.base import (
 )
 from socs_mj.control.state import Formation
 from socs_mj.core.geometry import point_in_polygon
-from socs_mj.core.vec import clamp
+from socs_mj.core.vec import clamp, float_rows, squared_distance
 
 SPACING_SLACK = 0.05  # m the widest arc's slots stay under D_Rmax: robots lag their slots
 
@@ -271,7 +271,7 @@ class ArcGeometry(FormationGeometry):
 
     def neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
         """Along the arc, robot to robot in slot order."""
-        return _successive_gaps(np.ascontiguousarray(xy, dtype=float))
+        return _successive_gaps(float_rows(xy))
 
 
 @njit(cache=True)
@@ -280,9 +280,5 @@ def _successive_gaps(xy):
     compiled: the metrics' spacing rule reads it every tick."""
     gaps = np.empty(max(len(xy) - 1, 0))
     for i in range(len(gaps)):
-        length2 = 0.0
-        for axis in range(xy.shape[1]):
-            gap = xy[i + 1, axis] - xy[i, axis]
-            length2 += gap * gap
-        gaps[i] = np.sqrt(length2)
+        gaps[i] = np.sqrt(squared_distance(xy[i + 1], xy[i]))
     return gaps

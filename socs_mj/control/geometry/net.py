@@ -43,7 +43,7 @@ from socs_mj.control.geometry.base import (
     within_spacing,
 )
 from socs_mj.control.state import Formation
-from socs_mj.core.vec import clamp, length
+from socs_mj.core.vec import clamp, float_rows, length, squared_distance
 
 
 def rim_angle(span: float) -> float:
@@ -201,16 +201,11 @@ def _hull_faces(robots: bytes, shape: tuple[int, int]) -> np.ndarray | None:
 def _nearest_gaps(xy):
     """Each row's distance to its nearest other row (as core.vec.norms measures it),
     without the (n, n) array numpy would build for it every tick."""
-    n, dims = xy.shape
-    gaps = np.full(n, np.inf)
-    for i in range(n):
-        for j in range(n):
+    gaps = np.full(len(xy), np.inf)
+    for i in range(len(xy)):
+        for j in range(len(xy)):
             if i != j:
-                length2 = 0.0
-                for axis in range(dims):
-                    gap = xy[i, axis] - xy[j, axis]
-                    length2 += gap * gap
-                gaps[i] = min(gaps[i], np.sqrt(length2))
+                gaps[i] = min(gaps[i], np.sqrt(squared_distance(xy[i], xy[j])))
     return gaps
 
 
@@ -273,4 +268,4 @@ class NetGeometry(FormationGeometry):
         """A cap has no single neighbour order: each robot to its nearest fellow."""
         if len(xy) < 2:
             return np.zeros(0)
-        return _nearest_gaps(np.ascontiguousarray(xy, dtype=float))
+        return _nearest_gaps(float_rows(xy))
