@@ -6,13 +6,20 @@
    same initial state by the task's `initialize_episode`, then stepped for the same
    simulated time exactly as the episode steps it (`SocsPhysics.step`, rangefinders
    once per control period), with zero ctrl and no particle forces.
-3. For reference, raw `mujoco.mj_step` on that model, which computes the rangefinders on
+3. Replayed: the same fresh physics stepped the same way with the episode's own robot
+   commands and particle forces, tick by tick, recorded in a separate untimed episode.
+   It moves exactly as the episode did (checked: it ends in the episode's state), so it
+   does the physics work of the motion (contacts, the solver) with no controller. The
+   frozen controller-free scene of 2. does none of that work.
+4. For reference, raw `mujoco.mj_step` on that model, which computes the rangefinders on
    every step as MuJoCo does by default.
 
 Each measurement is repeated (--repeat, interleaved) and the fastest kept. Prints one
 readable line per measurement and, last, one JSON object: realtime_factor (simulated s /
 wall s of the full episode), overhead_ratio (full episode wall / controller-free wall),
-raw_mj_step_ratio (full episode wall / raw mj_step wall), controller_ms_per_tick (the
+replay_overhead_ratio (full episode wall / replayed wall: what the controller, particles
+and task add to the physics of the same motion), raw_mj_step_ratio (full episode wall /
+raw mj_step wall), controller_ms_per_tick (the
 episode's wall time outside SocsPhysics.step per control tick: the controller, the
 particles, the metrics and dm_control's step), the wall times, sim_time_s, scenario, seed.
 
@@ -32,11 +39,25 @@ import time
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 from scenes import scaled_scenario  # noqa: E402  (beside this file)
 
 from socs_mj.config import load_scenario  # noqa: E402
 from socs_mj.env.task import SocsTask, environment  # noqa: E402
 from socs_mj.sim.physics import SocsPhysics  # noqa: E402
+
+
+class _RecordedStep:
+    """Wraps one physics' step to keep the robot commands and particle forces each
+    step was given, for a replay of the same motion without the controller."""
+
+    def __init__(self, physics):
+        self.physics, self.step, self.inputs = physics, physics.step, []
+
+    def __call__(self, nstep: int = 1) -> None:
+        data = self.physics.data.ptr
+        self.inputs.append((nstep, data.ctrl.copy(), data.qfrc_applied.copy()))
+        self.step(nstep)
 
 
 class _TimedStep:
@@ -88,6 +109,32 @@ def time_controller_free(scenario, seed: int, sim_time: float) -> float:
     return time.perf_counter() - start
 
 
+def recorded_inputs(scenario, seed: int) -> tuple[list, np.ndarray]:
+    """Each step's (substeps, ctrl, qfrc_applied) of one untimed episode, and its final qpos."""
+    env = environment(scenario, seed)
+    recorded = env.physics.step = _RecordedStep(env.physics)
+    step = env.reset()
+    while not step.last():
+        step = env.step()
+    return recorded.inputs, env.physics.data.qpos.copy()
+
+
+def time_replay(scenario, seed: int, inputs: list, final_qpos: np.ndarray) -> float:
+    """Wall seconds of stepping a fresh physics with the recorded inputs; raises if it
+    does not end where the episode did (then it would not be the same motion)."""
+    physics = _initial_physics(scenario, seed)
+    data = physics.data.ptr
+    start = time.perf_counter()
+    for nstep, ctrl, force in inputs:
+        data.ctrl[:] = ctrl
+        data.qfrc_applied[:] = force
+        physics.step(nstep)
+    wall = time.perf_counter() - start
+    if not np.array_equal(physics.data.qpos, final_qpos):
+        raise RuntimeError("the replay did not reproduce the episode's motion")
+    return wall
+
+
 def time_raw_mj_step(scenario, seed: int, sim_time: float) -> float:
     """Wall seconds of raw mj_step (rangefinders on every step) for the same time."""
     physics = _initial_physics(scenario, seed)
@@ -109,14 +156,16 @@ def main(argv: list[str] | None = None) -> dict:
     scenario = scaled_scenario(*args.scaled) if args.scaled else load_scenario(args.scenario)
     seed = scenario.seed if args.seed is None else args.seed
 
+    inputs, final_qpos = recorded_inputs(scenario, seed)
     runs = []
     for _ in range(args.repeat):
         episode_wall, sim_time, per_tick, summary = time_episode(scenario, seed)
         free_wall = time_controller_free(scenario, seed, sim_time)
+        replay_wall = time_replay(scenario, seed, inputs, final_qpos)
         raw_wall = time_raw_mj_step(scenario, seed, sim_time)
-        runs.append((episode_wall, free_wall, raw_wall, per_tick))
+        runs.append((episode_wall, free_wall, replay_wall, raw_wall, per_tick))
     columns = zip(*runs, strict=True)
-    episode_wall, free_wall, raw_wall, per_tick = (min(column) for column in columns)
+    episode_wall, free_wall, replay_wall, raw_wall, per_tick = (min(c) for c in columns)
     print(
         f"episode          {scenario.name} seed {seed}: {sim_time:.1f} s simulated in "
         f"{episode_wall:.2f} s wall ({sim_time / episode_wall:.0f}x real time); "
@@ -128,16 +177,22 @@ def main(argv: list[str] | None = None) -> dict:
         f"({sim_time / free_wall:.0f}x real time)"
     )
     print(
+        f"replayed         the episode's motion, no controller: {replay_wall:.2f} s wall "
+        f"({sim_time / replay_wall:.0f}x real time)"
+    )
+    print(
         f"raw mj_step      rangefinders every step: {raw_wall:.2f} s wall "
         f"({sim_time / raw_wall:.0f}x real time)"
     )
     result = {
         "realtime_factor": sim_time / episode_wall,
         "overhead_ratio": episode_wall / free_wall,
+        "replay_overhead_ratio": episode_wall / replay_wall,
         "raw_mj_step_ratio": episode_wall / raw_wall,
         "controller_ms_per_tick": per_tick * 1e3,
         "episode_wall_s": episode_wall,
         "controller_free_wall_s": free_wall,
+        "replay_wall_s": replay_wall,
         "raw_mj_step_wall_s": raw_wall,
         "sim_time_s": sim_time,
         "scenario": scenario.name,

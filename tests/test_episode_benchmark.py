@@ -6,6 +6,7 @@ import importlib.util
 import sys
 from pathlib import Path
 
+import pytest
 from scenarios import small_flock
 
 from socs_mj.config import parse_scenario
@@ -27,3 +28,15 @@ def test_the_time_outside_the_physics_is_part_of_the_episode_and_the_run_is_the_
     while not step.last():
         step = plain.step()
     assert plain.task.summary(plain.physics) == summary  # timing the steps changes nothing
+
+
+def test_the_replay_moves_exactly_as_the_episode_did_and_a_changed_input_is_caught():
+    scenario = parse_scenario(small_flock("small", 20.0))
+    inputs, final_qpos = episode.recorded_inputs(scenario, seed=0)
+    assert inputs and {nstep for nstep, _, _ in inputs} == {scenario.sim.steps_per_control}
+    assert any(ctrl.any() for _, ctrl, _ in inputs)  # the robots were driven
+    assert episode.time_replay(scenario, 0, inputs, final_qpos) > 0.0
+    nstep, ctrl, force = inputs[len(inputs) // 2]
+    inputs[len(inputs) // 2] = (nstep, ctrl + 0.1, force)
+    with pytest.raises(RuntimeError, match="did not reproduce"):
+        episode.time_replay(scenario, 0, inputs, final_qpos)
