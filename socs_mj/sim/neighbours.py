@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from socs_mj.core.cells import grid, near
+from socs_mj.core.vec import float_rows
 
 
 @dataclass(frozen=True)
@@ -66,25 +67,15 @@ class SwarmSums(NamedTuple):
 
 def swarm_sums(pos, vel, robot_pos, robot_vel, reach: Reach) -> SwarmSums:
     """The sums for particles at `pos` (M, dims) among robots at `robot_pos` (N, dims)."""
-    out = _swarm_sums(
-        np.ascontiguousarray(pos, dtype=float),
-        np.ascontiguousarray(vel, dtype=float),
-        np.ascontiguousarray(robot_pos, dtype=float),
-        np.ascontiguousarray(robot_vel, dtype=float),
-        reach.packed,
+    out = compiled_sums(
+        float_rows(pos), float_rows(vel), float_rows(robot_pos), float_rows(robot_vel), reach.packed
     )
     return SwarmSums(*out)
 
 
-def warm_up() -> None:
-    """Compile the sums, or load them from numba's cache, now rather than on an
-    episode's first tick (the first call costs most of a second even when cached)."""
-    one = np.zeros((1, 2))
-    _swarm_sums(one, one, one, one, Reach(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0).packed)
-
-
 @njit(cache=True)
-def _swarm_sums(pos, vel, robot_pos, robot_vel, reach):
+def compiled_sums(pos, vel, robot_pos, robot_vel, reach):
+    """swarm_sums compiled, for kernels that blend with it (float rows, packed reach)."""
     m, d = pos.shape
     hood, robot_radius, push_radius, push_speed, flee_radius, flee_speed, start, span = reach
     robot_mean, follow, push = np.zeros((m, d)), np.zeros(m), np.zeros((m, d))

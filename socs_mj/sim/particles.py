@@ -35,7 +35,8 @@ from numba import njit
 
 from socs_mj.config import Obstacle, Scenario
 from socs_mj.core.geometry import point_in_polygon
-from socs_mj.sim.neighbours import Reach, swarm_sums, warm_up
+from socs_mj.core.vec import float_rows
+from socs_mj.sim.neighbours import Reach, compiled_sums
 
 
 @dataclass(frozen=True)
@@ -216,11 +217,10 @@ def _off_bounds(pos, size, margin, speed):
 def wall_field(scenario: Scenario, gains: SwarmGains | None = None) -> WallField | WaterField:
     """The wall and obstacle push particles feel in `scenario` (in 3D, fish in water).
 
-    Built once per task for all its episodes, as are the compiled swarm sums, which
-    are readied here too, so that no episode's first tick pays for them."""
-    warm_up()
-    one, four = np.zeros((1, 2)), np.zeros((1, 4))
-    _blend(one, one, one, one, one, one, np.zeros(1), one, one, four, np.ones(4), one, np.ones(3))
+    Built once per task for all its episodes; the compiled particle tick is readied
+    here too, so that no episode's first tick pays for it."""
+    one, reach = np.zeros((1, 2)), Reach(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0).packed
+    _tick(one, one, one, one, reach, one, np.zeros((1, 4)), np.ones(4), one, np.ones(3))
     gains = gains or SwarmGains()
     if scenario.dims == 3:
         return WaterField(scenario, gains.wall_margin, scenario.particles.max_speed)
@@ -262,12 +262,26 @@ class ParticleSwarm:
         """(M, dims) desired velocities for this control tick."""
         if self.static or len(pos) == 0:
             return np.zeros_like(pos)
-        g = self.gains
-        sums = swarm_sums(pos, vel, robot_pos, robot_vel, self.reach)
         draws = self.rng.random((len(pos), 4))
         walls = self.walls.at(pos)
-        noise = self.rng.normal(0.0, g.noise, pos.shape)
-        return _blend(pos, vel, *sums, walls, draws, self.weight_scale, noise, self.blend_gains)
+        noise = self.rng.normal(0.0, self.gains.noise, pos.shape)
+        return _tick(
+            float_rows(pos), float_rows(vel), float_rows(robot_pos), float_rows(robot_vel),
+            self.reach.packed, walls, draws, self.weight_scale, noise, self.blend_gains,
+        )  # fmt: skip
+
+
+@njit(cache=True)
+def _tick(pos, vel, robot_pos, robot_vel, reach, walls, draws, scale, noise, gains):
+    """The swarm sums and the blend in one compiled call: the sums' six arrays never
+    come back to Python (the draws, drawn in the same order as before, need none)."""
+    best, mean_vel, mean_pos, robot_mean, follow, push = compiled_sums(
+        pos, vel, robot_pos, robot_vel, reach
+    )
+    return _blend(
+        pos, vel, best, mean_vel, mean_pos, robot_mean, follow, push, walls, draws, scale, noise,
+        gains,
+    )  # fmt: skip
 
 
 @njit(cache=True)
