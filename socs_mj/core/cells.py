@@ -83,6 +83,22 @@ def near(points, row, grid, found):
 
 
 @njit(cache=True)
+def square_bound(reach):
+    """The least square whose root is not below `reach`: a root is below `reach` exactly
+    when its square is below this bound (the rounded root never decreases as the square
+    grows), so that a kernel can test the squares and take the roots of the pairs it
+    keeps only."""
+    if not reach > 0.0:
+        return 0.0 if reach <= 0.0 else reach  # no root is below it; NaN: none compares
+    bound = reach * reach
+    while bound > 0.0 and np.sqrt(bound) >= reach:
+        bound = np.nextafter(bound, 0.0)
+    while np.sqrt(bound) < reach:
+        bound = np.nextafter(bound, np.inf)
+    return bound
+
+
+@njit(cache=True)
 def nearest_within(points, others, reach):
     """nearest_distances compiled, for kernels that sense with it (float rows only)."""
     if len(others) > SCAN_OTHERS:

@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from socs_mj.core.cells import grid, near
+from socs_mj.core.cells import grid, near, square_bound
 from socs_mj.core.vec import float_rows
 
 
@@ -104,6 +104,7 @@ def _sums(pos, vel, robot_pos, robot_vel, reach, d):
         for axis in range(d):
             unit[p, axis] = vel[p, axis] / max(np.sqrt(speed), 1e-9)
     diff = np.empty(d)
+    hood2, push2 = square_bound(hood), square_bound(push_radius)
     cells = grid(pos, max(hood, push_radius))
     for p in range(m):
         for s in range(near(pos, p, cells, found)):
@@ -114,8 +115,7 @@ def _sums(pos, vel, robot_pos, robot_vel, reach, d):
             for axis in range(d):
                 diff[axis] = pos[p, axis] - pos[j, axis]
                 length2 += diff[axis] * diff[axis]
-            dist = np.sqrt(length2)
-            if dist < hood:
+            if length2 < hood2:  # exactly when the root is below hood (square_bound)
                 for side in range(1 if j == p else 2):
                     a, b = (p, j) if side == 0 else (j, p)
                     count[a] += 1.0
@@ -129,6 +129,7 @@ def _sums(pos, vel, robot_pos, robot_vel, reach, d):
                         # ties to the lower index, as an argmax over all of them would
                         if score > top[a] or (score == top[a] and b < winner[a]):
                             top[a], winner[a] = score, b
+            dist = np.sqrt(length2) if length2 < push2 else push_radius  # a root when needed
             if 1e-9 < dist < push_radius:
                 scale = push_speed * (1.0 - dist / push_radius) / dist
                 for axis in range(d):
