@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from socs_mj.config import Scenario
-from socs_mj.config.reach import unreachable_particles
+from socs_mj.config.reach import ReachMap, reach_map
 from socs_mj.control.geometry import FormationGeometry, geometry_for
 from socs_mj.control.state import FlockOutcome
 from socs_mj.core.events import ACTION_KINDS, Event, EventLog
@@ -86,13 +86,14 @@ class EpisodeMetrics:
         `caged` is which particles the flock believes it cages.
         """
         if self.ticks == 0:
-            unreachable = unreachable_particles(self.scenario, particle_xy)
-            self.particles_unreachable = int(unreachable.sum())
+            reach = robot_reach(self.scenario)
+            self.particles_unreachable = int((~reach.touches(particle_xy, reach.radius)).sum())
         self.time_s = time_s
         members = groups[0] if len(groups) == 1 else np.concatenate(groups)
         centre = centroid(robot_xy[members])  # a new array, never changed: stored as it is
         if self.last_centre is not None:
-            self.path_length_m += math.dist(centre, self.last_centre)
+            # as lists of floats: math.dist walks a numpy array element by element
+            self.path_length_m += math.dist(centre.tolist(), self.last_centre.tolist())
         self.last_centre = centre
         self.centre_path.append(centre)
         self._extend_tracks(
@@ -202,6 +203,13 @@ class EpisodeMetrics:
         return self.scenario.scoring.penalty_per_s * max(
             0.0, self.time_s - self.scenario.supervisor.t_max
         )
+
+
+@functools.lru_cache(maxsize=8)
+def robot_reach(scenario: Scenario) -> ReachMap:
+    """Where the scenario's robots reach from the depot (for the particles no robot can
+    touch): the same map for all its episodes, 4-8 ms to work out at each first tick."""
+    return reach_map(scenario, scenario.robots.radius)
 
 
 @njit(cache=True)
