@@ -164,9 +164,10 @@ class SocsPhysics(dm_mujoco.Physics):
 
     def robot_penetration(self) -> float:
         """Deepest current penetration of a robot into an obstacle or wall (m, >= 0)."""
-        contact = self.data.ptr.contact
-        if len(contact.dist) == 0:
+        data = self.data.ptr
+        if data.ncon == 0:  # nearly every tick: read before building the contact arrays
             return 0.0
+        contact = data.contact
         g1, g2 = contact.geom1, contact.geom2
         pair = (self.robot_geom[g1] & self.static_geom[g2]) | (
             self.robot_geom[g2] & self.static_geom[g1]
