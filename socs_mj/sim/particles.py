@@ -153,27 +153,26 @@ class RockField:
         )
         self.over = point_in_polygon(centres, polygon).reshape(*self.shape)
 
-    def add_to(self, push: np.ndarray, pos: np.ndarray) -> None:
-        """Add this rock's push on fish at `pos` into `push`."""
-        _add_rock_push(
-            pos, push, self.low, self.cell, self.shape, self.bottom, self.top, self.margin,
-            self.speed, self.sides, self.over,
-        )  # fmt: skip
+    @property
+    def frame(self) -> list[float]:
+        """Where the rock's tables lie, its z extent and push, as _add_rock_push reads them."""
+        return [*self.low, self.cell, *self.shape, self.bottom, self.top, self.margin, self.speed]
 
 
 @njit(cache=True)
-def _add_rock_push(pos, push, low, cell, shape, bottom, top, margin, speed, sides, over):
-    """RockField's table lookups, fish by fish (a few numpy calls per rock and tick
-    cost more than the lookups)."""
+def _add_rock_push(pos, push, frame, sides, over):
+    """One RockField's table lookups (`sides` and `over` its tables, flat), fish by
+    fish (a few numpy calls per rock and tick cost more than the lookups)."""
+    low_x, low_y, cell, nx, ny, bottom, top, margin, speed = frame
     for p in range(len(pos)):
-        ix, iy = int((pos[p, 0] - low[0]) / cell), int((pos[p, 1] - low[1]) / cell)
-        if not (0 <= ix < shape[0] and 0 <= iy < shape[1]):
+        ix, iy = int((pos[p, 0] - low_x) / cell), int((pos[p, 1] - low_y) / cell)
+        if not (0 <= ix < nx and 0 <= iy < ny):
             continue
-        z = pos[p, 2]
+        key, z = ix * int(ny) + iy, pos[p, 2]
         if bottom < z < top:
-            push[p, 0] += sides[ix, iy, 0]
-            push[p, 1] += sides[ix, iy, 1]
-        if over[ix, iy]:
+            push[p, 0] += sides[key, 0]
+            push[p, 1] += sides[key, 1]
+        if over[key]:
             above = min(max(1.0 - (z - top) / margin, 0.0), 1.0) if z >= top else 0.0
             below = min(max(1.0 - (bottom - z) / margin, 0.0), 1.0) if z <= bottom else 0.0
             push[p, 2] += speed * (above - below)
@@ -191,14 +190,31 @@ class WaterField:
         self.size = np.asarray(scenario.arena.size, dtype=float)
         self.margin = np.array([margin, margin, DEPTH_MARGIN])
         self.speed = speed
-        self.rocks = [RockField(obstacle, margin, speed) for obstacle in scenario.obstacles]
+        rocks = [RockField(obstacle, margin, speed) for obstacle in scenario.obstacles]
+        # every rock's tables end to end, so that one compiled call reads them all
+        self.frames = np.array([rock.frame for rock in rocks]).reshape(len(rocks), 9)
+        self.sides = np.concatenate([r.sides.reshape(-1, 2) for r in rocks] + [np.zeros((0, 2))])
+        self.over = np.concatenate([r.over.ravel() for r in rocks] + [np.zeros(0, dtype=bool)])
         self.at(np.zeros((1, 3)))  # compiles (or loads) the kernels now, not on a tick
 
     def at(self, pos: np.ndarray) -> np.ndarray:
-        push = _off_bounds(pos, self.size, self.margin, self.speed)
-        for rock in self.rocks:
-            rock.add_to(push, pos)
-        return push
+        return _water_push(
+            pos, self.size, self.margin, self.speed, self.frames, self.sides, self.over
+        )
+
+
+@njit(cache=True)
+def _water_push(pos, size, margin, speed, frames, sides, over):
+    """The push off the arena's bounds, then each rock's added in turn (the same adds in
+    the same order as a call per rock, without a Python call and a dispatch for each)."""
+    push = _off_bounds(pos, size, margin, speed)
+    start = 0
+    for frame in frames:
+        cells = int(frame[3]) * int(frame[4])
+        end = start + cells
+        _add_rock_push(pos, push, frame, sides[start:end], over[start:end])
+        start = end
+    return push
 
 
 @njit(cache=True)
