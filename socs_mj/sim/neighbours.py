@@ -20,7 +20,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from socs_mj.core.cells import grid, near
+from socs_mj.core.cells import grid, near, square_bound
+from socs_mj.core.vec import float_rows
 
 
 @dataclass(frozen=True)
@@ -66,30 +67,32 @@ class SwarmSums(NamedTuple):
 
 def swarm_sums(pos, vel, robot_pos, robot_vel, reach: Reach) -> SwarmSums:
     """The sums for particles at `pos` (M, dims) among robots at `robot_pos` (N, dims)."""
-    out = _swarm_sums(
-        np.ascontiguousarray(pos, dtype=float),
-        np.ascontiguousarray(vel, dtype=float),
-        np.ascontiguousarray(robot_pos, dtype=float),
-        np.ascontiguousarray(robot_vel, dtype=float),
-        reach.packed,
+    out = compiled_sums(
+        float_rows(pos), float_rows(vel), float_rows(robot_pos), float_rows(robot_vel), reach.packed
     )
     return SwarmSums(*out)
 
 
-def warm_up() -> None:
-    """Compile the sums, or load them from numba's cache, now rather than on an
-    episode's first tick (the first call costs most of a second even when cached)."""
-    one = np.zeros((1, 2))
-    _swarm_sums(one, one, one, one, Reach(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0).packed)
-
-
 @njit(cache=True)
-def _swarm_sums(pos, vel, robot_pos, robot_vel, reach):
-    m, d = pos.shape
+def compiled_sums(pos, vel, robot_pos, robot_vel, reach):
+    """swarm_sums compiled, for kernels that blend with it (float rows, packed reach).
+
+    Each dimension has its own inlined copy of the sums, with `d` a constant, so that
+    the compiler unrolls the loops over the axes: a quarter to a third faster."""
+    if pos.shape[1] == 2:
+        return _sums(pos, vel, robot_pos, robot_vel, reach, 2)
+    if pos.shape[1] == 3:
+        return _sums(pos, vel, robot_pos, robot_vel, reach, 3)
+    raise ValueError("particles move in 2D or 3D")
+
+
+@njit(cache=True, inline="always")
+def _sums(pos, vel, robot_pos, robot_vel, reach, d):
+    m = len(pos)
     hood, robot_radius, push_radius, push_speed, flee_radius, flee_speed, start, span = reach
     robot_mean, follow, push = np.zeros((m, d)), np.zeros(m), np.zeros((m, d))
     found = np.empty(max(m, len(robot_pos)), dtype=np.int64)
-    _robot_sums(pos, robot_pos, robot_vel, reach, found, robot_mean, follow, push)
+    _robot_sums(pos, robot_pos, robot_vel, reach, found, robot_mean, follow, push, d)
     totals = np.zeros((m, 2 * d))  # velocities, then positions, of the neighbours
     count, top, winner = np.zeros(m), np.empty(m), np.empty(m, dtype=np.int64)
     unit = np.empty((m, d))
@@ -101,6 +104,7 @@ def _swarm_sums(pos, vel, robot_pos, robot_vel, reach):
         for axis in range(d):
             unit[p, axis] = vel[p, axis] / max(np.sqrt(speed), 1e-9)
     diff = np.empty(d)
+    hood2, push2 = square_bound(hood), square_bound(push_radius)
     cells = grid(pos, max(hood, push_radius))
     for p in range(m):
         for s in range(near(pos, p, cells, found)):
@@ -111,8 +115,7 @@ def _swarm_sums(pos, vel, robot_pos, robot_vel, reach):
             for axis in range(d):
                 diff[axis] = pos[p, axis] - pos[j, axis]
                 length2 += diff[axis] * diff[axis]
-            dist = np.sqrt(length2)
-            if dist < hood:
+            if length2 < hood2:  # exactly when the root is below hood (square_bound)
                 for side in range(1 if j == p else 2):
                     a, b = (p, j) if side == 0 else (j, p)
                     count[a] += 1.0
@@ -126,6 +129,7 @@ def _swarm_sums(pos, vel, robot_pos, robot_vel, reach):
                         # ties to the lower index, as an argmax over all of them would
                         if score > top[a] or (score == top[a] and b < winner[a]):
                             top[a], winner[a] = score, b
+            dist = np.sqrt(length2) if length2 < push2 else push_radius  # a root when needed
             if 1e-9 < dist < push_radius:
                 scale = push_speed * (1.0 - dist / push_radius) / dist
                 for axis in range(d):
@@ -141,11 +145,11 @@ def _swarm_sums(pos, vel, robot_pos, robot_vel, reach):
     return best, mean_vel, mean_pos, robot_mean, follow, push
 
 
-@njit(cache=True)
-def _robot_sums(pos, robot_pos, robot_vel, reach, found, robot_mean, follow, push):
+@njit(cache=True, inline="always")
+def _robot_sums(pos, robot_pos, robot_vel, reach, found, robot_mean, follow, push, d):
     """Per particle: the robots' mean velocity within robot_radius, how far they
     surround it (`follow`, 0..1), and the push off those closer than flee_radius."""
-    m, d = pos.shape
+    m = len(pos)
     _, robot_radius, _, _, flee_radius, flee_speed, start, span = reach
     robot_cells = grid(robot_pos, max(robot_radius, flee_radius))
     diff, offset = np.empty(d), np.empty(d)
