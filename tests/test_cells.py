@@ -9,7 +9,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from socs_mj.core.cells import linked_labels, nearest_distances
+from socs_mj.core.cells import linked_labels, nearest_distances, square_bound
 
 
 def _brute_nearest(points, others, reach):
@@ -55,3 +55,14 @@ def test_linked_labels_are_the_connected_components_of_the_pairs_in_reach(dims):
 def test_chains_link_points_farther_apart_than_the_reach():
     points = np.array([[0.0, 0.0], [5.0, 5.0], [0.9, 0.0], [1.8, 0.0], [5.5, 5.0]])
     np.testing.assert_array_equal(linked_labels(points, 1.0), [0, 1, 0, 0, 1])
+
+
+def test_a_square_is_below_the_bound_exactly_when_its_root_is_below_the_reach():
+    rng = np.random.default_rng(3)
+    for reach in [1.0, 0.1, 0.3, 2.0 / 3.0, 1e-7, 123.456, *rng.uniform(0.01, 5.0, 200)]:
+        bound = square_bound(reach)
+        below = np.nextafter(bound, 0.0)
+        assert np.sqrt(bound) >= reach > np.sqrt(below)
+        squares = reach * reach * rng.uniform(0.99, 1.01, 200)
+        assert np.array_equal(squares < bound, np.sqrt(squares) < reach)
+    assert square_bound(0.0) == 0.0 and square_bound(-1.0) == 0.0
