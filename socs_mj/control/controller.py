@@ -338,15 +338,16 @@ class FlockController:
         A pushing formation holds its tight slots against its load instead of dodging."""
         command = self.commands.parked(self.parking, robot_xy)
         for flock, velocity in zip(self.state.formations, velocities, strict=True):
-            members, pushing = flock.members, self.shape.pushes(flock)
-            caged_xy = self.memory.position.compress(flock.caged, axis=0)[: 0 if pushing else None]
-            command[members] = self.commands.formation(
+            pushing = self.shape.pushes(flock)
+            self.commands.formation(
+                command,
+                flock.members,
                 velocity,
                 self.detours.targets(flock),
-                robot_xy[members],
                 robot_xy,
-                ranges[members],
-                caged_xy,
+                ranges,
+                self.memory.position,
+                flock.caged[: 0 if pushing else None],
                 self.pushing.gains(self.gains) if pushing else None,
             )
         return command

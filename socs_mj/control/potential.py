@@ -99,9 +99,25 @@ def obstacle_repulsion(
 
 
 @functools.lru_cache(maxsize=64)
-def _obstacle_profile(radius: float, gains: FieldGains) -> np.ndarray:
-    """The robot's radius, and the obstacle influence and gain, as the kernel takes them."""
-    return np.array([radius, gains.obstacle_influence, gains.obstacle_gain])
+def _field_row(gains: FieldGains, robot_radius: float, particle_radius: float) -> np.ndarray:
+    """The gains as the formation kernel takes them (cached, read-only): slot gain, then
+    contact, influence and gain off robots, off particles, off obstacles."""
+    row = np.array(
+        [
+            gains.slot,
+            2 * robot_radius,
+            gains.robot_influence,
+            gains.robot_gain,
+            robot_radius + particle_radius,
+            gains.particle_influence,
+            gains.particle_gain,
+            robot_radius,
+            gains.obstacle_influence,
+            gains.obstacle_gain,
+        ]
+    )
+    row.flags.writeable = False
+    return row
 
 
 @njit(cache=True)
@@ -139,36 +155,33 @@ def _add_obstacle_push(ranges, directions, radius, influence, gain, push):
 
 @njit(cache=True)
 def _formation_commands(
-    velocity,
-    slot_gain,
-    slots,
-    xy,
-    robot_xy,
-    caged_xy,
-    profile,
-    ranges,
-    directions,
-    obstacle,
-    max_speed,
+    command, members, velocity, slots, robot_xy, ranges, directions, particles, caged, field, top
 ):
-    """The formation's commands: common velocity, slot attraction and the pushes,
-    each row clipped to `max_speed` (core.vec.clip_speed). The robots' pushes then
-    the caged particles', as one pass over the rows of `profile` adds them."""
-    n, d = xy.shape
-    command = np.zeros((n, d))
-    m = len(robot_xy)
-    _add_repulsion(xy, robot_xy, profile[0, :m], profile[1, :m], profile[2, :m], command)
-    _add_repulsion(xy, caged_xy, profile[0, m:], profile[1, m:], profile[2, m:], command)
-    _add_obstacle_push(ranges, directions, obstacle[0], obstacle[1], obstacle[2], command)
+    """Rows `members` of `command`: the common velocity, the slot attraction and the
+    pushes off the other robots, the `caged` particles and the nearest obstacle, each
+    row clipped to `top` (core.vec.clip_speed). One call, gathering the rows itself,
+    instead of a dozen numpy calls around the sums; the robots' pushes then the caged
+    particles' are added in the order one pass over both added them."""
+    n, d = len(members), robot_xy.shape[1]
+    xy = robot_xy[members]
+    caged_xy = particles[np.flatnonzero(caged)]
+    m, k = len(robot_xy), len(caged_xy)
+    push = np.zeros((n, d))
+    _add_repulsion(
+        xy, robot_xy, np.full(m, field[1]), np.full(m, field[2]), np.full(m, field[3]), push
+    )
+    _add_repulsion(
+        xy, caged_xy, np.full(k, field[4]), np.full(k, field[5]), np.full(k, field[6]), push
+    )
+    _add_obstacle_push(ranges[members], directions, field[7], field[8], field[9], push)
     for i in range(n):
         length2 = 0.0
         for axis in range(d):
-            command[i, axis] += velocity[axis] + slot_gain * (slots[i, axis] - xy[i, axis])
-            length2 += command[i, axis] * command[i, axis]
-        scale = min(1.0, max_speed / max(np.sqrt(length2), 1e-12))
+            push[i, axis] += velocity[axis] + field[0] * (slots[i, axis] - xy[i, axis])
+            length2 += push[i, axis] * push[i, axis]
+        scale = min(1.0, top / max(np.sqrt(length2), 1e-12))
         for axis in range(d):
-            command[i, axis] *= scale
-    return command
+            command[members[i], axis] = push[i, axis] * scale
 
 
 PARK_STEP = 0.3  # m: largest slot error a parked robot corrects at full gain
@@ -184,22 +197,24 @@ class Commands:
         self.particle_radius = scenario.particles.radius
         self.max_speed = scenario.robots.max_speed
 
-    def formation(self, velocity, slots, xy, robot_xy, ranges, caged_xy, gains=None):
-        """A formation's robots at `xy`: the common velocity, their slots, and the
-        push from other robots, the caged particles and the obstacles they see."""
-        gains = gains or self.gains
-        r = self.robot_radius
-        return _formation_commands(
+    def formation(
+        self, command, members, velocity, slots, robot_xy, ranges, particles, caged, gains=None
+    ) -> None:
+        """Rows `members` of `command`: a formation's robots' common velocity, their
+        slots, and the push from the other robots, the `caged` particles (a mask of
+        `particles`) and the obstacles they see."""
+        field = _field_row(gains or self.gains, self.robot_radius, self.particle_radius)
+        _formation_commands(
+            command,
+            members,
             float_rows(velocity),
-            gains.slot,
             float_rows(slots),
-            float_rows(xy),
             float_rows(robot_xy),
-            float_rows(caged_xy),
-            _neighbour_profile(len(robot_xy), len(caged_xy), r, self.particle_radius, gains),
             float_rows(ranges),
             self.directions,
-            _obstacle_profile(r, gains),
+            particles,
+            caged,
+            field,
             self.max_speed,
         )
 
@@ -207,7 +222,9 @@ class Commands:
         """Compile the fields, or load them from numba's cache, before an episode's
         first tick: a formation's commands and a recruit's pushes (actions.expansion)."""
         one, none = np.zeros((1, self.directions.shape[1])), -np.ones((1, len(self.directions)))
-        self.formation(one[0], one, one, one, none, one[:0])
+        self.formation(
+            one.copy(), np.zeros(1, dtype=int), one[0], one, one, none, one, np.zeros(1, dtype=bool)
+        )
         neighbour_repulsion(one, one, one[:0], self.robot_radius, self.particle_radius, self.gains)
         obstacle_repulsion(none, self.directions, self.robot_radius, self.gains)
 

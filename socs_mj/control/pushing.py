@@ -22,6 +22,7 @@ Pushing needs contacts between robots and particles: the planar arc has them, th
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 
 import numpy as np
@@ -52,6 +53,13 @@ def left_behind(memory: ParticleMemory, cruise_speed: float) -> bool:
     return watched and memory.top_speed < FOLLOW_SHARE * cruise_speed
 
 
+@functools.lru_cache(maxsize=16)
+def _push_gains(gains: FieldGains, influence: float) -> FieldGains:
+    """`gains` with the robots' influence cut to `influence` (cached: asked every
+    control tick of a push, and the kernels' gains are cached per FieldGains)."""
+    return replace(gains, robot_influence=min(gains.robot_influence, influence))
+
+
 class Pushing:
     """Decides whether the flock pushes its load, and shapes a pushing formation."""
 
@@ -73,7 +81,7 @@ class Pushing:
     def gains(self, gains: FieldGains) -> FieldGains:
         """Fields in which neighbours repel only inside the push gap: their usual
         repulsion would hold them apart wider than a particle."""
-        return replace(gains, robot_influence=min(gains.robot_influence, self.influence))
+        return _push_gains(gains, self.influence)
 
     def speed_share(self, flock: Formation, delivering: bool) -> float:
         """Slow while pushing, slower while the blade is still flattening."""
