@@ -228,13 +228,13 @@ class ParticleMemory:
         """
         sensed = np.empty(len(particle_xy), dtype=bool)
         memory = (self.position, self.known, self.ever_sensed, self._last_sensed)
-        steps = _fold_sensing(
+        watched, step = _fold_sensing(
             float_rows(particle_xy), float_rows(robot_xy), self.range, self.contact, memory, sensed
         )
         self._last_sensed = sensed
-        if len(steps) >= 3:
+        if watched >= 3:
             self.watched += 1
-            self.top_speed = max(self.top_speed, linear_quantile(steps, 0.9) / self.dt)
+            self.top_speed = max(self.top_speed, step / self.dt)
         return sensed
 
     def clusters(self, exclude: np.ndarray) -> list[ParticleCluster]:
@@ -315,9 +315,10 @@ def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle):
 @njit(cache=True)
 def _fold_sensing(particle_xy, robot_xy, reach, contact, memory, sensed):
     """One tick's sensing, particle by particle, into the memory's arrays (`memory`:
-    its positions, known, ever sensed and last sensed); returns how far the particles
-    watched for their speed moved since the last tick. One pass instead of some thirty
-    numpy calls on a few dozen particles."""
+    its positions, known, ever sensed and last sensed); returns how many particles were
+    watched for their speed and the 90th percentile of how far they moved since the
+    last tick (NaN under three). One pass instead of some thirty numpy calls on a few
+    dozen particles, and no second call for the percentile."""
     position, known, ever, last = memory
     nearest = nearest_within(particle_xy, robot_xy, reach)
     steps = np.empty(len(nearest))
@@ -336,7 +337,7 @@ def _fold_sensing(particle_xy, robot_xy, reach, contact, memory, sensed):
                 if np.sqrt(squared_distance(position[p], robot_xy[r])) < 0.8 * reach:
                     known[p] = False
                     break
-    return steps[:watched]
+    return watched, linear_quantile(steps[:watched], 0.9) if watched >= 3 else np.nan
 
 
 @njit(cache=True)
@@ -368,5 +369,4 @@ def warm_up() -> None:
     grid.integrate_rays(one, np.ones((1, 2)), np.zeros((1, 1)), mark_free=False)
     grid.mark_explored(one, CELL)
     grid.free_sides(one, np.ones((1, 2)), CELL)
-    linear_quantile(np.zeros(3), 0.9)
     ParticleMemory(1, 1.0).sense(one, one)

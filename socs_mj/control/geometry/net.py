@@ -43,7 +43,7 @@ from socs_mj.control.geometry.base import (
     within_spacing,
 )
 from socs_mj.control.state import Formation
-from socs_mj.core.vec import clamp, float_rows, length, squared_distance
+from socs_mj.core.vec import clamp, float_rows, squared_distance
 
 
 def rim_angle(span: float) -> float:
@@ -150,16 +150,23 @@ def frame(forward: np.ndarray) -> np.ndarray:
     """(3, 3) rows: two axes across the heading, then the heading itself.
 
     The first axis is kept horizontal (up x heading) so the net does not roll as it
-    turns; a vertical heading falls back to the y axis. Written out, not np.cross:
-    the net is laid every control tick.
+    turns; a vertical heading falls back to the y axis. Written out in plain floats,
+    not np.cross: the net is laid every control tick.
     """
-    forward = np.asarray(forward, dtype=float)
-    fx, fy, fz = (forward / max(length(forward), 1e-12)).tolist()
+    fx, fy, fz = _unit(forward)
     across = math.hypot(fx, fy)
     if across < 1e-6:
         return np.array([[0.0, 1.0, 0.0], [-fz, 0.0, 0.0], [fx, fy, fz]])
     sx, sy = -fy / across, fx / across
     return np.array([[sx, sy, 0.0], [-fz * sy, fz * sx, fx * sy - fy * sx], [fx, fy, fz]])
+
+
+def _unit(vector) -> tuple[float, float, float]:
+    """`vector` / max(length(vector), 1e-12) in plain floats, bit for bit: numpy's dot
+    of three floats adds their squares left to right, as here."""
+    x, y, z = np.asarray(vector, dtype=float).tolist()
+    scale = max(math.sqrt(x * x + y * y + z * z), 1e-12)
+    return x / scale, y / scale, z / scale
 
 
 def cap_slots(
@@ -210,20 +217,20 @@ def _nearest_gaps(xy):
 
 
 def turn_toward(current: np.ndarray, wanted: np.ndarray, max_angle: float) -> np.ndarray:
-    """Unit vector `current` rotated toward `wanted` by at most `max_angle` rad."""
-    w = np.asarray(wanted, dtype=float)
-    w = w / max(length(w), 1e-12)
-    cos = clamp(current @ w, -1.0, 1.0)
-    angle = math.acos(cos)
-    if angle <= max_angle:
-        return w
-    across = w - cos * current
-    norm = length(across)
+    """Unit vector `current` rotated toward `wanted` by at most `max_angle` rad (in plain
+    floats: numpy's dot of three floats sums left to right, as here)."""
+    wx, wy, wz = _unit(wanted)
+    cx, cy, cz = current.tolist()
+    cos = clamp(cx * wx + cy * wy + cz * wz, -1.0, 1.0)
+    if math.acos(cos) <= max_angle:
+        return np.array([wx, wy, wz])
+    ax, ay, az = wx - cos * cx, wy - cos * cy, wz - cos * cz
+    norm = math.sqrt(ax * ax + ay * ay + az * az)
     if norm < 1e-9:  # straight behind: turn about the horizontal side axis
-        across = frame(current)[0]
-        norm = 1.0
-    across = across / norm
-    return math.cos(max_angle) * current + math.sin(max_angle) * across
+        (ax, ay, az), norm = frame(current)[0].tolist(), 1.0
+    ax, ay, az = ax / norm, ay / norm, az / norm
+    c, s = math.cos(max_angle), math.sin(max_angle)
+    return np.array([c * cx + s * ax, c * cy + s * ay, c * cz + s * az])
 
 
 class NetGeometry(FormationGeometry):
@@ -259,10 +266,11 @@ class NetGeometry(FormationGeometry):
 
     def turn(self, flock: Formation, velocity: np.ndarray, max_angle: float) -> float:
         """Turn the 3D heading; `heading` keeps its yaw (for logs and cameras)."""
-        before = flock.forward
-        flock.forward = turn_toward(before, velocity, max_angle)
-        flock.heading = math.atan2(flock.forward[1], flock.forward[0])
-        return math.acos(clamp(float(before @ flock.forward), -1.0, 1.0))
+        bx, by, bz = flock.forward.tolist()
+        flock.forward = turn_toward(flock.forward, velocity, max_angle)
+        fx, fy, fz = flock.forward.tolist()
+        flock.heading = math.atan2(fy, fx)
+        return math.acos(clamp(bx * fx + by * fy + bz * fz, -1.0, 1.0))
 
     def neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
         """A cap has no single neighbour order: each robot to its nearest fellow."""
