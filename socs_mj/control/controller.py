@@ -211,7 +211,7 @@ class FlockController:
         command = self._commands(robot_xy, ranges, velocities)
         if state.recruits:
             self.expansion.commands(state, time_s, robot_xy, ranges, command)
-        self.slots = np.concatenate([flock.slots for flock in state.formations])
+        self.slots = state.slots
         return command
 
     def _update_cage(self, robot_xy: np.ndarray, sensed: np.ndarray) -> None:

@@ -45,6 +45,7 @@ class SharedMap:
         self.shape = tuple(int(np.ceil(s / cell)) for s in size)
         self._shape = np.array(self.shape)  # as the kernels take it
         self.obstacle = np.zeros(self.shape, dtype=bool)
+        self._obstacle_cells = self.obstacle.reshape(-1)  # the C-ordered view kernels take
         self._free = np.zeros(self.shape, dtype=bool)
         self._unmarked: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # scans, for `free`
         self.explored = np.zeros(self.shape, dtype=bool)
@@ -71,15 +72,19 @@ class SharedMap:
         to the first mapped obstacle cell (or the arena's edge), each counted up to
         `reach`. A passage is narrow only where both sides are near."""
         steps = np.arange(1, int(np.ceil(reach / self.cell)) + 1) * self.cell
-        return _free_sides(
-            float_rows(points),
+        points = float_rows(points)
+        sides = np.empty((len(points), 2))
+        _free_sides(
+            points,
             float_rows(normals),
             steps,
             self.cell,
             self._shape,
             self._shape * self.cell,
-            self.obstacle.reshape(-1),
+            self._obstacle_cells,
+            sides,
         )
+        return sides
 
     def cell_centres(self, *index: np.ndarray) -> np.ndarray:
         return np.stack([(i + 0.5) * self.cell for i in index], axis=-1)
@@ -100,19 +105,21 @@ class SharedMap:
             self._unmarked.append((np.array(origins, dtype=float), np.array(directions), reach))
             if len(self._unmarked) > FREE_BACKLOG:
                 self._mark_unmarked()
-        fresh = _mark_hits(
+        dists = float_rows(dists)
+        fresh = np.empty((len(self.shape), dists.size), dtype=np.int64)
+        new = _mark_hits(
             float_rows(origins),
             float_rows(directions),
-            float_rows(dists),
+            dists,
             limit,
             self.cell,
             self._shape,
-            self.obstacle.reshape(-1),
+            self._obstacle_cells,
+            fresh,
         )
-        new = fresh.shape[1]
         if new:
             self.version += 1
-            self.added.append((self.version, tuple(fresh)))
+            self.added.append((self.version, tuple(fresh[:, :new].copy())))
         return new
 
     def _mark_unmarked(self) -> None:
@@ -287,12 +294,13 @@ def _mark_runs(flat, shape, centres, cell, runs):
 
 
 @njit(cache=True)
-def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle):
+def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle, fresh):
     """Mark the cells the rays hit (distances in [0, `limit`)) in the C-ordered flat
-    view of the obstacle grid; returns (dims, K) those that were not marked yet, in ray
-    order (a new cell two rays hit, twice), as SharedMap.added logs them."""
+    view of the obstacle grid; returns how many were not marked yet, left in the
+    first columns of `fresh` (dims, rays) in ray order (a new cell two rays hit,
+    twice), as SharedMap.added logs them. A count, not a new array: numba's return of
+    one costs more than most scans' marking."""
     dims = len(shape)
-    fresh = np.empty((dims, dists.size), dtype=np.int64)
     index = np.empty(dists.size, dtype=np.int64)
     new = 0
     for i in range(dists.shape[0]):
@@ -309,7 +317,7 @@ def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle):
                 index[new] = flat
                 new += 1
     obstacle[index[:new]] = True
-    return fresh[:, :new].copy()
+    return new
 
 
 @njit(cache=True)
@@ -341,11 +349,10 @@ def _fold_sensing(particle_xy, robot_xy, reach, contact, memory, sensed):
 
 
 @njit(cache=True)
-def _free_sides(points, normals, steps, cell, shape, size, obstacle):
-    """SharedMap.free_sides, probing each side step by step up to its first hit: a
-    few thousand probes per supervisor tick, in numpy, had cost more than the rest of
-    a passage's measurement."""
-    sides = np.empty((len(points), 2))
+def _free_sides(points, normals, steps, cell, shape, size, obstacle, sides):
+    """SharedMap.free_sides into `sides`, probing each side step by step up to its
+    first hit: a few thousand probes per supervisor tick, in numpy, had cost more than
+    the rest of a passage's measurement."""
     for i in range(len(points)):
         for side in range(2):
             sides[i, side] = steps[-1]
@@ -359,7 +366,6 @@ def _free_sides(points, normals, steps, cell, shape, size, obstacle):
                 if outside or obstacle[flat]:
                     sides[i, side] = steps[s]
                     break
-    return sides
 
 
 def warm_up() -> None:

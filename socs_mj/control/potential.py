@@ -230,17 +230,17 @@ class Commands:
 
     def parked(self, parking: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
         """Robots in the depot hold their slots."""
-        return _parked_commands(float_rows(parking), float_rows(robot_xy), self.gains.slot)
+        command = np.empty(np.shape(robot_xy))
+        _parked_commands(float_rows(parking), float_rows(robot_xy), self.gains.slot, command)
+        return command
 
 
 @njit(cache=True)
-def _parked_commands(parking, robot_xy, slot_gain):
+def _parked_commands(parking, robot_xy, slot_gain, command):
     """Each robot's slot attraction, its error clipped to PARK_STEP (np.clip's values),
-    compiled: every robot's command starts from it every control tick."""
+    into `command`, compiled: every robot's command starts from it every control tick."""
     n, d = robot_xy.shape
-    command = np.empty((n, d))
     for i in range(n):
         for axis in range(d):
             error = min(max(parking[i, axis] - robot_xy[i, axis], -PARK_STEP), PARK_STEP)
             command[i, axis] = slot_gain * error
-    return command

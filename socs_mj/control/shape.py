@@ -101,20 +101,24 @@ class ShapeDynamics:
 
     def velocity(self, flock: Formation, lag: float, exploiting: bool) -> np.ndarray:
         """Cruise toward the waypoint, slowing while robots lag their slots; a wall
-        sweep (control.walls) moves the formation itself."""
+        sweep (control.walls) moves the formation itself. In plain floats on the 2- or
+        3-vector: numpy's scalar products cost a microsecond each."""
         speed = self.cruise_speed / (1.0 + lag / LAG_SCALE)
         swept = self.sweep.velocity(flock, speed) if sweeping(flock) else None
         if swept is not None:
             return swept
         if flock.waypoint is None:
             return np.zeros_like(flock.centre)
-        offset = flock.waypoint - flock.centre
-        dist = math.hypot(*offset.tolist())
+        offset = [
+            w - c for w, c in zip(flock.waypoint.tolist(), flock.centre.tolist(), strict=True)
+        ]
+        dist = math.hypot(*offset)
         if self.pushes(flock):
             speed *= self.pushing.speed_share(flock, self.delivering(flock, exploiting))
         if flock.merging:
             speed *= min(1.0, dist / max(flock.radius, 1e-9))
-        velocity = speed * offset / max(dist, 1e-9)
+        scale = max(dist, 1e-9)
+        velocity = np.array([speed * o / scale for o in offset])
         if self.deformation is not None:
             velocity = velocity + self.deformation.centring(flock)
         return velocity
@@ -135,7 +139,10 @@ class ShapeDynamics:
         holds the size, and backing off the wall the heading too."""
         if math.hypot(*velocity.tolist()) > 1e-3 and not backing(flock):
             velocity = self._turn(flock, velocity)
-        flock.centre = flock.centre + velocity * self.dt
+        dt = self.dt
+        flock.centre = np.array(
+            [c + v * dt for c, v in zip(flock.centre.tolist(), velocity.tolist(), strict=True)]
+        )
         if self.pushes(flock):
             self.pushing.reshape(flock, self.delivering(flock, exploiting), self.dt)
             return velocity

@@ -168,6 +168,14 @@ class FlockState:
             return self.formations[0].members
         return np.concatenate([f.members for f in self.formations])
 
+    @property
+    def slots(self) -> np.ndarray:
+        """Where the members should be, formation after formation (a single formation's
+        own array, as for `members`)."""
+        if len(self.formations) == 1:
+            return self.formations[0].slots
+        return np.concatenate([f.slots for f in self.formations])
+
     def parked(self, robots: int) -> list[int]:
         """Robots in the depot (of `robots` in all): neither in a formation nor on their
         way to one."""

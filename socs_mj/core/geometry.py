@@ -131,13 +131,16 @@ def point_in_polygon(points, poly: Polygon) -> np.ndarray:
     functions when the boundary matters.
     """
     pts, shape = _points(points)
-    return _even_odd(np.ascontiguousarray(pts), _vertices(poly)).reshape(shape)
+    inside = np.zeros(len(pts), dtype=bool)
+    _even_odd(np.ascontiguousarray(pts), _vertices(poly), inside)
+    return inside.reshape(shape)
 
 
 @njit(cache=True)
-def _even_odd(points, vertices):
-    """Compiled: the flock's cage and the particles' walls ask every control tick."""
-    inside = np.zeros(len(points), dtype=np.bool_)
+def _even_odd(points, vertices, inside):
+    """Flip `inside` (cleared) per edge each point's ray crosses. Compiled: the flock's
+    cage and the particles' walls ask every control tick; it fills the caller's array,
+    as returning one costs numba more than the test."""
     n = len(vertices)
     for p in range(len(points)):
         px, py = points[p, 0], points[p, 1]
@@ -146,7 +149,6 @@ def _even_odd(points, vertices):
             bx, by = vertices[(i + 1) % n, 0], vertices[(i + 1) % n, 1]
             if (ay > py) != (by > py) and px < ax + (py - ay) * (bx - ax) / (by - ay):
                 inside[p] = not inside[p]
-    return inside
 
 
 def distance_to_polygon(points, poly: Polygon) -> np.ndarray:

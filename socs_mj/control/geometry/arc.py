@@ -104,21 +104,23 @@ def _slot_offsets(n: int, span: float) -> np.ndarray:
 
 def arc_slots(center: np.ndarray, heading: float, radius: float, n: int, span: float) -> np.ndarray:
     """(n, 2) slot positions of an arc around `center` whose mouth faces `heading`."""
-    centre = np.asarray(center, dtype=float)
-    return _arc_points(centre, heading + math.pi, _slot_offsets(n, span), radius)
+    points = np.empty((n, 2))
+    _arc_points(
+        np.asarray(center, dtype=float), heading + math.pi, _slot_offsets(n, span), radius, points
+    )
+    return points
 
 
 @njit(cache=True)
-def _arc_points(centre, back, offsets, radius):
-    """The slots at `offsets` from the back, compiled: numpy's dozen calls on a few
-    slots were most of laying the arc. libm's cos and sin, as numpy's on contiguous
-    arrays here (numpy's strided loops differ)."""
-    points = np.empty((len(offsets), 2))
+def _arc_points(centre, back, offsets, radius, points):
+    """Fill `points` with the slots at `offsets` from the back, compiled: numpy's dozen
+    calls on a few slots were most of laying the arc (and numba's return of a new
+    array costs more than filling the caller's). libm's cos and sin, as numpy's on
+    contiguous arrays here (numpy's strided loops differ)."""
     for i in range(len(offsets)):
         angle = back + offsets[i]
         points[i, 0] = centre[0] + radius * np.cos(angle)
         points[i, 1] = centre[1] + radius * np.sin(angle)
-    return points
 
 
 def mouth_half_angle(span: float) -> float:
@@ -271,14 +273,14 @@ class ArcGeometry(FormationGeometry):
 
     def neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
         """Along the arc, robot to robot in slot order."""
-        return _successive_gaps(float_rows(xy))
+        gaps = np.empty(max(len(xy) - 1, 0))
+        _successive_gaps(float_rows(xy), gaps)
+        return gaps
 
 
 @njit(cache=True)
-def _successive_gaps(xy):
-    """norms(xy[1:] - xy[:-1]) bit for bit (the same squares, summed in the same order),
-    compiled: the metrics' spacing rule reads it every tick."""
-    gaps = np.empty(max(len(xy) - 1, 0))
+def _successive_gaps(xy, gaps):
+    """norms(xy[1:] - xy[:-1]) bit for bit (the same squares, summed in the same order)
+    into `gaps`, compiled: the metrics' spacing rule reads it every tick."""
     for i in range(len(gaps)):
         gaps[i] = np.sqrt(squared_distance(xy[i + 1], xy[i]))
-    return gaps
