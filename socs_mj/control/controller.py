@@ -219,7 +219,7 @@ class FlockController:
         state = self.state
         ids = np.flatnonzero(sensed)
         for flock in state.formations:
-            flock.caged = np.zeros_like(state.caged)
+            flock.caged = np.zeros(len(state.caged), dtype=bool)
             if len(ids) and len(flock.members) >= 3:
                 flock.caged[ids] = self.geometry.cages(
                     self.memory.position[ids], robot_xy[flock.members]

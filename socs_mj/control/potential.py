@@ -196,6 +196,7 @@ class Commands:
         self.robot_radius = scenario.robots.radius
         self.particle_radius = scenario.particles.radius
         self.max_speed = scenario.robots.max_speed
+        self.field = _field_row(gains, self.robot_radius, self.particle_radius)
 
     def formation(
         self, command, members, velocity, slots, robot_xy, ranges, particles, caged, gains=None
@@ -203,7 +204,8 @@ class Commands:
         """Rows `members` of `command`: a formation's robots' common velocity, their
         slots, and the push from the other robots, the `caged` particles (a mask of
         `particles`) and the obstacles they see."""
-        field = _field_row(gains or self.gains, self.robot_radius, self.particle_radius)
+        r = self.robot_radius
+        field = self.field if gains is None else _field_row(gains, r, self.particle_radius)
         _formation_commands(
             command,
             members,

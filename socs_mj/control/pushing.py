@@ -71,12 +71,10 @@ class Pushing:
         self.spacing = 2 * scenario.robots.radius + gap
         self.influence = PUSH_INFLUENCE * gap
 
-    def active(self) -> bool:
-        return left_behind(self.memory, self.cruise_speed)
-
     def pushes(self, flock: Formation) -> bool:
-        """A formation pushes when it carries particles that do not follow it."""
-        return flock.collected > 0 and self.active()
+        """A formation pushes when it carries particles that do not follow it (asked a
+        few times a control tick)."""
+        return flock.collected > 0 and left_behind(self.memory, self.cruise_speed)
 
     def gains(self, gains: FieldGains) -> FieldGains:
         """Fields in which neighbours repel only inside the push gap: their usual
