@@ -20,7 +20,7 @@ from numba import njit
 
 from socs_mj.config import Scenario
 from socs_mj.core.cells import linked_labels, nearest_within
-from socs_mj.core.vec import centroid, float_rows, squared_distance
+from socs_mj.core.vec import float_rows, squared_distance
 
 CELL = 0.1
 CLUSTER_EPS = 1.0
@@ -245,17 +245,34 @@ class ParticleMemory:
         return sensed
 
     def clusters(self, exclude: np.ndarray) -> list[ParticleCluster]:
-        """Clusters of known particles outside `exclude` (e.g. those already caged)."""
+        """Clusters of known particles outside `exclude` (e.g. those already caged),
+        their centres in one compiled pass (_run_means) rather than a centroid call
+        and a split per cluster."""
         ids = np.flatnonzero(self.known & ~exclude)
         if len(ids) == 0:
             return []
         labels = linked_labels(self.position[ids], CLUSTER_EPS)
         order = np.argsort(labels, kind="stable")  # each cluster's members in index order
-        groups = np.split(ids[order], np.flatnonzero(np.diff(labels[order])) + 1)
+        members = ids[order]
+        cuts = [0, *(np.flatnonzero(np.diff(labels[order])) + 1).tolist(), len(members)]
+        centres = np.empty((len(cuts) - 1, self.position.shape[1]))
+        _run_means(self.position, members, np.array(cuts), centres)
         return [
-            ParticleCluster(centroid(self.position[members]), len(members), members)
-            for members in groups
+            ParticleCluster(centre, end - start, members[start:end])
+            for centre, start, end in zip(centres, cuts[:-1], cuts[1:], strict=True)
         ]
+
+
+@njit(cache=True)
+def _run_means(points, members, cuts, means):
+    """Into row g of `means`: core.vec.centroid of the rows members[cuts[g]:cuts[g + 1]]
+    of `points`, bit for bit (the rows added one after another, over their count)."""
+    for g in range(len(means)):
+        start, end = cuts[g], cuts[g + 1]
+        means[g] = points[members[start]]
+        for i in range(start + 1, end):
+            means[g] += points[members[i]]
+        means[g] /= end - start
 
 
 @njit(cache=True)
@@ -375,4 +392,6 @@ def warm_up() -> None:
     grid.integrate_rays(one, np.ones((1, 2)), np.zeros((1, 1)), mark_free=False)
     grid.mark_explored(one, CELL)
     grid.free_sides(one, np.ones((1, 2)), CELL)
-    ParticleMemory(1, 1.0).sense(one, one)
+    memory = ParticleMemory(1, 1.0)
+    memory.sense(one, one)  # the particle is at the robot: known
+    memory.clusters(np.zeros(1, dtype=bool))

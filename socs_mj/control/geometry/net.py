@@ -189,7 +189,7 @@ def inside_net(points: np.ndarray, robots: np.ndarray) -> np.ndarray:
     faces = _hull_faces(robots.tobytes(), robots.shape)
     if faces is None:
         return np.zeros(len(points), dtype=bool)
-    return np.all(points @ faces[:, :3].T + faces[:, 3] <= 0.0, axis=1)
+    return (points @ faces[:, :3].T + faces[:, 3] <= 0.0).all(axis=1)
 
 
 @functools.lru_cache(maxsize=2)
