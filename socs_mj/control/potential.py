@@ -232,8 +232,9 @@ class Commands:
 
     def parked(self, parking: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
         """Robots in the depot hold their slots."""
-        command = np.empty(np.shape(robot_xy))
-        _parked_commands(float_rows(parking), float_rows(robot_xy), self.gains.slot, command)
+        robot_xy = float_rows(robot_xy)
+        command = np.empty(robot_xy.shape)
+        _parked_commands(float_rows(parking), robot_xy, self.gains.slot, command)
         return command
 
 

@@ -206,10 +206,10 @@ def _hull_faces(robots: bytes, shape: tuple[int, int]) -> np.ndarray | None:
 
 @njit(cache=True)
 def _nearest_gaps(xy, gaps):
-    """Lower `gaps` (infinite) to each row's distance to its nearest other row (as
-    core.vec.norms measures it), without the (n, n) array numpy would build for it
-    every tick."""
+    """Into `gaps`: each row's distance to its nearest other row (as core.vec.norms
+    measures it), without the (n, n) array numpy would build for it every tick."""
     for i in range(len(xy)):
+        gaps[i] = np.inf
         for j in range(len(xy)):
             if i != j:
                 gaps[i] = min(gaps[i], np.sqrt(squared_distance(xy[i], xy[j])))
@@ -275,6 +275,6 @@ class NetGeometry(FormationGeometry):
         """A cap has no single neighbour order: each robot to its nearest fellow."""
         if len(xy) < 2:
             return np.zeros(0)
-        gaps = np.full(len(xy), np.inf)
+        gaps = np.empty(len(xy))
         _nearest_gaps(float_rows(xy), gaps)
         return gaps
