@@ -211,7 +211,7 @@ class FlockController:
         command = self._commands(robot_xy, ranges, velocities)
         if state.recruits:
             self.expansion.commands(state, time_s, robot_xy, ranges, command)
-        self.slots = np.concatenate([flock.slots for flock in state.formations])
+        self.slots = state.slots
         return command
 
     def _update_cage(self, robot_xy: np.ndarray, sensed: np.ndarray) -> None:
@@ -219,7 +219,7 @@ class FlockController:
         state = self.state
         ids = np.flatnonzero(sensed)
         for flock in state.formations:
-            flock.caged = np.zeros_like(state.caged)
+            flock.caged = np.zeros(len(state.caged), dtype=bool)
             if len(ids) and len(flock.members) >= 3:
                 flock.caged[ids] = self.geometry.cages(
                     self.memory.position[ids], robot_xy[flock.members]
@@ -338,15 +338,16 @@ class FlockController:
         A pushing formation holds its tight slots against its load instead of dodging."""
         command = self.commands.parked(self.parking, robot_xy)
         for flock, velocity in zip(self.state.formations, velocities, strict=True):
-            members, pushing = flock.members, self.shape.pushes(flock)
-            caged_xy = self.memory.position.compress(flock.caged, axis=0)[: 0 if pushing else None]
-            command[members] = self.commands.formation(
+            pushing = self.shape.pushes(flock)
+            self.commands.formation(
+                command,
+                flock.members,
                 velocity,
                 self.detours.targets(flock),
-                robot_xy[members],
                 robot_xy,
-                ranges[members],
-                caged_xy,
+                ranges,
+                self.memory.position,
+                flock.caged[: 0 if pushing else None],
                 self.pushing.gains(self.gains) if pushing else None,
             )
         return command

@@ -20,7 +20,7 @@ from numba import njit
 
 from socs_mj.config import Scenario
 from socs_mj.core.cells import linked_labels, nearest_within
-from socs_mj.core.vec import centroid, float_rows, squared_distance
+from socs_mj.core.vec import float_rows, squared_distance
 
 CELL = 0.1
 CLUSTER_EPS = 1.0
@@ -45,6 +45,7 @@ class SharedMap:
         self.shape = tuple(int(np.ceil(s / cell)) for s in size)
         self._shape = np.array(self.shape)  # as the kernels take it
         self.obstacle = np.zeros(self.shape, dtype=bool)
+        self._obstacle_cells = self.obstacle.reshape(-1)  # the C-ordered view kernels take
         self._free = np.zeros(self.shape, dtype=bool)
         self._unmarked: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # scans, for `free`
         self.explored = np.zeros(self.shape, dtype=bool)
@@ -71,15 +72,19 @@ class SharedMap:
         to the first mapped obstacle cell (or the arena's edge), each counted up to
         `reach`. A passage is narrow only where both sides are near."""
         steps = np.arange(1, int(np.ceil(reach / self.cell)) + 1) * self.cell
-        return _free_sides(
-            float_rows(points),
+        points = float_rows(points)
+        sides = np.empty((len(points), 2))
+        _free_sides(
+            points,
             float_rows(normals),
             steps,
             self.cell,
             self._shape,
             self._shape * self.cell,
-            self.obstacle.reshape(-1),
+            self._obstacle_cells,
+            sides,
         )
+        return sides
 
     def cell_centres(self, *index: np.ndarray) -> np.ndarray:
         return np.stack([(i + 0.5) * self.cell for i in index], axis=-1)
@@ -100,19 +105,21 @@ class SharedMap:
             self._unmarked.append((np.array(origins, dtype=float), np.array(directions), reach))
             if len(self._unmarked) > FREE_BACKLOG:
                 self._mark_unmarked()
-        fresh = _mark_hits(
+        dists = float_rows(dists)
+        fresh = np.empty((len(self.shape), dists.size), dtype=np.int64)
+        new = _mark_hits(
             float_rows(origins),
             float_rows(directions),
-            float_rows(dists),
+            dists,
             limit,
             self.cell,
             self._shape,
-            self.obstacle.reshape(-1),
+            self._obstacle_cells,
+            fresh,
         )
-        new = fresh.shape[1]
         if new:
             self.version += 1
-            self.added.append((self.version, tuple(fresh)))
+            self.added.append((self.version, tuple(fresh[:, :new].copy())))
         return new
 
     def _mark_unmarked(self) -> None:
@@ -228,27 +235,44 @@ class ParticleMemory:
         """
         sensed = np.empty(len(particle_xy), dtype=bool)
         memory = (self.position, self.known, self.ever_sensed, self._last_sensed)
-        steps = _fold_sensing(
+        watched, step = _fold_sensing(
             float_rows(particle_xy), float_rows(robot_xy), self.range, self.contact, memory, sensed
         )
         self._last_sensed = sensed
-        if len(steps) >= 3:
+        if watched >= 3:
             self.watched += 1
-            self.top_speed = max(self.top_speed, linear_quantile(steps, 0.9) / self.dt)
+            self.top_speed = max(self.top_speed, step / self.dt)
         return sensed
 
     def clusters(self, exclude: np.ndarray) -> list[ParticleCluster]:
-        """Clusters of known particles outside `exclude` (e.g. those already caged)."""
+        """Clusters of known particles outside `exclude` (e.g. those already caged),
+        their centres in one compiled pass (_run_means) rather than a centroid call
+        and a split per cluster."""
         ids = np.flatnonzero(self.known & ~exclude)
         if len(ids) == 0:
             return []
         labels = linked_labels(self.position[ids], CLUSTER_EPS)
         order = np.argsort(labels, kind="stable")  # each cluster's members in index order
-        groups = np.split(ids[order], np.flatnonzero(np.diff(labels[order])) + 1)
+        members = ids[order]
+        cuts = [0, *(np.flatnonzero(np.diff(labels[order])) + 1).tolist(), len(members)]
+        centres = np.empty((len(cuts) - 1, self.position.shape[1]))
+        _run_means(self.position, members, np.array(cuts), centres)
         return [
-            ParticleCluster(centroid(self.position[members]), len(members), members)
-            for members in groups
+            ParticleCluster(centre, end - start, members[start:end])
+            for centre, start, end in zip(centres, cuts[:-1], cuts[1:], strict=True)
         ]
+
+
+@njit(cache=True)
+def _run_means(points, members, cuts, means):
+    """Into row g of `means`: core.vec.centroid of the rows members[cuts[g]:cuts[g + 1]]
+    of `points`, bit for bit (the rows added one after another, over their count)."""
+    for g in range(len(means)):
+        start, end = cuts[g], cuts[g + 1]
+        means[g] = points[members[start]]
+        for i in range(start + 1, end):
+            means[g] += points[members[i]]
+        means[g] /= end - start
 
 
 @njit(cache=True)
@@ -287,12 +311,13 @@ def _mark_runs(flat, shape, centres, cell, runs):
 
 
 @njit(cache=True)
-def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle):
+def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle, fresh):
     """Mark the cells the rays hit (distances in [0, `limit`)) in the C-ordered flat
-    view of the obstacle grid; returns (dims, K) those that were not marked yet, in ray
-    order (a new cell two rays hit, twice), as SharedMap.added logs them."""
+    view of the obstacle grid; returns how many were not marked yet, left in the
+    first columns of `fresh` (dims, rays) in ray order (a new cell two rays hit,
+    twice), as SharedMap.added logs them. A count, not a new array: numba's return of
+    one costs more than most scans' marking."""
     dims = len(shape)
-    fresh = np.empty((dims, dists.size), dtype=np.int64)
     index = np.empty(dists.size, dtype=np.int64)
     new = 0
     for i in range(dists.shape[0]):
@@ -309,15 +334,16 @@ def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle):
                 index[new] = flat
                 new += 1
     obstacle[index[:new]] = True
-    return fresh[:, :new].copy()
+    return new
 
 
 @njit(cache=True)
 def _fold_sensing(particle_xy, robot_xy, reach, contact, memory, sensed):
     """One tick's sensing, particle by particle, into the memory's arrays (`memory`:
-    its positions, known, ever sensed and last sensed); returns how far the particles
-    watched for their speed moved since the last tick. One pass instead of some thirty
-    numpy calls on a few dozen particles."""
+    its positions, known, ever sensed and last sensed); returns how many particles were
+    watched for their speed and the 90th percentile of how far they moved since the
+    last tick (NaN under three). One pass instead of some thirty numpy calls on a few
+    dozen particles, and no second call for the percentile."""
     position, known, ever, last = memory
     nearest = nearest_within(particle_xy, robot_xy, reach)
     steps = np.empty(len(nearest))
@@ -336,15 +362,14 @@ def _fold_sensing(particle_xy, robot_xy, reach, contact, memory, sensed):
                 if np.sqrt(squared_distance(position[p], robot_xy[r])) < 0.8 * reach:
                     known[p] = False
                     break
-    return steps[:watched]
+    return watched, linear_quantile(steps[:watched], 0.9) if watched >= 3 else np.nan
 
 
 @njit(cache=True)
-def _free_sides(points, normals, steps, cell, shape, size, obstacle):
-    """SharedMap.free_sides, probing each side step by step up to its first hit: a
-    few thousand probes per supervisor tick, in numpy, had cost more than the rest of
-    a passage's measurement."""
-    sides = np.empty((len(points), 2))
+def _free_sides(points, normals, steps, cell, shape, size, obstacle, sides):
+    """SharedMap.free_sides into `sides`, probing each side step by step up to its
+    first hit: a few thousand probes per supervisor tick, in numpy, had cost more than
+    the rest of a passage's measurement."""
     for i in range(len(points)):
         for side in range(2):
             sides[i, side] = steps[-1]
@@ -358,7 +383,6 @@ def _free_sides(points, normals, steps, cell, shape, size, obstacle):
                 if outside or obstacle[flat]:
                     sides[i, side] = steps[s]
                     break
-    return sides
 
 
 def warm_up() -> None:
@@ -368,5 +392,6 @@ def warm_up() -> None:
     grid.integrate_rays(one, np.ones((1, 2)), np.zeros((1, 1)), mark_free=False)
     grid.mark_explored(one, CELL)
     grid.free_sides(one, np.ones((1, 2)), CELL)
-    linear_quantile(np.zeros(3), 0.9)
-    ParticleMemory(1, 1.0).sense(one, one)
+    memory = ParticleMemory(1, 1.0)
+    memory.sense(one, one)  # the particle is at the robot: known
+    memory.clusters(np.zeros(1, dtype=bool))
