@@ -49,6 +49,7 @@ UNREACHABLE = 1e5  # m: travel costs beyond this mean "cut off"
 INFLATION_STEP = 0.1  # m
 LOOKAHEAD = 30  # voxels followed down the wavefront when picking a waypoint
 SIGHT_EVERY = 3  # voxels between line-of-sight checks along the descent
+REWEIGH_SHARE = 27  # a voxel's edges and its neighbours': past 1 in 27 voxels, weigh all
 NEIGHBOURS = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if any(d)])
 
 
@@ -95,6 +96,7 @@ class VoxelNavigator(CellGrid):
         self._grids: dict = {}  # inflation -> (clearance version, keep-out, blocked, key)
         self._fields: dict = {}  # (grid key, source voxel) -> its lazy search (core.paths)
         self._weights_by_grid: dict = {}  # grid key -> the graph's edge weights
+        self._last_weighed = None  # the cost levels last weighed, their weights, grid key
         self._nearest: dict = {}  # grid key -> nearest open voxel of each voxel
 
     # ------------------------------------------------------------ interface
@@ -227,8 +229,27 @@ class VoxelNavigator(CellGrid):
         if weights is None:
             level = np.where(blocked.ravel(), 1.0 + SQUEEZE_COST, 1.0)
             level[self._impassable().ravel()] = IMPASSABLE_COST
-            weights = _costlier_end(self._base.data, *self._edge_ends, level)
+            weights = self._weigh(level, key)
             remember(self._weights_by_grid, key, weights, size=2)
+        return weights
+
+    def _weigh(self, level: np.ndarray, key: bytes) -> np.ndarray:
+        """The edge weights of the voxels' cost `level`. When few voxels changed level
+        since the last weighing (a new rock voxel changes a handful), its weights are
+        weighed again around them in place: a fresh copy of the million edges costs as
+        much as weighing them all. The grid they served, and its searches, are dropped
+        (a grid never came back in the bundled scenarios)."""
+        last = self._last_weighed
+        changed = None if last is None else np.flatnonzero(level != last[0])
+        if changed is not None and len(changed) * REWEIGH_SHARE < level.size:
+            edges = (self._base.data, *self._edge_ends)
+            weights = _reweigh_voxels(last[1], self._csr[0], *edges, level, changed)
+            self._weights_by_grid.pop(last[2], None)
+            for stale in [k for k in self._fields if k[0] == last[2]]:
+                del self._fields[stale]
+        else:
+            weights = _costlier_end(self._base.data, *self._edge_ends, level)
+        self._last_weighed = (level, weights, key)
         return weights
 
     def _field(self, source: np.ndarray, blocked: np.ndarray, key: bytes) -> Wavefront:
@@ -292,6 +313,7 @@ def warm_up() -> None:
     coarse.warm_up()
     one = np.zeros(1, dtype=np.int64)
     _costlier_end(np.ones(1), one, one, np.ones(1))
+    _reweigh_voxels(np.ones(1), np.zeros(2, dtype=np.int64), np.ones(1), one, one, np.ones(1), one)
     nothing = np.zeros((1, 1, 1), dtype=bool)
     _lone_nearest_open(nothing, 0, 0, 0)
     _in_sight(np.zeros(3), np.ones(3), 1.0, nothing)
@@ -359,4 +381,18 @@ def _costlier_end(lengths, rows, cols, level):
     weights = np.empty(len(lengths))
     for e in range(len(lengths)):
         weights[e] = lengths[e] * max(level[rows[e]], level[cols[e]])
+    return weights
+
+
+@njit(cache=True)
+def _reweigh_voxels(weights, indptr, lengths, rows, cols, level, changed):
+    """`_costlier_end` again for the edges out of the `changed` voxels and into them
+    (those out of their neighbours that end there)."""
+    for voxel in changed:
+        for out in range(indptr[voxel], indptr[voxel + 1]):
+            weights[out] = lengths[out] * max(level[rows[out]], level[cols[out]])
+            near = cols[out]
+            for e in range(indptr[near], indptr[near + 1]):
+                if cols[e] == voxel:
+                    weights[e] = lengths[e] * max(level[rows[e]], level[cols[e]])
     return weights
