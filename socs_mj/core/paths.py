@@ -53,6 +53,14 @@ class Wavefront:
             self._run(None)
         return self.cost
 
+    def settled_near(self, nodes) -> bool:
+        """Whether any of `nodes` (flat indices) or their neighbours is settled. If none
+        is, edges weighed again only there leave every settled cost and the heap as a
+        search on the new weights would have them: no path into the settled nodes
+        runs through them, since every such path leaves them first at a cost no
+        settled node beats (see the module's note)."""
+        return _settled_near(self._graph[0], self._graph[1], self._settled, nodes)
+
     def _run(self, nodes) -> None:
         wanted = np.zeros(len(self.cost), dtype=np.bool_)
         if nodes is not None:
@@ -73,7 +81,20 @@ def csr_edges(graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def warm_up() -> None:
     """Compile the search, or load it from numba's cache, before an episode's first plan."""
-    Wavefront(np.zeros(2, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), 0).full()
+    front = Wavefront(np.zeros(2, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), 0)
+    front.full()
+    front.settled_near(np.zeros(1, dtype=np.int64))
+
+
+@njit(cache=True)
+def _settled_near(indptr, indices, settled, nodes):
+    for node in nodes:
+        if settled[node]:
+            return True
+        for edge in range(indptr[node], indptr[node + 1]):
+            if settled[indices[edge]]:
+                return True
+    return False
 
 
 @njit(cache=True)

@@ -96,7 +96,7 @@ class VoxelNavigator(CellGrid):
         self._grids: dict = {}  # inflation -> (clearance version, keep-out, blocked, key)
         self._fields: dict = {}  # (grid key, source voxel) -> its lazy search (core.paths)
         self._weights_by_grid: dict = {}  # grid key -> the graph's edge weights
-        self._last_weighed = None  # the cost levels last weighed, their weights, grid key
+        self._last_weighed = None  # the levels last weighed, their weights and grid key
         self._nearest: dict = {}  # grid key -> nearest open voxel of each voxel
 
     # ------------------------------------------------------------ interface
@@ -236,9 +236,10 @@ class VoxelNavigator(CellGrid):
     def _weigh(self, level: np.ndarray, key: bytes) -> np.ndarray:
         """The edge weights of the voxels' cost `level`. When few voxels changed level
         since the last weighing (a new rock voxel changes a handful), its weights are
-        weighed again around them in place: a fresh copy of the million edges costs as
-        much as weighing them all. The grid they served, and its searches, are dropped
-        (a grid never came back in the bundled scenarios)."""
+        weighed again around them in place: a fresh copy costs as much as weighing all
+        the edges. The grid they served is dropped (none came back in the bundled
+        scenarios) with its searches, but those that settled nothing near the changed
+        voxels serve the new grid as they are (Wavefront.settled_near)."""
         last = self._last_weighed
         changed = None if last is None else np.flatnonzero(level != last[0])
         if changed is not None and len(changed) * REWEIGH_SHARE < level.size:
@@ -246,7 +247,9 @@ class VoxelNavigator(CellGrid):
             weights = _reweigh_voxels(last[1], self._csr[0], *edges, level, changed)
             self._weights_by_grid.pop(last[2], None)
             for stale in [k for k in self._fields if k[0] == last[2]]:
-                del self._fields[stale]
+                front = self._fields.pop(stale)
+                if not front.settled_near(changed):
+                    self._fields[(key, stale[1])] = front
         else:
             weights = _costlier_end(self._base.data, *self._edge_ends, level)
         self._last_weighed = (level, weights, key)
@@ -386,8 +389,7 @@ def _costlier_end(lengths, rows, cols, level):
 
 @njit(cache=True)
 def _reweigh_voxels(weights, indptr, lengths, rows, cols, level, changed):
-    """`_costlier_end` again for the edges out of the `changed` voxels and into them
-    (those out of their neighbours that end there)."""
+    """`_costlier_end` again on the edges out of the `changed` voxels and into them."""
     for voxel in changed:
         for out in range(indptr[voxel], indptr[voxel + 1]):
             weights[out] = lengths[out] * max(level[rows[out]], level[cols[out]])
