@@ -26,7 +26,9 @@ particles, the metrics and dm_control's step), the wall times, sim_time_s, scena
     MUJOCO_GL=disable python benchmarks/episode.py [--scenario paper_fig8] [--seed 0]
 
 `--scenario fishnet_3d` times the 3D fishing-net variant the same way; `--scaled N M`
-the Figure 8 workspace scaled to N robots and M particles (benchmarks/scenes.py).
+the Figure 8 workspace scaled to N robots and M particles (benchmarks/scenes.py);
+`--set KEY=VALUE` overrides a scenario key, e.g. `--set sim.timestep=0.02` to time
+a coarser physics step.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from scenes import scaled_scenario  # noqa: E402  (beside this file)
 
-from socs_mj.config import load_scenario  # noqa: E402
+from socs_mj.config import load_scenario, parse_override  # noqa: E402
 from socs_mj.env.task import SocsTask, environment  # noqa: E402
 from socs_mj.sim.physics import SocsPhysics  # noqa: E402
 
@@ -152,8 +154,20 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument(
         "--scaled", type=int, nargs=2, metavar=("N", "M"), help="scaled paper_fig8 instead"
     )
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key, e.g. --set sim.timestep=0.02 (repeatable)",
+    )
     args = parser.parse_args(argv)
-    scenario = scaled_scenario(*args.scaled) if args.scaled else load_scenario(args.scenario)
+    overrides = dict(parse_override(text) for text in args.overrides) or None
+    if args.scaled:
+        scenario = scaled_scenario(*args.scaled, overrides)
+    else:
+        scenario = load_scenario(args.scenario, overrides)
     seed = scenario.seed if args.seed is None else args.seed
 
     inputs, final_qpos = recorded_inputs(scenario, seed)

@@ -36,8 +36,9 @@ def _shares(total: int, weights: list[int]) -> list[int]:
     return counts
 
 
-def scaled_scenario(robots: int, particles: int) -> Scenario:
-    """`paper_fig8` with `robots` robots and `particles` particles, its arena scaled."""
+def scaled_scenario(robots: int, particles: int, extra: dict | None = None) -> Scenario:
+    """`paper_fig8` with `robots` robots and `particles` particles, its arena scaled;
+    `extra` overrides other keys (e.g. the physics step)."""
     base = load_scenario(BASE)
     side = arena_side(particles)
     s = side / BASE_SIDE
@@ -69,4 +70,4 @@ def scaled_scenario(robots: int, particles: int) -> Scenario:
         "supervisor.t_min": base.supervisor.t_min * s,
         "supervisor.q_min": "auto",
     }
-    return load_scenario(BASE, overrides)
+    return load_scenario(BASE, overrides | (extra or {}))

@@ -197,8 +197,14 @@ REFUSALS = {
     "arena not a table": ({"arena": 5}, "arena"),
     # [sim]
     "timestep zero": ({"sim.timestep": 0}, "[sim] timestep"),
-    "control period not whole steps": ({"sim.control_hz": 7}, "[sim] control_hz"),
-    "control period below a step": ({"sim.control_hz": 200}, "[sim] control_hz"),
+    "control period not whole steps": (
+        {"sim.control_hz": 7, "sim.timestep": 0.01},
+        "[sim] control_hz",
+    ),
+    "control period below a step": (
+        {"sim.control_hz": 200, "sim.timestep": 0.01},
+        "[sim] control_hz",
+    ),
     "supervisor faster than control": ({"sim.supervisor_hz": 20}, "[sim] supervisor_hz"),
     "supervisor_hz zero": ({"sim.supervisor_hz": 0}, "[sim] supervisor_hz"),
     # [robots]

@@ -21,6 +21,12 @@ to by hand, and carry them over to other robots, particles and arenas:
   widest, C(N), and no more than there are particles; the controller resolves it,
   since C(n) is the formation's geometry (socs_mj.control.geometry).
 
+* `[sim] timestep` = the longest step of at most MAX_TIMESTEP_S that divides the
+  control period whole (0.01 s at the default 5 Hz), so that any control rate
+  works, not only those whose period is a whole number of 0.01 s steps; halving it
+  changes what paper_fig8 and fishnet_3d deliver no more than the seed does
+  (tests/test_physics_options.py), and a shorter step only slows every run.
+
 The rates (`[sim] control_hz` 5, `supervisor_hz` 1) and `[supervisor] alpha` (0.3)
 are plain defaults in socs_mj.config.schema.
 """
@@ -28,6 +34,7 @@ are plain defaults in socs_mj.config.schema.
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 
@@ -40,7 +47,14 @@ NET_MESH_PER_FLEE_RADIUS = 1.75  # d_rmax of a 3D net over the fish's flee radiu
 AUTO_Q_MIN_SHARE = 0.75  # of min(C(N), particles): Q_min when it is "auto"
 
 
+MAX_TIMESTEP_S = 0.01  # the longest default physics step (tests/test_physics_options.py)
 DIGITS = 9  # derived lengths are rounded, so 8/3 * 0.15 reads 0.4
+
+
+def timestep(control_hz: float) -> float:
+    """The default physics step: as long as the results allow, a whole number per tick."""
+    period = 1.0 / control_hz
+    return period / math.ceil(period / MAX_TIMESTEP_S - 1e-9)
 
 
 def d_rmin(robots: Robots, particles: Particles, dims: int) -> float:

@@ -35,7 +35,7 @@ class Arena:
 
 @dataclass(frozen=True)
 class Sim:
-    timestep: float = 0.01
+    timestep: float = 0.01  # what socs_mj.config.defaults.timestep gives at 5 Hz
     control_hz: float = 5.0
     supervisor_hz: float = 1.0
 

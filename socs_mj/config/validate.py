@@ -33,8 +33,8 @@ def _arena(t: Table, dims: int) -> Arena:
 
 def _sim(t: Table) -> Sim:
     """[sim]: the control period must be a whole number of physics steps."""
-    timestep = t.number("timestep", Sim.timestep, gt=0)
     control_hz = t.number("control_hz", Sim.control_hz, gt=0)
+    timestep = t.number("timestep", defaults.timestep(control_hz), gt=0)
     steps = 1.0 / (control_hz * timestep)
     if round(steps) < 1 or abs(steps - round(steps)) > 1e-6:
         t.fail(
