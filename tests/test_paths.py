@@ -81,3 +81,25 @@ def test_csr_edges_name_each_stored_edge_by_its_ends():
     assert indptr.dtype == indices.dtype == np.int64
     np.testing.assert_array_equal(tails, coo.row)
     np.testing.assert_array_equal(indices, coo.col)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_search_kept_across_a_reweigh_clear_of_what_it_settled_gives_the_new_costs(seed):
+    """The voxel planner raises, in place, the weights of the edges at voxels whose cost
+    grew, and keeps a search that settled none of them or their neighbours
+    (Wavefront.settled_near): resumed, it must give scipy's costs on the new weights."""
+    rng = np.random.default_rng(seed)
+    graph = _grid_graph((23, 31), rng, closed_share=0.1)
+    source = int(rng.integers(graph.shape[0]))
+    before = dijkstra(graph, indices=source)
+    front = _wavefront(graph, source)
+    front.at(np.argsort(before)[:60])  # a patch around the source settled
+    clear = [n for n in rng.permutation(graph.shape[0]) if not front.settled_near(np.array([n]))]
+    changed = np.array(clear[:8])
+    assert len(changed) == 8 and front.settled_near(np.array([source]))
+    _, heads, tails = csr_edges(graph)
+    touching = np.isin(tails, changed) | np.isin(heads, changed)
+    graph.data[touching] *= rng.uniform(1.5, 3.0, touching.sum())  # the array the search holds
+    after = dijkstra(graph, indices=source)
+    assert not np.array_equal(after, before)
+    assert np.array_equal(front.full(), after)
