@@ -44,6 +44,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from scenes import scaled_scenario  # noqa: E402  (beside this file)
 
+from socs_mj.cli.parser import add_overrides  # noqa: E402
 from socs_mj.config import load_scenario, parse_override  # noqa: E402
 from socs_mj.env.task import SocsTask, environment  # noqa: E402
 from socs_mj.sim.physics import SocsPhysics  # noqa: E402
@@ -154,14 +155,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument(
         "--scaled", type=int, nargs=2, metavar=("N", "M"), help="scaled paper_fig8 instead"
     )
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario key, e.g. --set sim.timestep=0.02 (repeatable)",
-    )
+    add_overrides(parser, "override a scenario key, e.g. --set sim.timestep=0.02 (repeatable)")
     args = parser.parse_args(argv)
     overrides = dict(parse_override(text) for text in args.overrides) or None
     if args.scaled:

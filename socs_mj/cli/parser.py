@@ -49,7 +49,7 @@ def add_run(sub) -> None:
     parser.add_argument(
         "--out", type=Path, help="output directory (default runs/<scenario>-<seed>/)"
     )
-    _add_overrides(parser, "override a scenario key, e.g. --set supervisor.alpha=0.3 (repeatable)")
+    add_overrides(parser, "override a scenario key, e.g. --set supervisor.alpha=0.3 (repeatable)")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--no-log", action="store_true", help="do not write the MCAP log run.mcap")
@@ -119,7 +119,7 @@ def add_plot_fuzzy(sub) -> None:
         "scenario's parameters, as in the paper's Figure 7.",
     )
     _add_scenario(parser, "bundled scenario name or path to a TOML file")
-    _add_overrides(parser, "override a scenario key (repeatable)")
+    add_overrides(parser, "override a scenario key (repeatable)")
     parser.add_argument(
         "--out", type=Path, default=Path("fuzzy.png"), help="PNG to write (default fuzzy.png)"
     )
@@ -188,7 +188,7 @@ def add_generate(sub) -> None:
     )
     parser.add_argument("family", nargs="?", metavar="FAMILY", help="workspace family, see below")
     parser.add_argument("--seed", type=int, default=0, help="workspace seed (default 0)")
-    _add_overrides(parser, "set a key in the written file, e.g. --set robots.count=20 (repeatable)")
+    add_overrides(parser, "set a key in the written file, e.g. --set robots.count=20 (repeatable)")
     parser.add_argument(
         "--out", type=Path, metavar="FILE.toml", help="file to write (default: print the text)"
     )
@@ -201,7 +201,7 @@ def _add_scenario(parser: argparse.ArgumentParser, help_text: str) -> None:
     parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=help_text)
 
 
-def _add_overrides(parser: argparse.ArgumentParser, help_text: str) -> None:
+def add_overrides(parser: argparse.ArgumentParser, help_text: str) -> None:
     """`--set KEY=VALUE` of `run`, `plot-fuzzy` and `generate`; `sweep`'s takes lists instead."""
     parser.add_argument(
         "--set",
