@@ -45,7 +45,7 @@ import numpy as np  # noqa: E402
 from scenes import scaled_scenario  # noqa: E402  (beside this file)
 
 from socs_mj.cli.parser import add_overrides  # noqa: E402
-from socs_mj.config import load_scenario, parse_override  # noqa: E402
+from socs_mj.config import ScenarioError, load_scenario, parse_override  # noqa: E402
 from socs_mj.env.task import SocsTask, environment  # noqa: E402
 from socs_mj.sim.physics import SocsPhysics  # noqa: E402
 
@@ -157,11 +157,14 @@ def main(argv: list[str] | None = None) -> dict:
     )
     add_overrides(parser, "override a scenario key, e.g. --set sim.timestep=0.02 (repeatable)")
     args = parser.parse_args(argv)
-    overrides = dict(parse_override(text) for text in args.overrides) or None
-    if args.scaled:
-        scenario = scaled_scenario(*args.scaled, overrides)
-    else:
-        scenario = load_scenario(args.scenario, overrides)
+    try:
+        overrides = dict(parse_override(text) for text in args.overrides) or None
+        if args.scaled:
+            scenario = scaled_scenario(*args.scaled, overrides)
+        else:
+            scenario = load_scenario(args.scenario, overrides)
+    except ScenarioError as err:
+        parser.exit(2, f"{err}\n")  # one line, as the CLI's bad input
     seed = scenario.seed if args.seed is None else args.seed
 
     inputs, final_qpos = recorded_inputs(scenario, seed)

@@ -40,3 +40,11 @@ def test_the_replay_moves_exactly_as_the_episode_did_and_a_changed_input_is_caug
     inputs[len(inputs) // 2] = (nstep, ctrl + 0.1, force)
     with pytest.raises(RuntimeError, match="did not reproduce"):
         episode.time_replay(scenario, 0, inputs, final_qpos)
+
+
+def test_a_bad_override_is_one_line_and_exit_code_2(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        episode.main(["--set", "sim.nope=1", "--repeat", "1"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "[sim] nope: unknown key" in err
