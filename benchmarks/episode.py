@@ -77,15 +77,19 @@ class _TimedStep:
         self.calls += 1
 
 
+def _run_to_end(env) -> None:
+    step = env.reset()
+    while not step.last():
+        step = env.step()
+
+
 def time_episode(scenario, seed: int) -> tuple[float, float, float, dict]:
     """Wall seconds, simulated seconds, the wall seconds outside the physics per
     control tick, and the summary of one full episode (reset included)."""
     env = environment(scenario, seed)
     timed = env.physics.step = _TimedStep(env.physics)
     start = time.perf_counter()
-    step = env.reset()
-    while not step.last():
-        step = env.step()
+    _run_to_end(env)
     wall = time.perf_counter() - start
     per_tick = (wall - timed.wall) / max(timed.calls, 1)
     return wall, float(env.physics.time()), per_tick, env.task.summary(env.physics)
@@ -116,9 +120,7 @@ def recorded_inputs(scenario, seed: int) -> tuple[list, np.ndarray]:
     """Each step's (substeps, ctrl, qfrc_applied) of one untimed episode, and its final qpos."""
     env = environment(scenario, seed)
     recorded = env.physics.step = _RecordedStep(env.physics)
-    step = env.reset()
-    while not step.last():
-        step = env.step()
+    _run_to_end(env)
     return recorded.inputs, env.physics.data.qpos.copy()
 
 

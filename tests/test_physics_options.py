@@ -13,6 +13,7 @@ from scenarios import small_flock
 from socs_mj.analysis.sweep import Run, execute
 from socs_mj.config import load_scenario, parse_scenario
 from socs_mj.config.defaults import MAX_TIMESTEP_S, timestep
+from socs_mj.config.schema import Sim
 
 
 @pytest.mark.parametrize("control_hz", [1.0, 3.0, 5.0, 7.0, 20.0, 30.0, 50.0, 100.0, 400.0])
@@ -28,6 +29,7 @@ def test_the_default_step_is_the_longest_that_divides_the_control_period(control
 def test_a_scenario_without_a_step_gets_the_default_and_one_with_a_step_keeps_it():
     text = small_flock("stepless", 20.0)
     assert parse_scenario(text).sim.timestep == timestep(5.0) == 0.01
+    assert Sim().timestep == timestep(Sim().control_hz)  # the schema's plain default agrees
     seven = parse_scenario(text.replace("[robots]", "[sim]\ncontrol_hz = 7.0\n[robots]")).sim
     assert seven.timestep == pytest.approx(1.0 / 105.0) and seven.steps_per_control == 15
     stepped = parse_scenario(text, overrides={"sim.timestep": 0.005})

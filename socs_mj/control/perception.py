@@ -20,7 +20,7 @@ from numba import njit
 
 from socs_mj.config import Scenario
 from socs_mj.core.cells import linked_labels, nearest_within
-from socs_mj.core.vec import float_rows, squared_distance
+from socs_mj.core.vec import centroid, float_rows, squared_distance
 
 CELL = 0.1
 CLUSTER_EPS = 1.0
@@ -265,14 +265,10 @@ class ParticleMemory:
 
 @njit(cache=True)
 def _run_means(points, members, cuts, means):
-    """Into row g of `means`: core.vec.centroid of the rows members[cuts[g]:cuts[g + 1]]
-    of `points`, bit for bit (the rows added one after another, over their count)."""
+    """Into row g of `means`: the centroid of the rows members[cuts[g]:cuts[g + 1]] of
+    `points`."""
     for g in range(len(means)):
-        start, end = cuts[g], cuts[g + 1]
-        means[g] = points[members[start]]
-        for i in range(start + 1, end):
-            means[g] += points[members[i]]
-        means[g] /= end - start
+        means[g] = centroid(points[members[cuts[g] : cuts[g + 1]]])
 
 
 @njit(cache=True)
