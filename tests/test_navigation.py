@@ -208,3 +208,34 @@ def test_nearest_open_voxel_is_the_transforms_choice():
         for cell in map(tuple, np.argwhere(blocked)[:20]):
             expected = tuple(int(axis[cell]) for axis in nearest)
             assert nav.nearest_open(cell, blocked, trial.to_bytes(2, "little")) == expected
+
+
+def test_a_navigator_kept_across_map_updates_answers_as_a_fresh_one():
+    """Its caches (blocked grids, squeeze costs, wavefronts, nearest open cells) follow
+    the map as it fills in scan by scan, and the keep-out as it moves: every answer is
+    a navigator's built on the map as it stands, bit for bit."""
+    rng = np.random.default_rng(7)
+    shared = SharedMap(SIZE, max_range=3.0)
+    kept = Navigator(shared)
+    directions = rng.normal(size=(3, 2))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    points = rng.uniform(0.5, 9.5, size=(6, 2))
+    for scan in range(40):  # a third of the cells blocked by the end
+        origins = rng.uniform(1.0, 9.0, size=(1, 2))
+        shared.integrate_rays(origins, directions, rng.uniform(0.3, 2.9, (1, 3)))
+        fresh = Navigator(shared)
+        keep_out = (((5.0, 5.0), 1.0),) if scan % 10 > 5 else ()
+        start, goal = rng.uniform(0.5, 9.5, size=(2, 2))
+        for clearance in (Clearance(0.6, 0.4, keep_out), Clearance(0.4), Clearance(0.7, 0.7)):
+            for nav in (kept, fresh):  # the kept one first: its caches answer
+                answers = [
+                    nav.waypoint(start, goal, clearance),
+                    nav.travel(start, points, clearance),
+                    nav.can_reach(start, goal, clearance),
+                    nav.open_point(goal, clearance),
+                    nav.blocked(clearance),
+                ]
+                if nav is kept:
+                    expected = answers
+            for got, want in zip(expected, answers, strict=True):
+                assert np.array_equal(got, want)

@@ -1,5 +1,6 @@
 """The planners' lazy wavefront (core.paths.Wavefront) returns scipy's dijkstra costs
-bit for bit, however it is asked."""
+bit for bit, however it is asked; on the planar lattice (LatticeWavefront) it weighs
+the edges as it reaches them and runs as the search on all of them weighed would."""
 
 import numpy as np
 import pytest
@@ -7,19 +8,46 @@ from scipy.sparse import coo_matrix
 from scipy.sparse import random as sparse_random
 from scipy.sparse.csgraph import dijkstra
 
-from socs_mj.control.navigation.lattice import grid_edges
-from socs_mj.core.paths import Wavefront, csr_edges
+from socs_mj.control.navigation.lattice import step_lengths
+from socs_mj.core.paths import LatticeWavefront, Wavefront, csr_edges
 
 
-def _grid_graph(shape, rng, closed_share):
-    """An 8-connected grid with squeeze-like costs and some edges closed (inf)."""
-    rows, cols, weights, _ = grid_edges(shape, 0.3)
-    weights = weights * rng.uniform(1.0, 4.0, len(weights))
-    weights[rng.random(len(weights)) < closed_share] = np.inf
+def _lattice_edges(shape, cell):
+    """The 8-connected lattice's edges (both directions) with their lengths and the two
+    cells each passes beside (an axial step's are its own ends)."""
+    index = np.arange(shape[0] * shape[1]).reshape(shape)
+    axial, diagonal = step_lengths(cell)
+    rows, cols, lengths, side_a, side_b = [], [], [], [], []
+    for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        a = index[max(0, -dx) : shape[0] - max(0, dx), max(0, -dy) : shape[1] - max(0, dy)]
+        ax, ay = (axis.ravel() for axis in np.unravel_index(a.ravel(), shape))
+        b = np.ravel_multi_index((ax + dx, ay + dy), shape)
+        a = a.ravel()
+        beside = (
+            np.ravel_multi_index((ax + dx, ay), shape),
+            np.ravel_multi_index((ax, ay + dy), shape),
+        )
+        rows += [a, b]
+        cols += [b, a]
+        lengths += [np.full(a.size, diagonal if dx and dy else axial)] * 2
+        side_a += [beside[0]] * 2
+        side_b += [beside[1]] * 2
+    return tuple(np.concatenate(e) for e in (rows, cols, lengths, side_a, side_b))
+
+
+def _csr(shape, rows, cols, weights):
     size = shape[0] * shape[1]
     graph = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
     graph.sort_indices()
     return graph
+
+
+def _grid_graph(shape, rng, closed_share):
+    """An 8-connected grid with squeeze-like costs and some edges closed (inf)."""
+    rows, cols, weights, _, _ = _lattice_edges(shape, 0.3)
+    weights = weights * rng.uniform(1.0, 4.0, len(weights))
+    weights[rng.random(len(weights)) < closed_share] = np.inf
+    return _csr(shape, rows, cols, weights)
 
 
 def _wavefront(graph, source):
@@ -103,3 +131,33 @@ def test_a_search_kept_across_a_reweigh_clear_of_what_it_settled_gives_the_new_c
     after = dijkstra(graph, indices=source)
     assert not np.array_equal(after, before)
     assert np.array_equal(front.full(), after)
+
+
+def _lattice(shape, rng, blocked_share):
+    """Blocked cells, squeeze factors in [1, 4], and the CSR graph of the lattice's
+    edges weighed all at once: closed beside or at a blocked cell, else their length
+    times the costlier end's factor."""
+    blocked = rng.random(shape) < blocked_share
+    factor = np.where(rng.random(shape) < 0.3, rng.uniform(1.0, 4.0, shape), 1.0)
+    rows, cols, lengths, side_a, side_b = _lattice_edges(shape, 0.3)
+    flat, f = blocked.ravel(), factor.ravel()
+    closed = flat[rows] | flat[cols] | flat[side_a] | flat[side_b]
+    weights = np.where(closed, np.inf, lengths * np.maximum(f[rows], f[cols]))
+    return blocked, factor, _csr(shape, rows, cols, weights)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_lattice_search_is_the_search_on_its_edges_weighed_up_front(seed):
+    """Step for step: the upper bounds of the cells not yet settled too, which the
+    planner's descent reads, after every partial query; then scipy's costs."""
+    rng = np.random.default_rng(20 + seed)
+    shape = (17, 29)
+    blocked, factor, graph = _lattice(shape, rng, blocked_share=0.1 * (seed % 3))
+    source = int(rng.integers(graph.shape[0]))  # a blocked one reaches only itself
+    lattice = LatticeWavefront(blocked, factor, step_lengths(0.3), source)
+    weighed = _wavefront(graph, source)
+    for query in [rng.choice(graph.shape[0], k, replace=False) for k in (1, 1, 3, 8, 20)]:
+        assert np.array_equal(lattice.at(query), weighed.at(query))
+        assert np.array_equal(lattice.cost, weighed.cost)
+        assert np.array_equal(lattice._settled, weighed._settled)
+    assert np.array_equal(lattice.full(), dijkstra(graph, indices=source))

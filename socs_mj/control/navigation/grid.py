@@ -30,20 +30,17 @@ from __future__ import annotations
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from scipy import ndimage
-from scipy.sparse import coo_matrix
 
 from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.lattice import (
     coarsen,
     disc_kernel,
-    grid_edges,
     in_sight,
-    open_edge_weights,
-    sides_in_graph_order,
+    step_lengths,
 )
 from socs_mj.control.navigation.protocol import CellGrid, Clearance, remember
 from socs_mj.control.perception import SharedMap
-from socs_mj.core.paths import Wavefront, csr_edges
+from socs_mj.core.paths import LatticeWavefront
 
 COARSE = 0.3
 SQUEEZE_COST = 3.0  # extra cost per metre through the tightest allowed clearance
@@ -63,15 +60,7 @@ class GridNavigator(CellGrid):
         self.factor = max(int(round(cell / shared_map.cell)), 1)
         self.cell = shared_map.cell * self.factor
         self.shape = tuple(int(np.ceil(s / self.factor)) for s in shared_map.shape)
-        rows, cols, weights, sides = grid_edges(self.shape, self.cell)
-        size = self.shape[0] * self.shape[1]
-        graph = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
-        graph.sort_indices()
-        indptr, indices, tails = csr_edges(graph)
-        self._csr = (indptr, indices)
-        self._lengths = graph.data.copy()
-        self._edge_ends = (tails, indices)
-        self._edge_sides = sides_in_graph_order(graph, rows, cols, sides)
+        self._lengths = step_lengths(self.cell)
         self._keep_out: tuple = ()  # the discs `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
         self._obstacles = CoarseObstacles(shared_map, self.factor, self.shape)
@@ -81,7 +70,7 @@ class GridNavigator(CellGrid):
         self._versions = 0
         self._nearest: dict = {}  # grid version -> nearest open cell indices
         self._wavefronts: dict = {}  # wavefront key -> its lazy search (core.paths)
-        self._weights: dict = {}  # map state and clearances -> edge weights
+        self._costs: dict = {}  # map state and clearances -> each cell's squeeze cost
 
     def blocked(self, clearance) -> np.ndarray:
         """Coarse cells within the inflation of a mapped obstacle, or in a keep-out disc."""
@@ -267,7 +256,7 @@ class GridNavigator(CellGrid):
             remember(self._nearest, version, nearest)
         return int(nearest[0][cell]), int(nearest[1][cell])
 
-    def _wavefront(self, goal, clearance: Clearance) -> Wavefront:
+    def _wavefront(self, goal, clearance: Clearance) -> LatticeWavefront:
         """Travel costs of the coarse cells to the goal's (nearest open) cell, searched
         as far as queries need (core.paths), cached."""
         inflation, hard_clearance = clearance.inflation, clearance.hard
@@ -276,31 +265,26 @@ class GridNavigator(CellGrid):
         key = (goal_cell, version, self._clearance_version, round(inflation, 2))
         front = self._wavefronts.get(key)
         if front is None:
-            weights = self._edge_weights(hard, version, inflation, hard_clearance)
-            front = Wavefront(*self._csr, weights, self.flat_index(goal_cell))
+            cost = self._squeeze_cost(inflation, hard_clearance)
+            front = LatticeWavefront(hard, cost, self._lengths, self.flat_index(goal_cell))
             remember(self._wavefronts, key, front)
         return front
 
-    def _edge_weights(self, hard, version: int, inflation: float, least: float) -> np.ndarray:
-        """The graph's edge weights (lattice.open_edge_weights), cached: they change with
-        the map and the clearances, not with the goal, and the explorer asks for
-        wavefronts from many cells of one map."""
-        key = (version, self._clearance_version, inflation, least)
-        if key not in self._weights:
-            cost = self._squeeze_cost(inflation, least)
-            weights = open_edge_weights(
-                self._lengths, self._edge_ends, self._edge_sides, hard, cost
-            )
-            remember(self._weights, key, weights)
-        return self._weights[key]
-
     def _squeeze_cost(self, inflation: float, least: float) -> np.ndarray:
-        """Cost factor per cell: 1 with the full clearance, up to 1 + SQUEEZE_COST at `least`."""
-        if inflation <= least:
-            return np.ones(self.shape)
+        """Cost factor per cell: 1 with the full clearance, up to 1 + SQUEEZE_COST at
+        `least`. Cached: it changes with the map and the clearances, not with the goal,
+        and the explorer asks for wavefronts from many cells of one map."""
         _, clearance = self._clearance()
-        tight = np.clip((inflation - clearance) / (inflation - least), 0.0, 1.0)
-        return 1.0 + SQUEEZE_COST * tight
+        key = (self._clearance_version, inflation, least)
+        cost = self._costs.get(key)
+        if cost is None:
+            if inflation <= least:
+                cost = np.ones(self.shape)
+            else:
+                tight = np.clip((inflation - clearance) / (inflation - least), 0.0, 1.0)
+                cost = 1.0 + SQUEEZE_COST * tight
+            remember(self._costs, key, cost)
+        return cost
 
     def _first_step(self, start, cell, distance, blocked) -> np.ndarray:
         """The lowest downhill neighbour `start` sees, or its own cell's centre."""
