@@ -55,14 +55,13 @@ class CoarseObstacles:
         return changed
 
     def _add(self, added: list[tuple[np.ndarray, ...]]) -> bool:
-        coarse = tuple(np.concatenate(axis) // self.factor for axis in zip(*added, strict=True))
-        fresh = ~self.cells[coarse]
-        if not fresh.any():
-            return False
-        flat = np.unique(np.ravel_multi_index(tuple(axis[fresh] for axis in coarse), self.shape))
-        points = np.stack(np.unravel_index(flat, self.shape), axis=1)
+        lead = 3 - len(self.shape)  # a planar grid is one layer of voxels
+        fine = np.zeros((3, sum(len(cells[0]) for cells in added)), dtype=np.int64)
+        fine[lead:] = np.concatenate([np.stack(cells) for cells in added], axis=1)
         cells = self.cells.copy()
-        cells.flat[flat] = True
+        points = _fold(cells.reshape((1,) * lead + self.shape), fine, self.factor)
+        if not len(points):
+            return False
         self.cells = cells
         if len(points) > MAX_NEW_CELLS:
             self.distance = ndimage.distance_transform_edt(~cells)
@@ -72,18 +71,34 @@ class CoarseObstacles:
 
 
 def warm_up() -> None:
-    """Compile the distance update, or load it from numba's cache, before a plan."""
-    _nearer(np.zeros((1, 1)), np.zeros((1, 2), dtype=np.int64))
+    """Compile the folding of new cells and the distance update, or load them from
+    numba's cache, before a plan."""
+    points = _fold(np.zeros((1, 1, 1), dtype=bool), np.zeros((3, 1), dtype=np.int64), 1)
+    _nearer(np.zeros((1, 1)), points)
+
+
+@njit(cache=True)
+def _fold(cells, fine, factor):
+    """Set the coarse `cells` (3D) holding the `fine` cells (3, n); returns those newly
+    set, once each (n, 3). Compiled: a dozen numpy calls on a few dozen cells cost
+    most of a plan's refresh."""
+    points = np.empty((fine.shape[1], 3), dtype=np.int64)
+    count = 0
+    for n in range(fine.shape[1]):
+        i, j, k = fine[0, n] // factor, fine[1, n] // factor, fine[2, n] // factor
+        if not cells[i, j, k]:
+            cells[i, j, k] = True
+            points[count, 0], points[count, 1], points[count, 2] = i, j, k
+            count += 1
+    return points[:count]
 
 
 def _nearer(distance: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Each cell's `distance`, or its distance to the nearest of `points` (cell
-    indices) if less. The squared distances are whole numbers, so their root is the
-    transform's bit for bit. A planar grid is one layer of voxels."""
+    indices, 3 a point: a planar grid is one layer of voxels) if less. The squared
+    distances are whole numbers, so their root is the transform's bit for bit."""
     lead = (1,) * (3 - distance.ndim)
-    padded = np.zeros((len(points), 3), dtype=np.int64)
-    padded[:, len(lead) :] = points
-    return _nearer_voxels(distance.reshape(lead + distance.shape), padded).reshape(distance.shape)
+    return _nearer_voxels(distance.reshape(lead + distance.shape), points).reshape(distance.shape)
 
 
 @njit(cache=True)
