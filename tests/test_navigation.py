@@ -10,7 +10,7 @@ from scipy import ndimage
 
 from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.grid import GridNavigator as Navigator
-from socs_mj.control.navigation.lattice import disc_kernel
+from socs_mj.control.navigation.lattice import descend, disc_kernel, in_sight
 from socs_mj.control.navigation.protocol import Clearance, any_blocks
 from socs_mj.control.navigation.voxel import COARSE, VOXEL, VoxelMap, VoxelNavigator
 from socs_mj.control.perception import SharedMap
@@ -239,3 +239,48 @@ def test_a_navigator_kept_across_map_updates_answers_as_a_fresh_one():
                     expected = answers
             for got, want in zip(expected, answers, strict=True):
                 assert np.array_equal(got, want)
+
+
+def _descend_as_numpy(start, cell, distance, hard, sight, size, lookahead, every):
+    """The descent as GridNavigator.waypoint walked it with numpy before it was compiled."""
+
+    def centre(c):
+        return (np.asarray(c, dtype=float) + 0.5) * size
+
+    x, y = cell
+    downhill = sorted(
+        (distance[i, j], (i, j))
+        for i in range(max(x - 1, 0), min(x + 2, distance.shape[0]))
+        for j in range(max(y - 1, 0), min(y + 2, distance.shape[1]))
+        if distance[i, j] < distance[cell]
+    )
+    sees = [c for _, c in downhill if in_sight(start, centre(c), size, hard)]
+    best = centre(sees[0] if sees else cell)
+    for step in range(1, lookahead + 1):
+        x0, y0 = max(cell[0] - 1, 0), max(cell[1] - 1, 0)
+        window = distance[x0 : cell[0] + 2, y0 : cell[1] + 2]
+        dx, dy = divmod(int(np.argmin(window)), window.shape[1])
+        if not window[dx, dy] < distance[cell]:
+            break
+        cell = (x0 + dx, y0 + dy)
+        if step % every == 0:
+            if not in_sight(start, centre(cell), size, sight):
+                break
+            best = centre(cell)
+    return best
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_compiled_descent_is_numpys(seed):
+    """Ties (whole-number costs, from a goal cell), cut-off cells (inf) and blocked
+    lines of sight."""
+    rng = np.random.default_rng(seed)
+    goal = rng.integers(0, 15, 2)
+    distance = np.abs(np.indices((15, 15)) - goal[:, None, None]).sum(axis=0).astype(float)
+    distance[rng.random(distance.shape) < 0.1] = np.inf
+    hard = rng.random(distance.shape) < 0.05 * seed
+    sight = hard | (rng.random(distance.shape) < 0.05)
+    for cell in map(tuple, rng.integers(0, 15, (20, 2))):
+        start = (np.asarray(cell) + rng.random(2)) * 0.3
+        args = start, cell, distance, hard, sight, 0.3, 12, 2
+        assert np.array_equal(descend(*args), _descend_as_numpy(*args))

@@ -34,6 +34,7 @@ from scipy import ndimage
 from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.lattice import (
     coarsen,
+    descend,
     disc_kernel,
     in_sight,
     step_lengths,
@@ -104,19 +105,7 @@ class GridNavigator(CellGrid):
             return self._towards(start, start_cell, goal, c)
         distance = front.cost.reshape(self.shape)  # exact below the start's cost (paths)
         sight = hard if full[start_cell] else full
-        best = self._first_step(start, start_cell, distance, hard)
-        cell = start_cell
-        for step in range(1, LOOKAHEAD + 1):
-            cell = self._descend(cell, distance)
-            if cell is None:
-                break
-            if step % SIGHT_EVERY:
-                continue  # line-of-sight checks are the costly part: test every few cells
-            centre = self.centre_of(cell)
-            if not self._visible(start, centre, sight):
-                break
-            best = centre
-        return best
+        return descend(start, start_cell, distance, hard, sight, self.cell, LOOKAHEAD, SIGHT_EVERY)
 
     def _towards(self, start, start_cell, goal, clearance: Clearance) -> np.ndarray:
         """Where to head for a goal cut off from the start: the reachable cell nearest to
@@ -285,33 +274,6 @@ class GridNavigator(CellGrid):
                 cost = 1.0 + SQUEEZE_COST * tight
             remember(self._costs, key, cost)
         return cost
-
-    def _first_step(self, start, cell, distance, blocked) -> np.ndarray:
-        """The lowest downhill neighbour `start` sees, or its own cell's centre."""
-        x, y = cell
-        downhill = sorted(
-            (distance[nx, ny], (nx, ny))
-            for nx in (x - 1, x, x + 1)
-            for ny in (y - 1, y, y + 1)
-            if 0 <= nx < self.shape[0]
-            and 0 <= ny < self.shape[1]
-            and distance[nx, ny] < distance[cell]
-        )
-        for _, neighbour in downhill:
-            centre = self.centre_of(neighbour)
-            if self._visible(start, centre, blocked):
-                return centre
-        return self.centre_of(cell)
-
-    def _descend(self, cell, distance):
-        """The lowest of the 3 x 3 cells around `cell` if lower than it (the first in
-        row order on a tie), else None."""
-        x, y = cell
-        x0, y0 = max(x - 1, 0), max(y - 1, 0)
-        window = distance[x0 : x + 2, y0 : y + 2]
-        k = int(np.argmin(window))
-        dx, dy = divmod(k, window.shape[1])
-        return (x0 + dx, y0 + dy) if window[dx, dy] < distance[cell] else None
 
     def _visible(self, a: np.ndarray, b: np.ndarray, blocked: np.ndarray) -> bool:
         """True when the segment a-b touches no blocked cell (lattice.in_sight)."""

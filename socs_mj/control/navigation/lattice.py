@@ -34,7 +34,9 @@ def warm_up() -> None:
     """Compile the coarse distance update and the line of sight, or load them from
     numba's cache, before an episode's first plan."""
     coarse.warm_up()
-    _in_sight(0.0, 0.0, 1.0, 1.0, 1.0, np.zeros((2, 2), dtype=bool))
+    nothing = np.zeros((2, 2), dtype=bool)
+    _in_sight(0.0, 0.0, 1.0, 1.0, 1.0, nothing)
+    descend(np.zeros(2), (0, 0), np.zeros((2, 2)), nothing, nothing, 1.0, 1, 1)
 
 
 def in_sight(a, b, cell: float, blocked: np.ndarray) -> bool:
@@ -63,6 +65,58 @@ def _in_sight(ax, ay, bx, by, cell, blocked):
             return False
         px, py = x, y
     return True
+
+
+def descend(start, cell, distance, hard, sight, size: float, lookahead: int, every: int):
+    """The waypoint down the wavefront `distance` from `start` in `cell` (cells of side
+    `size`): the farthest cell centre along the descent, within `lookahead` cells, that
+    `start` still sees past the `sight` grid, tested every `every` cells (lines of sight
+    are the costly part); at least the lowest downhill neighbour it sees past `hard`,
+    or its own cell's centre. The descent steps to the lowest of the 3 x 3 cells
+    around, the first in row order on a tie, while that is lower. Compiled: it runs
+    every plan, and numpy's calls on 3 x 3 windows cost most of it."""
+    x, y = _descend(
+        float(start[0]), float(start[1]), *cell, distance, hard, sight, size, lookahead, every
+    )
+    return np.array([x, y])
+
+
+@njit(cache=True)
+def _descend(sx, sy, x, y, distance, hard, sight, size, lookahead, every):
+    n0, n1 = distance.shape
+    best_x, best_y = (x + 0.5) * size, (y + 0.5) * size
+    order = np.empty((9, 2), dtype=np.int64)  # downhill neighbours, lowest first
+    count = 0
+    for i in range(max(x - 1, 0), min(x + 2, n0)):
+        for j in range(max(y - 1, 0), min(y + 2, n1)):
+            if distance[i, j] < distance[x, y]:
+                place = count  # after those as low: row order on a tie, as sorted() does
+                while place and distance[order[place - 1, 0], order[place - 1, 1]] > distance[i, j]:
+                    order[place] = order[place - 1]
+                    place -= 1
+                order[place, 0], order[place, 1] = i, j
+                count += 1
+    for k in range(count):
+        cx, cy = (order[k, 0] + 0.5) * size, (order[k, 1] + 0.5) * size
+        if _in_sight(sx, sy, cx, cy, size, hard):
+            best_x, best_y = cx, cy
+            break
+    for step in range(1, lookahead + 1):
+        lowest_i, lowest_j = -1, -1
+        for i in range(max(x - 1, 0), min(x + 2, n0)):
+            for j in range(max(y - 1, 0), min(y + 2, n1)):
+                if lowest_i < 0 or distance[i, j] < distance[lowest_i, lowest_j]:
+                    lowest_i, lowest_j = i, j
+        if not distance[lowest_i, lowest_j] < distance[x, y]:
+            break
+        x, y = lowest_i, lowest_j
+        if step % every:
+            continue
+        cx, cy = (x + 0.5) * size, (y + 0.5) * size
+        if not _in_sight(sx, sy, cx, cy, size, sight):
+            break
+        best_x, best_y = cx, cy
+    return best_x, best_y
 
 
 def disc_kernel(radius_cells: float) -> np.ndarray:
