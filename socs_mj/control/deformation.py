@@ -89,15 +89,13 @@ class Deformation:
         normal = np.array([-unit[1], unit[0]])
         shared_map = self.navigator.map
         sides = shared_map.free_sides(points, normal[None].repeat(len(points), 0), 2.0 * widest)
-        width = sides.sum(axis=1)
-        narrow = width < 2.0 * widest
-        if not narrow.any():
+        tightest, width = _tightest(sides, 2.0 * widest)
+        if tightest < 0:
             flock.passage = last if flock.deformed and self._squeezed(flock) else None
             return
-        tightest = int(np.flatnonzero(narrow)[np.argmin(width[narrow])])
         shift = 0.5 * (sides[tightest, 0] - sides[tightest, 1])
         middle = points[tightest] + shift * normal
-        flock.passage = Passage(float(width[tightest]) / 2.0 - clear, middle, normal)
+        flock.passage = Passage(width / 2.0 - clear, middle, normal)
 
     def _squeezed(self, flock: Formation) -> bool:
         """Whether the centre stands where even the tightest circle does not fit: a
@@ -113,10 +111,8 @@ class Deformation:
         through: it ends DEAD_END short of the first mapped obstacle or the arena's
         edge, since a corner the line runs into is no passage (and beyond lies an
         obstacle's unmapped inside, or nothing)."""
-        steps = np.arange(0.0, length + DEAD_END + 1e-9, LOOKAHEAD_STEP)
-        points, outside = _line_points(start, unit, steps, self.arena)
         nav = self.navigator
-        return points[: _passable(steps, nav.clearance_of(points), nav.cell, outside, length)]
+        return _free_line(start, unit, length, self.arena, nav.clearance_grid(), nav.cell)
 
     # --------------------------------------------------------------- shaping
     def narrowest_clearance(self, flock: Formation) -> float:
@@ -175,35 +171,46 @@ class Deformation:
 
 
 @njit(cache=True)
-def _line_points(start, unit, steps, arena):
-    """The points `steps` along `unit` from `start`, and which lie off the arena."""
-    points = np.empty((len(steps), 2))
-    outside = np.zeros(len(steps), dtype=np.bool_)
-    for i in range(len(steps)):
-        for axis in range(2):
-            points[i, axis] = start[axis] + steps[i] * unit[axis]
-            outside[i] |= points[i, axis] < 0.0 or points[i, axis] >= arena[axis]
-    return points, outside
+def _free_line(start, unit, length, arena, clearance, cell):
+    """Deformation._free_line, compiled: a dozen numpy calls on a dozen points cost most
+    of it. The steps are np.arange(0, length + DEAD_END, LOOKAHEAD_STEP)'s, bit for
+    bit; a point is blocked where the planner's `clearance` grid (cells of side
+    `cell`) is under a cell, or it lies off the arena."""
+    total = math.ceil((length + DEAD_END + 1e-9) / LOOKAHEAD_STEP)
+    n0, n1 = clearance.shape
+    points = np.empty((total, 2))
+    end = length
+    blocked = False
+    for i in range(total):
+        x, y = start[0] + i * LOOKAHEAD_STEP * unit[0], start[1] + i * LOOKAHEAD_STEP * unit[1]
+        points[i, 0], points[i, 1] = x, y
+        if blocked:
+            continue
+        outside = x < 0.0 or x >= arena[0] or y < 0.0 or y >= arena[1]
+        near = clearance[min(int(max(x, 0.0) / cell), n0 - 1), min(int(max(y, 0.0) / cell), n1 - 1)]
+        if outside or near < cell:
+            end, blocked = i * LOOKAHEAD_STEP - DEAD_END, True
+    count = 0
+    while count < total and count * LOOKAHEAD_STEP <= end:
+        count += 1
+    return points[:count]
 
 
 @njit(cache=True)
-def _passable(steps, clearance, cell, outside, length):
-    """How many of the line's points lie before DEAD_END short of its first blocked one
-    (all up to `length` where none is)."""
-    end = length
-    for i in range(len(steps)):
-        if clearance[i] < cell or outside[i]:
-            end = steps[i] - DEAD_END
-            break
-    count = 0
-    while count < len(steps) and steps[count] <= end:
-        count += 1
-    return count
+def _tightest(sides, limit):
+    """The first point whose free width across (its two `sides`) is the least under
+    `limit`, and that width; (-1, inf) where none is under it."""
+    tightest, least = -1, np.inf
+    for i in range(len(sides)):
+        width = sides[i, 0] + sides[i, 1]
+        if width < limit and width < least:
+            tightest, least = i, width
+    return tightest, least
 
 
 def warm_up() -> None:
     """Compile the passage probe's kernels, or load them from numba's cache, before
     a first plan."""
-    steps, one = np.zeros(1), np.zeros(2)
-    _, outside = _line_points(one, one, steps, one)
-    _passable(steps, steps, 1.0, outside, 0.0)
+    one = np.ones(2)
+    _free_line(one, one, 0.0, one, np.ones((1, 1)), 1.0)
+    _tightest(np.zeros((1, 2)), 1.0)

@@ -167,11 +167,11 @@ class GridNavigator(CellGrid):
             self._clearance()
         return float(self._coarse_clearance[1][self.cell_of(point)])
 
-    def clearance_of(self, points: np.ndarray) -> np.ndarray:
-        """`clearance_at` for many points; 0 inside mapped obstacle cells."""
+    def clearance_grid(self) -> np.ndarray:
+        """Every cell's `clearance_at`; 0 in mapped obstacle cells."""
         if self._coarse_clearance is None:
             self._clearance()
-        return self._coarse_clearance[1][self.cells_of(points)]
+        return self._coarse_clearance[1]
 
     def explored_cells(self) -> np.ndarray:
         """The planner's cells that count as explored: half their map cells are."""
