@@ -91,5 +91,8 @@ class StuckWatch:
 
 
 def _close(a: np.ndarray, b: np.ndarray) -> bool:
-    """np.allclose(a, b) for finite points, without its tens of microseconds a call."""
-    return bool((np.abs(a - b) <= 1e-8 + 1e-5 * np.abs(b)).all())
+    """np.allclose(a, b) for finite points, on plain floats: numpy's calls on two
+    coordinates cost most of a supervisor tick's watch."""
+    return all(
+        abs(x - y) <= 1e-8 + 1e-5 * abs(y) for x, y in zip(a.tolist(), b.tolist(), strict=True)
+    )

@@ -57,7 +57,8 @@ class CoarseObstacles:
     def _add(self, added: list[tuple[np.ndarray, ...]]) -> bool:
         lead = 3 - len(self.shape)  # a planar grid is one layer of voxels
         fine = np.zeros((3, sum(len(cells[0]) for cells in added)), dtype=np.int64)
-        fine[lead:] = np.concatenate([np.stack(cells) for cells in added], axis=1)
+        for axis, cells in enumerate(zip(*added, strict=True), start=lead):
+            np.concatenate(cells, out=fine[axis])
         cells = self.cells.copy()
         points = _fold(cells.reshape((1,) * lead + self.shape), fine, self.factor)
         if not len(points):

@@ -64,6 +64,7 @@ class GridNavigator(CellGrid):
         self._lengths = step_lengths(self.cell)
         self._keep_out: tuple = ()  # the discs `_keep_out_cells` masks
         self._keep_out_cells = np.zeros(self.shape, dtype=bool)
+        self._centres = self.centre_of(np.indices(self.shape).transpose(1, 2, 0))  # of the cells
         self._obstacles = CoarseObstacles(shared_map, self.factor, self.shape)
         self._clearance_version = 0  # changes with the coarse obstacle grid
         self._coarse_clearance = None
@@ -222,14 +223,13 @@ class GridNavigator(CellGrid):
         return self._coarse_clearance
 
     def _keep_out_mask(self, keep_out: tuple) -> np.ndarray:
-        """Cells inside the keep-out discs (recomputed only when the discs change)."""
+        """Cells inside the keep-out discs (recomputed only when the discs change, as the
+        formation's radius does)."""
         if keep_out != self._keep_out:
             self._keep_out = keep_out
             mask = np.zeros(self.shape, dtype=bool)
-            if keep_out:
-                centres = self.centre_of(np.indices(self.shape).transpose(1, 2, 0))
-                for centre, radius in keep_out:
-                    mask |= np.linalg.norm(centres - np.asarray(centre), axis=-1) < radius
+            for centre, radius in keep_out:
+                mask |= np.linalg.norm(self._centres - np.asarray(centre), axis=-1) < radius
             self._keep_out_cells = mask
         return self._keep_out_cells
 
