@@ -110,10 +110,13 @@ class SocsTask(base.Task):
     def drive(self, command: np.ndarray, physics: SocsPhysics) -> None:
         """The robots' velocity commands, and the particles' reply to the robots."""
         physics.set_robot_velocity(command)
-        physics.drive_particles(
-            self.swarm.velocities(
-                physics.particle_qpos, physics.particle_qvel, physics.robot_qpos, physics.robot_qvel
-            )
+        self.swarm.forces(
+            physics.particle_qpos,
+            physics.particle_qvel,
+            physics.robot_qpos,
+            physics.robot_qvel,
+            physics.particle_damping,
+            physics.particle_force,
         )
 
     def after_step(self, physics: SocsPhysics) -> None:

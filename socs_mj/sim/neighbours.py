@@ -4,8 +4,9 @@ behaviour takes over them (socs_mj.sim.particles), in one compiled pass.
 A particle reacts to the particles within `neighbour_radius` (their mean motion and
 centre, the best of their velocities), to the robots within `robot_radius` (their mean
 velocity, how much they surround it), and is pushed off particles and robots closer
-than their push radii. Pairs come from cell lists (socs_mj.core.cells), so the cost
-follows the pairs within reach, close to linear in particles and robots. It is
+than their push radii. Pairs come from cell lists (socs_mj.core.cells' cells, keyed
+row by row here: `row_cells`), so the cost follows the pairs within reach, close to
+linear in particles and robots. It is
 compiled (numba) because it runs every control tick: as numpy calls, a few dozen
 particles cost more in dispatch than in arithmetic, and thousands cost index arrays
 of every pair.
@@ -20,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from socs_mj.core.cells import grid, near, square_bound
+from socs_mj.core.cells import MAX_CELLS, square_bound
 from socs_mj.core.vec import float_rows
 
 
@@ -86,13 +87,75 @@ def compiled_sums(pos, vel, robot_pos, robot_vel, reach):
     raise ValueError("particles move in 2D or 3D")
 
 
+@njit(cache=True)
+def row_cells(points, reach):
+    """core.cells.grid's cells (the same origin, width and shape), keyed row by row:
+    the first axis fastest, the order in which core.cells.near visits the cells around
+    a point. The cells of a row then lie side by side, so the three of them around a
+    point are one run of points (`runs`), read straight off, not nine cells copied out
+    one by one: a third of the swarm's sums went into finding the neighbours."""
+    n, d = points.shape
+    low, high = np.full(d, np.inf), np.full(d, -np.inf)
+    for p in range(n):
+        for axis in range(d):
+            low[axis] = min(low[axis], points[p, axis])
+            high[axis] = max(high[axis], points[p, axis])
+    shape, cell, cells = np.ones(d, dtype=np.int64), reach, 1
+    while n:
+        cells = 1
+        for axis in range(d):
+            shape[axis] = int((high[axis] - low[axis]) / cell) + 1
+            cells *= shape[axis]
+        if cells <= MAX_CELLS:
+            break
+        cell *= 2.0
+    keys = np.empty(n, dtype=np.int64)
+    starts = np.zeros(cells + 1, dtype=np.int64)
+    for p in range(n):
+        key = 0
+        for axis in range(d - 1, -1, -1):
+            key = key * shape[axis] + int((points[p, axis] - low[axis]) / cell)
+        keys[p] = key
+        starts[key + 1] += 1
+    for key in range(cells):
+        starts[key + 1] += starts[key]
+    order, filled = np.empty(n, dtype=np.int64), starts[:-1].copy()
+    for p in range(n):  # a counting sort: each cell's points in index order
+        order[filled[keys[p]]] = p
+        filled[keys[p]] += 1
+    return low, cell, shape, starts, order
+
+
+@njit(cache=True, inline="always")
+def runs(points, row, cells, bounds):
+    """Write into `bounds` where each run of the cells around points[row] begins and ends in
+    the cells' order (row_cells); return how many runs. Their points come in the order
+    core.cells.near finds them, the order the sums add in."""
+    low, cell, shape, starts, _ = cells
+    depth, z = 1, 0
+    if len(low) == 3:
+        depth, z = shape[2], int(np.floor((points[row, 2] - low[2]) / cell))
+    y = int(np.floor((points[row, 1] - low[1]) / cell))
+    x = int(np.floor((points[row, 0] - low[0]) / cell))
+    first, last = max(x - 1, 0), min(x + 1, shape[0] - 1)
+    count = 0
+    if first > last:
+        return 0
+    for k in range(max(z - 1, 0), min(z + 2, depth)):
+        for j in range(max(y - 1, 0), min(y + 2, shape[1])):
+            line = (k * shape[1] + j) * shape[0]
+            bounds[count, 0], bounds[count, 1] = starts[line + first], starts[line + last + 1]
+            count += 1
+    return count
+
+
 @njit(cache=True, inline="always")
 def _sums(pos, vel, robot_pos, robot_vel, reach, d):
     m = len(pos)
     hood, robot_radius, push_radius, push_speed, flee_radius, flee_speed, start, span = reach
     robot_mean, follow, push = np.zeros((m, d)), np.zeros(m), np.zeros((m, d))
-    found = np.empty(max(m, len(robot_pos)), dtype=np.int64)
-    _robot_sums(pos, robot_pos, robot_vel, reach, found, robot_mean, follow, push, d)
+    bounds = np.empty((9, 2), dtype=np.int64)
+    _robot_sums(pos, robot_pos, robot_vel, reach, bounds, robot_mean, follow, push, d)
     totals = np.zeros((m, 2 * d))  # velocities, then positions, of the neighbours
     count, top, winner = np.zeros(m), np.empty(m), np.empty(m, dtype=np.int64)
     unit = np.empty((m, d))
@@ -105,36 +168,38 @@ def _sums(pos, vel, robot_pos, robot_vel, reach, d):
             unit[p, axis] = vel[p, axis] / max(np.sqrt(speed), 1e-9)
     diff = np.empty(d)
     hood2, push2 = square_bound(hood), square_bound(push_radius)
-    cells = grid(pos, max(hood, push_radius))
+    cells = row_cells(pos, max(hood, push_radius))
+    order = cells[4]
     for p in range(m):
-        for s in range(near(pos, p, cells, found)):
-            j = found[s]
-            if j < p:
-                continue  # each pair once, from its lower index
-            length2 = 0.0
-            for axis in range(d):
-                diff[axis] = pos[p, axis] - pos[j, axis]
-                length2 += diff[axis] * diff[axis]
-            if length2 < hood2:  # exactly when the root is below hood (square_bound)
-                for side in range(1 if j == p else 2):
-                    a, b = (p, j) if side == 0 else (j, p)
-                    count[a] += 1.0
-                    for axis in range(d):
-                        totals[a, axis] += vel[b, axis]
-                        totals[a, d + axis] += pos[b, axis]
-                    if follow[a] > 0.0:  # only a following particle takes the best
-                        score = 0.0
-                        for axis in range(d):
-                            score += robot_mean[a, axis] * unit[b, axis]
-                        # ties to the lower index, as an argmax over all of them would
-                        if score > top[a] or (score == top[a] and b < winner[a]):
-                            top[a], winner[a] = score, b
-            dist = np.sqrt(length2) if length2 < push2 else push_radius  # a root when needed
-            if 1e-9 < dist < push_radius:
-                scale = push_speed * (1.0 - dist / push_radius) / dist
+        for r in range(runs(pos, p, cells, bounds)):
+            for s in range(bounds[r, 0], bounds[r, 1]):
+                j = order[s]
+                if j < p:
+                    continue  # each pair once, from its lower index
+                length2 = 0.0
                 for axis in range(d):
-                    push[p, axis] += scale * diff[axis]
-                    push[j, axis] -= scale * diff[axis]
+                    diff[axis] = pos[p, axis] - pos[j, axis]
+                    length2 += diff[axis] * diff[axis]
+                if length2 < hood2:  # exactly when the root is below hood (square_bound)
+                    for side in range(1 if j == p else 2):
+                        a, b = (p, j) if side == 0 else (j, p)
+                        count[a] += 1.0
+                        for axis in range(d):
+                            totals[a, axis] += vel[b, axis]
+                            totals[a, d + axis] += pos[b, axis]
+                        if follow[a] > 0.0:  # only a following particle takes the best
+                            score = 0.0
+                            for axis in range(d):
+                                score += robot_mean[a, axis] * unit[b, axis]
+                            # ties to the lower index, as an argmax over all of them would
+                            if score > top[a] or (score == top[a] and b < winner[a]):
+                                top[a], winner[a] = score, b
+                dist = np.sqrt(length2) if length2 < push2 else push_radius  # a root if needed
+                if 1e-9 < dist < push_radius:
+                    scale = push_speed * (1.0 - dist / push_radius) / dist
+                    for axis in range(d):
+                        push[p, axis] += scale * diff[axis]
+                        push[j, axis] -= scale * diff[axis]
     best, mean_vel, mean_pos = np.empty((m, d)), np.empty((m, d)), np.empty((m, d))
     for p in range(m):
         chosen = winner[p] if follow[p] > 0.0 else p
@@ -146,33 +211,39 @@ def _sums(pos, vel, robot_pos, robot_vel, reach, d):
 
 
 @njit(cache=True, inline="always")
-def _robot_sums(pos, robot_pos, robot_vel, reach, found, robot_mean, follow, push, d):
+def _robot_sums(pos, robot_pos, robot_vel, reach, bounds, robot_mean, follow, push, d):
     """Per particle: the robots' mean velocity within robot_radius, how far they
-    surround it (`follow`, 0..1), and the push off those closer than flee_radius."""
+    surround it (`follow`, 0..1), and the push off those closer than flee_radius.
+    A robot out of both reaches is passed over on its square, without its root."""
     m = len(pos)
     _, robot_radius, _, _, flee_radius, flee_speed, start, span = reach
-    robot_cells = grid(robot_pos, max(robot_radius, flee_radius))
+    robot_cells = row_cells(robot_pos, max(robot_radius, flee_radius))
+    order = robot_cells[4]
+    beyond = max(square_bound(robot_radius), square_bound(flee_radius))
     diff, offset = np.empty(d), np.empty(d)
     for p in range(m):
         count, dist_sum = 0, 0.0
         offset[:] = 0.0
-        for s in range(near(pos, p, robot_cells, found)):
-            k = found[s]
-            length2 = 0.0
-            for axis in range(d):
-                diff[axis] = pos[p, axis] - robot_pos[k, axis]
-                length2 += diff[axis] * diff[axis]
-            dist = np.sqrt(length2)
-            if dist < robot_radius:
-                count += 1
-                dist_sum += dist
+        for r in range(runs(pos, p, robot_cells, bounds)):
+            for s in range(bounds[r, 0], bounds[r, 1]):
+                k = order[s]
+                length2 = 0.0
                 for axis in range(d):
-                    offset[axis] += robot_pos[k, axis]
-                    robot_mean[p, axis] += robot_vel[k, axis]
-            if 1e-9 < dist < flee_radius:
-                scale = flee_speed * (1.0 - dist / flee_radius) / dist
-                for axis in range(d):
-                    push[p, axis] += scale * diff[axis]
+                    diff[axis] = pos[p, axis] - robot_pos[k, axis]
+                    length2 += diff[axis] * diff[axis]
+                if length2 >= beyond:
+                    continue
+                dist = np.sqrt(length2)
+                if dist < robot_radius:
+                    count += 1
+                    dist_sum += dist
+                    for axis in range(d):
+                        offset[axis] += robot_pos[k, axis]
+                        robot_mean[p, axis] += robot_vel[k, axis]
+                if 1e-9 < dist < flee_radius:
+                    scale = flee_speed * (1.0 - dist / flee_radius) / dist
+                    for axis in range(d):
+                        push[p, axis] += scale * diff[axis]
         enclosure = 0.0
         if count:
             length2 = 0.0

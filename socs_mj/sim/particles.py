@@ -99,15 +99,18 @@ class WallField:
         self.push = push  # cell by cell, x-major
         self.at(np.zeros((1, 2)))  # compiles (or loads) the lookup now, not on a tick
 
-    def at(self, pos: np.ndarray) -> np.ndarray:
-        return _look_up(pos, self.push, self.cell, self.shape)
+    def at(self, pos: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The push at each of `pos` (float rows), into `out` if given."""
+        out = np.empty((len(pos), 2)) if out is None else out
+        _look_up(pos, self.push, self.cell, self.shape, out)
+        return out
 
 
 @njit(cache=True)
-def _look_up(pos, push, cell, shape):
-    """WallField's table, read particle by particle (its numpy index arithmetic cost
-    more than the reads); a position off the table reads its nearest edge cell."""
-    out = np.empty((len(pos), 2))
+def _look_up(pos, push, cell, shape, out):
+    """WallField's table, read particle by particle into `out` (its numpy index
+    arithmetic cost more than the reads; numba's return of a new array, more than
+    filling the caller's); a position off the table reads its nearest edge cell."""
     for p in range(len(pos)):
         i = min(max(int(max(pos[p, 0], 0.0) / cell), 0), shape[0] - 1)
         j = min(max(int(max(pos[p, 1], 0.0) / cell), 0), shape[1] - 1)
@@ -197,37 +200,38 @@ class WaterField:
         self.over = np.concatenate([r.over.ravel() for r in rocks] + [np.zeros(0, dtype=bool)])
         self.at(np.zeros((1, 3)))  # compiles (or loads) the kernels now, not on a tick
 
-    def at(self, pos: np.ndarray) -> np.ndarray:
-        return _water_push(
-            pos, self.size, self.margin, self.speed, self.frames, self.sides, self.over
-        )
+    def at(self, pos: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The push at each of `pos` (float rows), into `out` if given."""
+        out = np.empty(pos.shape) if out is None else out
+        frames, sides, over = self.frames, self.sides, self.over
+        _water_push(pos, self.size, self.margin, self.speed, frames, sides, over, out)
+        return out
 
 
 @njit(cache=True)
-def _water_push(pos, size, margin, speed, frames, sides, over):
-    """The push off the arena's bounds, then each rock's added in turn (the same adds in
-    the same order as a call per rock, without a Python call and a dispatch for each)."""
-    push = _off_bounds(pos, size, margin, speed)
+def _water_push(pos, size, margin, speed, frames, sides, over, push):
+    """Into `push`: the push off the arena's bounds, then each rock's added in turn (the
+    same adds in the same order as a call per rock, without a Python call and a
+    dispatch for each)."""
+    _off_bounds(pos, size, margin, speed, push)
     start = 0
     for frame in frames:
         cells = int(frame[3]) * int(frame[4])
         end = start + cells
         _add_rock_push(pos, push, frame, sides[start:end], over[start:end])
         start = end
-    return push
 
 
 @njit(cache=True)
-def _off_bounds(pos, size, margin, speed):
-    """The push off the arena's bounds, `speed` at a bound fading to none `margin` off
-    it, particle by particle (as numpy calls it cost more than the arithmetic)."""
-    push = np.empty_like(pos)
+def _off_bounds(pos, size, margin, speed, push):
+    """Into `push`: the push off the arena's bounds, `speed` at a bound fading to none
+    `margin` off it, particle by particle (as numpy calls it cost more than the
+    arithmetic)."""
     for p in range(len(pos)):
         for axis in range(pos.shape[1]):
             low = min(max(1.0 - pos[p, axis] / margin[axis], 0.0), 1.0)
             high = min(max(1.0 - (size[axis] - pos[p, axis]) / margin[axis], 0.0), 1.0)
             push[p, axis] = speed * (low - high)
-    return push
 
 
 def wall_field(scenario: Scenario, gains: SwarmGains | None = None) -> WallField | WaterField:
@@ -236,7 +240,8 @@ def wall_field(scenario: Scenario, gains: SwarmGains | None = None) -> WallField
     Built once per task for all its episodes; the compiled particle tick is readied
     here too, so that no episode's first tick pays for it."""
     one, reach = np.zeros((1, 2)), Reach(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0).packed
-    _tick(one, one, one, one, reach, one, np.zeros((1, 4)), np.ones(4), one, np.ones(3))
+    draws, weights = np.zeros((1, 4)), np.ones(4)
+    _tick(one, one, one, one, reach, one, draws, weights, one, weights, 1.0, one.copy())
     gains = gains or SwarmGains()
     if scenario.dims == 3:
         return WaterField(scenario, gains.wall_margin, scenario.particles.max_speed)
@@ -262,7 +267,7 @@ class ParticleSwarm:
         if walls is None and not self.static:
             walls = wall_field(scenario, g)
         self.walls = walls
-        self.blend_gains = np.array([g.inertia, g.cohesion, self.params.max_speed])
+        self.blend_gains = np.array([g.inertia, g.cohesion, self.params.max_speed, g.noise])
         self.reach = Reach(
             g.neighbour_radius,
             g.robot_radius,
@@ -273,45 +278,64 @@ class ParticleSwarm:
             g.enclosure_start,
             g.enclosure_span,
         )
+        self._scratch: tuple[np.ndarray, ...] = ()  # the draws, the noise and the walls' push
 
     def velocities(self, pos, vel, robot_pos, robot_vel) -> np.ndarray:
         """(M, dims) desired velocities for this control tick."""
         if self.static or len(pos) == 0:
             return np.zeros_like(pos)
-        draws = self.rng.random((len(pos), 4))
-        walls = self.walls.at(pos)
-        noise = self.rng.normal(0.0, self.gains.noise, pos.shape)
-        return _tick(
-            float_rows(pos), float_rows(vel), float_rows(robot_pos), float_rows(robot_vel),
-            self.reach.packed, walls, draws, self.weight_scale, noise, self.blend_gains,
+        out = np.empty(np.shape(pos))
+        rows = (float_rows(pos), float_rows(vel), float_rows(robot_pos), float_rows(robot_vel))
+        self.forces(*rows, 1.0, out)
+        return out
+
+    def forces(self, pos, vel, robot_pos, robot_vel, damping: float, out: np.ndarray) -> None:
+        """Into `out`: the force that makes each particle's joint `damping` settle at its
+        desired velocity (velocities' times `damping`), from float rows (the physics' own
+        views), in one compiled call with no new array. The draws come in the order
+        they always came: uniform weights, then the noise (numpy's normal is its
+        standard normal scaled, as the kernel scales it)."""
+        if self.static or len(pos) == 0:
+            out[:] = 0.0
+            return
+        if not self._scratch or self._scratch[1].shape != pos.shape:
+            self._scratch = (np.empty((len(pos), 4)), np.empty(pos.shape), np.empty(pos.shape))
+        draws, noise, walls = self._scratch
+        self.rng.random(out=draws)
+        self.walls.at(pos, walls)
+        self.rng.standard_normal(out=noise)
+        _tick(
+            pos, vel, robot_pos, robot_vel, self.reach.packed, walls, draws, self.weight_scale,
+            noise, self.blend_gains, damping, out,
         )  # fmt: skip
 
 
 @njit(cache=True)
-def _tick(pos, vel, robot_pos, robot_vel, reach, walls, draws, scale, noise, gains):
+def _tick(pos, vel, robot_pos, robot_vel, reach, walls, draws, scale, noise, gains, factor, out):
     """The swarm sums and the blend in one compiled call: the sums' six arrays never
     come back to Python (the draws, drawn in the same order as before, need none)."""
     best, mean_vel, mean_pos, robot_mean, follow, push = compiled_sums(
         pos, vel, robot_pos, robot_vel, reach
     )
-    return _blend(
+    _blend(
         pos, vel, best, mean_vel, mean_pos, robot_mean, follow, push, walls, draws, scale, noise,
-        gains,
+        gains, factor, out,
     )  # fmt: skip
 
 
 @njit(cache=True)
 def _blend(
-    pos, vel, best, mean_vel, mean_pos, robot_vel, follow, push, walls, draws, scale, noise, gains
-):
-    """The PSO update, particle by particle: keep `inertia` of the velocity and steer
-    the rest toward the weighted mean of the best neighbour velocity, the neighbours'
-    and the robots' mean velocities and rest (weighted by the random `draws` times
-    `scale`, the first and third also by `follow`), plus cohesion, the pushes
-    and noise; at most max_speed. The same operations in the same order as the numpy
-    expressions it replaced, so the same bits."""
-    inertia, cohesion, max_speed = gains
-    out = np.empty_like(vel)
+    pos, vel, best, mean_vel, mean_pos, robot_vel, follow, push, walls, draws, scale, noise, gains,
+    factor, out,
+):  # fmt: skip
+    """The PSO update, particle by particle, into `out` times `factor`: keep `inertia` of
+    the velocity and steer the rest toward the weighted mean of the best neighbour
+    velocity, the neighbours' and the robots' mean velocities and rest (weighted by the
+    random `draws` times `scale`, the first and third also by `follow`), plus cohesion,
+    the pushes and the noise (standard normal `noise` times its deviation, added to a
+    zero mean as numpy's normal does); at most max_speed. The same operations in the
+    same order as the numpy expressions it replaced, so the same bits."""
+    inertia, cohesion, max_speed, deviation = gains
     m, d = vel.shape
     for p in range(m):
         w0 = draws[p, 0] * scale[0] * follow[p]
@@ -323,9 +347,9 @@ def _blend(
             target = (w0 * best[p, axis] + w1 * mean_vel[p, axis] + w2 * robot_vel[p, axis]) / total
             steer = (1.0 - inertia) * target + cohesion * (mean_pos[p, axis] - pos[p, axis])
             pushed = push[p, axis] + walls[p, axis]
-            out[p, axis] = inertia * vel[p, axis] + steer + pushed + noise[p, axis]
+            jitter = 0.0 + deviation * noise[p, axis]
+            out[p, axis] = inertia * vel[p, axis] + steer + pushed + jitter
             speed2 += out[p, axis] * out[p, axis]
         shrink = min(1.0, max_speed / max(np.sqrt(speed2), 1e-12))
         for axis in range(d):
-            out[p, axis] *= shrink
-    return out
+            out[p, axis] = factor * (out[p, axis] * shrink)

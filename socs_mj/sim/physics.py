@@ -141,10 +141,6 @@ class SocsPhysics(dm_mujoco.Physics):
     def set_robot_velocity(self, velocity: np.ndarray) -> None:
         self.robot_ctrl[:] = velocity
 
-    def drive_particles(self, velocity: np.ndarray) -> None:
-        """Force that makes each particle's joint damping settle at `velocity`."""
-        self.particle_force[:] = self.particle_damping * velocity
-
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings raised so far, by name, only those that occurred."""
         counts = {}
