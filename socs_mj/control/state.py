@@ -194,12 +194,10 @@ class FlockState:
     @property
     def transition(self) -> bool:
         """Forming, expanding, splitting or merging: spacing rules are suspended."""
-        return (
-            not self.formed
-            or bool(self.recruits)
-            or len(self.formations) > 1
-            or not all(f.settled for f in self.formations)
-        )
+        formations = self.formations
+        if not self.formed or self.recruits or len(formations) > 1:
+            return True
+        return bool(formations) and not formations[0].settled  # all() of one, every tick
 
     def flock_size(self) -> int:
         """Robots of the whole flock, those on their way to join included."""

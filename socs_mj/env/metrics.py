@@ -89,40 +89,40 @@ class EpisodeMetrics:
             reach = robot_reach(self.scenario)
             self.particles_unreachable = int((~reach.touches(particle_xy, reach.radius)).sum())
         self.time_s = time_s
-        members = groups[0] if len(groups) == 1 else np.concatenate(groups)
-        centre = centroid(robot_xy[members])  # a new array, never changed: stored as it is
+        parts = [robot_xy[group] for group in groups]  # each formation's robots, read once
+        flock_xy = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        centre = centroid(flock_xy)  # a new array, never changed: stored as it is
         if self.last_centre is not None:
             # as lists of floats: math.dist walks a numpy array element by element
             self.path_length_m += math.dist(centre.tolist(), self.last_centre.tolist())
         self.last_centre = centre
         self.centre_path.append(centre)
-        self._extend_tracks(
-            [centroid(robot_xy[g]) for g in groups] if len(groups) > 1 else [centre]
-        )
-        self.robots_used = max(self.robots_used, len(members))
+        self._extend_tracks([centroid(xy) for xy in parts] if len(parts) > 1 else [centre])
+        self.robots_used = max(self.robots_used, len(flock_xy))
         if spacing_applies:
             self.spacing_ticks += 1
-            self.spacing_ok_ticks += self._spacing_ok(robot_xy, groups)
+            self.spacing_ok_ticks += self._spacing_ok(parts)
         slow = self.ticks % self.collect_every == 0
         if slow:
-            self._collect(robot_xy, groups, particle_xy)
+            self._collect(robot_xy, parts, particle_xy)
         self.ticks += 1
         self._deliver(_count_within(float_rows(particle_xy), *self._goal))
         if slow and caged is not None:
             self._watch_cage(caged)
         self.max_penetration_m = max(self.max_penetration_m, penetration)
 
-    def _collect(self, robot_xy, groups, particle_xy) -> None:
-        """Fold in the particles inside the flock now (once a simulated second).
+    def _collect(self, robot_xy, parts, particle_xy) -> None:
+        """Fold in the particles inside the flock now (once a simulated second); `parts`
+        are each formation's robots' positions.
 
         A particle counts as collected once the flock has carried it CARRY_M inside
         its cage without letting it out: a cage that passes over particles which do
         not follow it has not collected them.
         """
         inside = np.zeros(len(particle_xy), dtype=bool)
-        for group in groups:
-            if len(group) >= 3 and len(particle_xy):
-                inside |= self.caged_by(particle_xy, robot_xy[group])
+        for xy in parts:
+            if len(xy) >= 3 and len(particle_xy):
+                inside |= self.caged_by(particle_xy, xy)
         if _carry(inside, float_rows(particle_xy), self.entered_at, self.ever_collected, CARRY_M):
             total = int(np.count_nonzero(self.ever_collected))
             self.events.emit(self.time_s, "collected", total=total)
@@ -137,9 +137,11 @@ class EpisodeMetrics:
     def _watch_cage(self, caged: np.ndarray) -> None:
         """Particles the flock held at the last slow check and holds no more."""
         if self.caged_before is not None and len(self.caged_before) == len(caged):
-            lost = np.flatnonzero(self.caged_before & ~caged)
-            if len(lost):
-                self.events.emit(self.time_s, "escaped_cage", particles=lost.tolist())
+            lost = self.caged_before & ~caged
+            if lost.any():  # seldom: the indices only then
+                self.events.emit(
+                    self.time_s, "escaped_cage", particles=np.flatnonzero(lost).tolist()
+                )
         self.caged_before = np.array(caged, dtype=bool)
 
     def _extend_tracks(self, centres: list[np.ndarray]) -> None:
@@ -156,11 +158,12 @@ class EpisodeMetrics:
         for index, centre in zip(self.open_tracks, centres, strict=True):
             self.tracks[index].append(centre)
 
-    def _spacing_ok(self, robot_xy: np.ndarray, groups: list[np.ndarray]) -> bool:
-        """Every pair of arc neighbours within [D_Rmin, D_Rmax] (the paper's connectivity)."""
+    def _spacing_ok(self, parts: list[np.ndarray]) -> bool:
+        """Every pair of arc neighbours within [D_Rmin, D_Rmax] (the paper's connectivity),
+        in each formation (`parts`: their robots' positions)."""
         flock = self.scenario.flock
-        for group in groups:
-            gaps = self.geometry.neighbour_gaps(robot_xy[group])
+        for xy in parts:
+            gaps = self.geometry.neighbour_gaps(xy)
             if not _in_band(gaps, flock.d_rmin, flock.d_rmax):
                 return False
         return True
@@ -189,10 +192,18 @@ class EpisodeMetrics:
         return np.asarray(goal.center, dtype=float), goal.radius**2
 
     def centre_in_goal(self) -> bool:
-        """in_goal of the flock's centre (a fresh float row: centroid's)."""
+        """in_goal of the flock's centre, in plain floats: the squares summed axis by axis
+        as _within sums them, so the same answer without a compiled call every tick."""
         if self.last_centre is None:
             return False
-        return _count_within(self.last_centre[None], *self._goal) == 1
+        total = 0.0
+        for c, g in zip(self.last_centre.tolist(), self._goal_floats, strict=True):
+            total += (c - g) * (c - g)
+        return total < self._goal[1]
+
+    @functools.cached_property
+    def _goal_floats(self) -> list[float]:
+        return self._goal[0].tolist()
 
     @property
     def gain(self) -> float:

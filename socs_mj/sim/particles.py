@@ -115,7 +115,6 @@ def _look_up(pos, push, cell, shape, out):
         i = min(max(int(max(pos[p, 0], 0.0) / cell), 0), shape[0] - 1)
         j = min(max(int(max(pos[p, 1], 0.0) / cell), 0), shape[1] - 1)
         out[p, 0], out[p, 1] = push[i * shape[1] + j, 0], push[i * shape[1] + j, 1]
-    return out
 
 
 def _nearest_edge_push(centres, starts, ends, margin: float, speed: float) -> np.ndarray:

@@ -83,6 +83,7 @@ class SocsPhysics(dm_mujoco.Physics):
         self.particle_damping = float(self.model.ptr.dof_damping[split]) if m else 0.0
         self.options = self.model.ptr.opt
         self.warning_counts = self.data.warning.number  # what check_invalid_state compares
+        self.mjdata = data  # MuJoCo's own data, as the views above read it
 
     def step(self, nstep: int = 1) -> None:
         """Advance `nstep` substeps with sensors off, then read the sensors once.
@@ -119,8 +120,8 @@ class SocsPhysics(dm_mujoco.Physics):
 
     def time(self) -> float:
         """Episode time in seconds: dm_control's, read off MuJoCo's own data (its
-        wrapper's attribute lookup is most of the call, several times a tick)."""
-        return self.data.ptr.time
+        wrapper's two property lookups were most of the call, several times a tick)."""
+        return self.mjdata.time
 
     def robot_xy(self) -> np.ndarray:
         return self.robot_qpos
