@@ -75,8 +75,8 @@ def warm_up(scenario: Scenario) -> None:
     paths.warm_up()
     perception.warm_up()
     geometry_for(scenario).neighbour_gaps(np.zeros((2, scenario.dims)))  # the spacing rule's
-    one = np.zeros((1, scenario.dims))
-    largest_distance(one, one), clip_vector(one[0], 1.0), centroid(one)  # every tick's shape
+    one, row = np.zeros((1, scenario.dims)), np.zeros(1, dtype=np.int64)
+    largest_distance(one, one, row), clip_vector(one[0], 1.0), centroid(one)  # every tick's shape
     if scenario.dims == 2:
         deformation.warm_up()
         arc.arc_slots(one[0], 0.0, 1.0, 2, 1.0)
@@ -316,7 +316,7 @@ class FlockController:
     def _shape(self, flock: Formation, time_s: float, robot_xy: np.ndarray) -> np.ndarray:
         """Move, turn and size one formation; its common velocity for the commands."""
         state, on_detour = self.state, self.detours.on_detour(flock)
-        lag = self.shape.lag(flock, robot_xy[flock.members], state.formed, on_detour)
+        lag = self.shape.lag(flock, robot_xy, state.formed, on_detour)
         if not state.formed and lag < FORMED_ERROR:
             state.formed = True
             self.events.emit(time_s, "formed", robots=int(len(flock.members)))

@@ -82,21 +82,21 @@ class ShapeDynamics:
         self.sweep = SweepMotion(navigator.map, scenario.robots.radius, scenario.flock.d_rmax)
 
     def lag(
-        self, flock: Formation, xy: np.ndarray, formed: bool, skip: np.ndarray | None = None
+        self, flock: Formation, robot_xy: np.ndarray, formed: bool, skip: np.ndarray | None = None
     ) -> float:
-        """The largest slot error of the formation's robots (`skip`: a mask of robots
-        not counted, those on a detour); a formed formation whose robots lag too far
-        behind re-centres on them."""
-        slots = flock.slots
-        if slots is None or len(slots) != len(flock.members):
+        """The largest slot error of the formation's robots (rows `flock.members` of
+        `robot_xy`; `skip`: a mask of them not counted, those on a detour); a formed
+        formation whose robots lag too far behind re-centres on them."""
+        slots, members = flock.slots, flock.members
+        if slots is None or len(slots) != len(members):
             slots = self.geometry.slots(flock)
         if skip is not None:
             if skip.all():
                 return 0.0
-            slots, xy = slots[~skip], xy[~skip]
-        lag = largest_distance(slots, xy)
+            slots, members = slots[~skip], members[~skip]
+        lag = largest_distance(slots, robot_xy, members)
         if formed and lag > LAG_RESET:
-            flock.centre = flock.centre + (xy - slots).mean(axis=0)
+            flock.centre = flock.centre + (robot_xy[members] - slots).mean(axis=0)
         return lag
 
     def velocity(self, flock: Formation, lag: float, exploiting: bool) -> np.ndarray:

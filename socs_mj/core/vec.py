@@ -50,12 +50,13 @@ def squared_distance(a: np.ndarray, b: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def largest_distance(a: np.ndarray, b: np.ndarray) -> float:
-    """The longest of norms(a - b) bit for bit (its squares summed in the same order),
-    compiled: a tenth of the four numpy calls on the few rows the lag reads each tick."""
+def largest_distance(a: np.ndarray, b: np.ndarray, rows: np.ndarray) -> float:
+    """The longest of norms(a - b[rows]) bit for bit (its squares summed in the same
+    order), compiled: a tenth of the numpy calls on the few rows the lag reads each
+    tick, and the rows read in place rather than gathered first."""
     top = 0.0
     for i in range(len(a)):
-        top = max(top, squared_distance(a[i], b[i]))
+        top = max(top, squared_distance(a[i], b[rows[i]]))
     return np.sqrt(top)
 
 

@@ -239,8 +239,12 @@ def environment(
     )
 
 
+NO_ACTION = np.zeros(0)
+NO_ACTION.flags.writeable = False  # the one empty action every auto step passes on
+
+
 class SocsEnvironment(control_lib.Environment):
     """An Environment whose `step()` needs no action: the flock drives itself."""
 
     def step(self, action=None):
-        return super().step(np.zeros(0) if action is None else action)
+        return super().step(NO_ACTION if action is None else action)
