@@ -65,7 +65,7 @@ class EpisodeMetrics:
         nothing = np.zeros((0, self.scenario.dims))  # compiles (or loads) them now, not on a tick
         self.in_goal(nothing)
         _count_within(nothing, *self._goal)
-        _in_band(np.zeros(0), 0.0, 1.0)
+        self.geometry.spacing_within(np.zeros((2, self.scenario.dims)), 0.0, 1.0)
         _carry(np.zeros(0, dtype=bool), nothing, nothing.copy(), np.zeros(0, dtype=bool), 1.0)
 
     def update(
@@ -161,12 +161,8 @@ class EpisodeMetrics:
     def _spacing_ok(self, parts: list[np.ndarray]) -> bool:
         """Every pair of arc neighbours within [D_Rmin, D_Rmax] (the paper's connectivity),
         in each formation (`parts`: their robots' positions)."""
-        flock = self.scenario.flock
-        for xy in parts:
-            gaps = self.geometry.neighbour_gaps(xy)
-            if not _in_band(gaps, flock.d_rmin, flock.d_rmax):
-                return False
-        return True
+        flock, geometry = self.scenario.flock, self.geometry
+        return all(geometry.spacing_within(xy, flock.d_rmin, flock.d_rmax) for xy in parts)
 
     @property
     def spacing_share(self) -> float | None:
@@ -221,18 +217,6 @@ def robot_reach(scenario: Scenario) -> ReachMap:
     """Where the scenario's robots reach from the depot (for the particles no robot can
     touch): the same map for all its episodes, 4-8 ms to work out at each first tick."""
     return reach_map(scenario, scenario.robots.radius)
-
-
-@njit(cache=True)
-def _in_band(gaps, low, high):
-    """Whether no gap is below `low` or above `high`, as the numpy min and max tests it
-    replaced (two reductions each tick) decide: any NaN makes both NaN, which passes."""
-    inside = True
-    for gap in gaps:
-        if np.isnan(gap):
-            return True
-        inside = inside and low <= gap <= high
-    return inside
 
 
 @njit(cache=True)

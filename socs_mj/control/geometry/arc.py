@@ -277,6 +277,11 @@ class ArcGeometry(FormationGeometry):
         _successive_gaps(float_rows(xy), gaps)
         return gaps
 
+    def spacing_within(self, xy: np.ndarray, low: float, high: float) -> bool:
+        """The spacing rule in one compiled pass over the gaps, with no array of them
+        (the metrics ask every control tick)."""
+        return _successive_in_band(float_rows(xy), low, high)
+
 
 @njit(cache=True)
 def _successive_gaps(xy, gaps):
@@ -284,3 +289,15 @@ def _successive_gaps(xy, gaps):
     into `gaps`, compiled: the metrics' spacing rule reads it every tick."""
     for i in range(len(gaps)):
         gaps[i] = np.sqrt(squared_distance(xy[i + 1], xy[i]))
+
+
+@njit(cache=True)
+def _successive_in_band(xy, low, high):
+    """gaps_in_band of _successive_gaps' gaps, each worked out as it is tested."""
+    inside = True
+    for i in range(len(xy) - 1):
+        gap = np.sqrt(squared_distance(xy[i + 1], xy[i]))
+        if np.isnan(gap):
+            return True
+        inside = inside and low <= gap <= high
+    return inside

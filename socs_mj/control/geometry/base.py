@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.optimize import linear_sum_assignment
 
 from socs_mj.config import Scenario, defaults
@@ -53,6 +54,18 @@ def smallest_flock(count: int, q_min: int, capacity_of: Callable[[int], int]) ->
         if capacity_of(n) >= q_min:
             return n
     return count
+
+
+@njit(cache=True)
+def gaps_in_band(gaps, low, high):
+    """Whether no gap is below `low` or above `high`, as the numpy min and max tests it
+    replaced (two reductions each tick) decide: any NaN makes both NaN, which passes."""
+    inside = True
+    for gap in gaps:
+        if np.isnan(gap):
+            return True
+        inside = inside and low <= gap <= high
+    return inside
 
 
 def assign_slots(robots: np.ndarray, slots: np.ndarray, positions: np.ndarray) -> np.ndarray:
@@ -172,3 +185,8 @@ class FormationGeometry(ABC):
     @abstractmethod
     def neighbour_gaps(self, xy: np.ndarray) -> np.ndarray:
         """Distances between neighbouring robots of a formation, for the spacing rule."""
+
+    def spacing_within(self, xy: np.ndarray, low: float, high: float) -> bool:
+        """The spacing rule: every neighbour gap of the robots at `xy` in [low, high]
+        (any NaN gap passes: see gaps_in_band)."""
+        return gaps_in_band(self.neighbour_gaps(xy), low, high)
