@@ -224,9 +224,12 @@ class FlockController:
                 flock.caged[ids] = self.geometry.cages(
                     self.memory.position[ids], robot_xy[flock.members]
                 )
-            flock.collected = int(flock.caged.sum())
+            flock.collected = int(np.count_nonzero(flock.caged))
+        if len(state.formations) == 1:  # the union of one formation's cage: a copy of it
+            state.caged, state.collected = state.first.caged.copy(), state.first.collected
+            return
         state.caged = np.logical_or.reduce([f.caged for f in state.formations])
-        state.collected = int(state.caged.sum())
+        state.collected = int(np.count_nonzero(state.caged))
 
     def _form(self, time_s: float) -> None:
         """The first formation leaves room for itself: its centre moves out of what the

@@ -64,7 +64,7 @@ class EpisodeMetrics:
             self.entered_at = np.full((m, self.scenario.dims), np.nan)
         nothing = np.zeros((0, self.scenario.dims))  # compiles (or loads) them now, not on a tick
         self.in_goal(nothing)
-        _count_within(nothing, *self._goal)
+        _centre_and_delivered(np.zeros((1, self.scenario.dims)), nothing, *self._goal)
         self.geometry.spacing_within(np.zeros((2, self.scenario.dims)), 0.0, 1.0)
         _carry(np.zeros(0, dtype=bool), nothing, nothing.copy(), np.zeros(0, dtype=bool), 1.0)
 
@@ -91,7 +91,9 @@ class EpisodeMetrics:
         self.time_s = time_s
         parts = [robot_xy[group] for group in groups]  # each formation's robots, read once
         flock_xy = parts[0] if len(parts) == 1 else np.concatenate(parts)
-        centre = centroid(flock_xy)  # a new array, never changed: stored as it is
+        # the centre (a new array, never changed: stored as it is) and the particles in
+        # the goal, in one compiled call
+        centre, delivered = _centre_and_delivered(flock_xy, float_rows(particle_xy), *self._goal)
         if self.last_centre is not None:
             # as lists of floats: math.dist walks a numpy array element by element
             self.path_length_m += math.dist(centre.tolist(), self.last_centre.tolist())
@@ -106,7 +108,7 @@ class EpisodeMetrics:
         if slow:
             self._collect(robot_xy, parts, particle_xy)
         self.ticks += 1
-        self._deliver(_count_within(float_rows(particle_xy), *self._goal))
+        self._deliver(delivered)
         if slow and caged is not None:
             self._watch_cage(caged)
         self.max_penetration_m = max(self.max_penetration_m, penetration)
@@ -246,6 +248,13 @@ def _within(points, centre, radius2):
     for p in range(len(points)):
         inside[p] = squared_distance(points[p], centre) < radius2
     return inside
+
+
+@njit(cache=True)
+def _centre_and_delivered(flock_xy, particles, goal, radius2):
+    """centroid(flock_xy), and how many particles lie within sqrt(radius2) of the goal:
+    the two sums every tick folds in, in one dispatch."""
+    return centroid(flock_xy), _count_within(particles, goal, radius2)
 
 
 @njit(cache=True)
