@@ -118,3 +118,17 @@ def test_radius_for_load_is_clipped_and_monotone():
     inner = formation.inner_radius(radius, 0.15, 0.15)
     held = formation.PACKING * formation.region_area(inner, SPAN_240) / (math.pi * 0.15**2)
     assert held == pytest.approx(load)
+
+
+@pytest.mark.parametrize("gap", [0.3, 0.5, 0.95, np.nan])
+def test_the_arcs_spacing_rule_is_its_gaps_in_band(gap):
+    """ArcGeometry.spacing_within, in one pass, decides as its gaps' band test does (a NaN
+    gap passes)."""
+    from socs_mj.config import load_scenario
+    from socs_mj.control.geometry import geometry_for
+    from socs_mj.control.geometry.base import gaps_in_band
+
+    geometry = geometry_for(load_scenario("paper_fig8"))
+    xy = np.array([[0.0, 0.0], [0.5, 0.0], [0.5 + gap, 0.0], [1.5, 0.2]])
+    want = gaps_in_band(geometry.neighbour_gaps(xy), 0.4, 0.9)
+    assert geometry.spacing_within(xy, 0.4, 0.9) == want

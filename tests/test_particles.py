@@ -196,3 +196,28 @@ def test_a_particle_strewn_far_off_leaves_the_others_sums_alone():
     np.testing.assert_allclose(sums.neighbour_centre, want[2], atol=1e-9)
     np.testing.assert_allclose(sums.push, want[5], atol=1e-12)
     assert len(np.unique(sums.neighbour_centre[1:, 0])) > 100  # real neighbourhoods
+
+
+def test_forces_are_the_damping_times_the_velocities_bit_for_bit():
+    """The physics' forces (ParticleSwarm.forces, written in place) and the desired
+    velocities come from the same draws and the same kernel."""
+    rng = np.random.default_rng(4)
+    pos, vel, robots, robot_vel = _crowd(rng, 40, 3, 2, 6.0)
+    a, b = swarm(seed=7), swarm(seed=7)
+    force = np.full(pos.shape, np.nan)
+    for _ in range(3):
+        want = 2.5 * a.velocities(pos, vel, robots, robot_vel)
+        b.forces(pos, vel, robots, robot_vel, 2.5, force)
+        np.testing.assert_array_equal(force, want)
+
+
+def test_the_row_keyed_cells_find_the_sums_of_every_pair_in_3d_off_the_grid():
+    """Particles far outside the robots' cells (negative cell indices) and a lone robot."""
+    rng = np.random.default_rng(11)
+    pos, vel, robots, robot_vel = _crowd(rng, 120, 1, 3, 4.0)
+    robots = robots + 20.0
+    sums = swarm_sums(pos, vel, robots, robot_vel, REACH)
+    want = _direct_sums(pos, vel, robots, robot_vel, REACH)
+    np.testing.assert_allclose(sums.neighbour_velocity, want[1], atol=1e-12)
+    np.testing.assert_allclose(sums.push, want[5], atol=1e-12)
+    assert not sums.follow.any()

@@ -225,10 +225,8 @@ class FlockController:
                     self.memory.position[ids], robot_xy[flock.members]
                 )
             flock.collected = int(np.count_nonzero(flock.caged))
-        if len(state.formations) == 1:  # the union of one formation's cage: a copy of it
-            state.caged, state.collected = state.first.caged.copy(), state.first.collected
-            return
-        state.caged = np.logical_or.reduce([f.caged for f in state.formations])
+        cages = [f.caged for f in state.formations]  # the union of one: a copy of it
+        state.caged = cages[0].copy() if len(cages) == 1 else np.logical_or.reduce(cages)
         state.collected = int(np.count_nonzero(state.caged))
 
     def _form(self, time_s: float) -> None:

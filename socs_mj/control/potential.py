@@ -222,11 +222,13 @@ class Commands:
 
     def warm_up(self) -> None:
         """Compile the fields, or load them from numba's cache, before an episode's
-        first tick: a formation's commands and a recruit's pushes (actions.expansion)."""
+        first tick: the parked robots' and a formation's commands, and a recruit's pushes
+        (actions.expansion)."""
         one, none = np.zeros((1, self.directions.shape[1])), -np.ones((1, len(self.directions)))
         self.formation(
-            one.copy(), np.zeros(1, dtype=int), one[0], one, one, none, one, np.zeros(1, dtype=bool)
-        )
+            self.parked(one, one), np.zeros(1, dtype=int), one[0], one, one, none, one,
+            np.zeros(1, dtype=bool),
+        )  # fmt: skip
         neighbour_repulsion(one, one, one[:0], self.robot_radius, self.particle_radius, self.gains)
         obstacle_repulsion(none, self.directions, self.robot_radius, self.gains)
 
