@@ -75,8 +75,8 @@ def warm_up(scenario: Scenario) -> None:
     paths.warm_up()
     perception.warm_up()
     geometry_for(scenario).neighbour_gaps(np.zeros((2, scenario.dims)))  # the spacing rule's
-    one = np.zeros((1, scenario.dims))
-    largest_distance(one, one), clip_vector(one[0], 1.0), centroid(one)  # every tick's shape
+    one, row = np.zeros((1, scenario.dims)), np.zeros(1, dtype=np.int64)
+    largest_distance(one, one, row), clip_vector(one[0], 1.0), centroid(one)  # every tick's shape
     if scenario.dims == 2:
         deformation.warm_up()
         arc.arc_slots(one[0], 0.0, 1.0, 2, 1.0)
@@ -224,9 +224,10 @@ class FlockController:
                 flock.caged[ids] = self.geometry.cages(
                     self.memory.position[ids], robot_xy[flock.members]
                 )
-            flock.collected = int(flock.caged.sum())
-        state.caged = np.logical_or.reduce([f.caged for f in state.formations])
-        state.collected = int(state.caged.sum())
+            flock.collected = int(np.count_nonzero(flock.caged))
+        cages = [f.caged for f in state.formations]  # the union of one: a copy of it
+        state.caged = cages[0].copy() if len(cages) == 1 else np.logical_or.reduce(cages)
+        state.collected = int(np.count_nonzero(state.caged))
 
     def _form(self, time_s: float) -> None:
         """The first formation leaves room for itself: its centre moves out of what the
@@ -316,7 +317,7 @@ class FlockController:
     def _shape(self, flock: Formation, time_s: float, robot_xy: np.ndarray) -> np.ndarray:
         """Move, turn and size one formation; its common velocity for the commands."""
         state, on_detour = self.state, self.detours.on_detour(flock)
-        lag = self.shape.lag(flock, robot_xy[flock.members], state.formed, on_detour)
+        lag = self.shape.lag(flock, robot_xy, state.formed, on_detour)
         if not state.formed and lag < FORMED_ERROR:
             state.formed = True
             self.events.emit(time_s, "formed", robots=int(len(flock.members)))

@@ -110,10 +110,13 @@ class SocsTask(base.Task):
     def drive(self, command: np.ndarray, physics: SocsPhysics) -> None:
         """The robots' velocity commands, and the particles' reply to the robots."""
         physics.set_robot_velocity(command)
-        physics.drive_particles(
-            self.swarm.velocities(
-                physics.particle_qpos, physics.particle_qvel, physics.robot_qpos, physics.robot_qvel
-            )
+        self.swarm.forces(
+            physics.particle_qpos,
+            physics.particle_qvel,
+            physics.robot_qpos,
+            physics.robot_qvel,
+            physics.particle_damping,
+            physics.particle_force,
         )
 
     def after_step(self, physics: SocsPhysics) -> None:
@@ -236,8 +239,12 @@ def environment(
     )
 
 
+NO_ACTION = np.zeros(0)
+NO_ACTION.flags.writeable = False  # the one empty action every auto step passes on
+
+
 class SocsEnvironment(control_lib.Environment):
     """An Environment whose `step()` needs no action: the flock drives itself."""
 
     def step(self, action=None):
-        return super().step(np.zeros(0) if action is None else action)
+        return super().step(NO_ACTION if action is None else action)
