@@ -27,6 +27,22 @@ def nearest_distances(points: np.ndarray, others: np.ndarray, reach: float) -> n
 def grid(points, reach):
     """A cell list: the grid's origin, cell width and shape, where each cell's run of
     points starts, and the points ordered by cell (cells at least `reach` wide)."""
+    low, cell, shape, cells = grid_frame(points, reach)
+    n, d = points.shape
+    keys = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        key = 0
+        for axis in range(d):
+            key = key * shape[axis] + int((points[p, axis] - low[axis]) / cell)
+        keys[p] = key
+    starts, order = sort_by_cell(keys, cells)
+    return low, cell, shape, starts, order
+
+
+@njit(cache=True, inline="always")
+def grid_frame(points, reach):
+    """The grid's origin, cell width, shape and cell count: cells `reach` wide, or
+    wider while they would number more than MAX_CELLS."""
     n, d = points.shape
     low, high = np.full(d, np.inf), np.full(d, -np.inf)
     for p in range(n):
@@ -42,21 +58,23 @@ def grid(points, reach):
         if cells <= MAX_CELLS:
             break
         cell *= 2.0
-    keys = np.empty(n, dtype=np.int64)
+    return low, cell, shape, cells
+
+
+@njit(cache=True, inline="always")
+def sort_by_cell(keys, cells):
+    """Where each cell's run of points starts, and the points ordered by cell: a
+    counting sort, each cell's points in index order."""
     starts = np.zeros(cells + 1, dtype=np.int64)
-    for p in range(n):
-        key = 0
-        for axis in range(d):
-            key = key * shape[axis] + int((points[p, axis] - low[axis]) / cell)
-        keys[p] = key
+    for key in keys:
         starts[key + 1] += 1
     for key in range(cells):
         starts[key + 1] += starts[key]
-    order, filled = np.empty(n, dtype=np.int64), starts[:-1].copy()
-    for p in range(n):  # a counting sort: each cell's points in index order
+    order, filled = np.empty(len(keys), dtype=np.int64), starts[:-1].copy()
+    for p in range(len(keys)):
         order[filled[keys[p]]] = p
         filled[keys[p]] += 1
-    return low, cell, shape, starts, order
+    return starts, order
 
 
 @njit(cache=True)

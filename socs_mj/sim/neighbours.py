@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from socs_mj.core.cells import MAX_CELLS, square_bound
+from socs_mj.core.cells import grid_frame, sort_by_cell, square_bound
 from socs_mj.core.vec import float_rows
 
 
@@ -94,35 +94,15 @@ def row_cells(points, reach):
     a point. The cells of a row then lie side by side, so the three of them around a
     point are one run of points (`runs`), read straight off, not nine cells copied out
     one by one: a third of the swarm's sums went into finding the neighbours."""
+    low, cell, shape, cells = grid_frame(points, reach)
     n, d = points.shape
-    low, high = np.full(d, np.inf), np.full(d, -np.inf)
-    for p in range(n):
-        for axis in range(d):
-            low[axis] = min(low[axis], points[p, axis])
-            high[axis] = max(high[axis], points[p, axis])
-    shape, cell, cells = np.ones(d, dtype=np.int64), reach, 1
-    while n:
-        cells = 1
-        for axis in range(d):
-            shape[axis] = int((high[axis] - low[axis]) / cell) + 1
-            cells *= shape[axis]
-        if cells <= MAX_CELLS:
-            break
-        cell *= 2.0
     keys = np.empty(n, dtype=np.int64)
-    starts = np.zeros(cells + 1, dtype=np.int64)
     for p in range(n):
         key = 0
         for axis in range(d - 1, -1, -1):
             key = key * shape[axis] + int((points[p, axis] - low[axis]) / cell)
         keys[p] = key
-        starts[key + 1] += 1
-    for key in range(cells):
-        starts[key + 1] += starts[key]
-    order, filled = np.empty(n, dtype=np.int64), starts[:-1].copy()
-    for p in range(n):  # a counting sort: each cell's points in index order
-        order[filled[keys[p]]] = p
-        filled[keys[p]] += 1
+    starts, order = sort_by_cell(keys, cells)
     return low, cell, shape, starts, order
 
 
