@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from socs_mj.config import load_scenario
-from socs_mj.control.exploration import Explorer, _in_obstacle, report_wall_clusters
+from socs_mj.control.exploration import Explorer, report_wall_clusters
 from socs_mj.control.geometry import ArcGeometry
 from socs_mj.control.navigation.grid import GridNavigator
 from socs_mj.control.perception import ParticleMemory, SharedMap
@@ -154,12 +154,3 @@ def test_a_cluster_the_flock_stands_on_is_let_be_only_for_a_while():
     explorer.update(state, 5.0, 1.0, capacity=50)
     assert (explorer.ignored_until[goal.members] == 5.0 + 60.0).all()
     assert explorer.given_up == []
-
-
-def test_a_goal_in_an_obstacle_is_found_in_the_cell_the_map_puts_it_in():
-    """On plain floats, the cell SharedMap.cells_of gives, off the map's edges too."""
-    shared = SharedMap((4.0, 3.0), max_range=3.0)
-    rng = np.random.default_rng(0)
-    shared.obstacle[rng.random(shared.shape) < 0.3] = True
-    for point in rng.uniform(-0.5, 4.5, size=(200, 2)):
-        assert _in_obstacle(shared, point) == shared.obstacle[shared.cells_of(point[None])][0]

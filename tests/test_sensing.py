@@ -239,3 +239,10 @@ def test_obstacle_points_near_some_points_are_every_cell_within_reach():
         every, boxed = shared.obstacle_points(), shared.obstacle_points(points, reach)
         np.testing.assert_array_equal(_within(boxed, points, reach), _within(every, points, reach))
     assert len(shared.obstacle_points(np.array([[3.0, 2.5]]), 0.5)) < len(every) / 10
+
+
+def test_a_points_cell_is_the_one_cells_of_gives():
+    """SharedMap.cell_of, on plain floats, off the map's edges too."""
+    shared = SharedMap((4.0, 3.0), max_range=3.0)
+    for point in np.random.default_rng(0).uniform(-0.5, 4.5, size=(200, 2)):
+        assert shared.cell_of(point) == tuple(int(a[0]) for a in shared.cells_of(point[None]))

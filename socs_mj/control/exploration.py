@@ -74,17 +74,6 @@ def aim_point(goal: TemporaryGoal, centre: np.ndarray, radius: float) -> np.ndar
     return goal.position + AIM_THROUGH * radius * offset / max(np.linalg.norm(offset), 1e-9)
 
 
-def _in_obstacle(shared_map, point: np.ndarray) -> bool:
-    """Whether `point` lies in a mapped obstacle cell (SharedMap.cells_of's, on plain
-    floats: numpy's calls on one point cost more than the rest of the check)."""
-    cell = shared_map.cell
-    index = [
-        min(int(max(x, 0.0) / cell), n - 1)
-        for x, n in zip(np.asarray(point).tolist(), shared_map.shape, strict=True)
-    ]
-    return bool(shared_map.obstacle[tuple(index)])
-
-
 def announce_goal(goal: TemporaryGoal, state: FlockState, events: EventLog, time_s: float):
     """Record a new temporary goal in the flock's list and as an event."""
     goals = state.temporary_goals
@@ -248,7 +237,8 @@ class Explorer:
         inside an obstacle (a random goal picked in what was not yet mapped as rock)."""
         if time_s - goal.chosen_at > GOAL_PATIENCE:
             return True
-        if _in_obstacle(self.planner.map, goal.position):
+        shared_map = self.planner.map
+        if shared_map.obstacle[shared_map.cell_of(goal.position)]:
             return True
         if self._reached(goal, state):
             return True

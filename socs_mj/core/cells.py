@@ -27,7 +27,7 @@ def nearest_distances(points: np.ndarray, others: np.ndarray, reach: float) -> n
 def grid(points, reach):
     """A cell list: the grid's origin, cell width and shape, where each cell's run of
     points starts, and the points ordered by cell (cells at least `reach` wide)."""
-    low, cell, shape, cells = grid_frame(points, reach)
+    low, cell, shape, cells = _grid_frame(points, reach)
     n, d = points.shape
     keys = np.empty(n, dtype=np.int64)
     for p in range(n):
@@ -35,12 +35,12 @@ def grid(points, reach):
         for axis in range(d):
             key = key * shape[axis] + int((points[p, axis] - low[axis]) / cell)
         keys[p] = key
-    starts, order = sort_by_cell(keys, cells)
+    starts, order = _sort_by_cell(keys, cells)
     return low, cell, shape, starts, order
 
 
 @njit(cache=True, inline="always")
-def grid_frame(points, reach):
+def _grid_frame(points, reach):
     """The grid's origin, cell width, shape and cell count: cells `reach` wide, or
     wider while they would number more than MAX_CELLS."""
     n, d = points.shape
@@ -62,7 +62,7 @@ def grid_frame(points, reach):
 
 
 @njit(cache=True, inline="always")
-def sort_by_cell(keys, cells):
+def _sort_by_cell(keys, cells):
     """Where each cell's run of points starts, and the points ordered by cell: a
     counting sort, each cell's points in index order."""
     starts = np.zeros(cells + 1, dtype=np.int64)
@@ -75,6 +75,49 @@ def sort_by_cell(keys, cells):
         order[filled[keys[p]]] = p
         filled[keys[p]] += 1
     return starts, order
+
+
+@njit(cache=True)
+def row_cells(points, reach):
+    """grid's cells (the same origin, width and shape), keyed row by row:
+    the first axis fastest, the order in which near visits the cells around
+    a point. The cells of a row then lie side by side, so the three of them around a
+    point are one run of points (`runs`), read straight off, not nine cells copied out
+    one by one: a third of the particles' sums (socs_mj.sim.neighbours) went into
+    finding the neighbours."""
+    low, cell, shape, cells = _grid_frame(points, reach)
+    n, d = points.shape
+    keys = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        key = 0
+        for axis in range(d - 1, -1, -1):
+            key = key * shape[axis] + int((points[p, axis] - low[axis]) / cell)
+        keys[p] = key
+    starts, order = _sort_by_cell(keys, cells)
+    return low, cell, shape, starts, order
+
+
+@njit(cache=True, inline="always")
+def runs(points, row, cells, bounds):
+    """Write into `bounds` where each run of the cells around points[row] begins and ends in
+    the cells' order (row_cells); return how many runs. Their points come in the order
+    near finds them, the order the sums add in."""
+    low, cell, shape, starts, _ = cells
+    depth, z = 1, 0
+    if len(low) == 3:
+        depth, z = shape[2], int(np.floor((points[row, 2] - low[2]) / cell))
+    y = int(np.floor((points[row, 1] - low[1]) / cell))
+    x = int(np.floor((points[row, 0] - low[0]) / cell))
+    first, last = max(x - 1, 0), min(x + 1, shape[0] - 1)
+    count = 0
+    if first > last:
+        return 0
+    for k in range(max(z - 1, 0), min(z + 2, depth)):
+        for j in range(max(y - 1, 0), min(y + 2, shape[1])):
+            line = (k * shape[1] + j) * shape[0]
+            bounds[count, 0], bounds[count, 1] = starts[line + first], starts[line + last + 1]
+            count += 1
+    return count
 
 
 @njit(cache=True)

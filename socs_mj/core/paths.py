@@ -183,8 +183,9 @@ def _settle_lattice(
     everything,
 ):  # fmt: skip
     """_settle on the lattice's edges, weighed as they are reached (LatticeWavefront).
-    The heap's steps are written out as in _settle: compiled helpers for them, called
-    once per edge, ran the search ten times slower."""
+    The heap's steps are written out as in _settle: compiled helpers for them ran the
+    search slower, ten times called once per edge, and a third slower even for the pop
+    alone, inlined, once per node."""
     rows = len(cost) // columns
     remaining = _unsettled(wanted, settled)
     while size and (everything or remaining):

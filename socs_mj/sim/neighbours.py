@@ -5,7 +5,7 @@ A particle reacts to the particles within `neighbour_radius` (their mean motion 
 centre, the best of their velocities), to the robots within `robot_radius` (their mean
 velocity, how much they surround it), and is pushed off particles and robots closer
 than their push radii. Pairs come from cell lists (socs_mj.core.cells' cells, keyed
-row by row here: `row_cells`), so the cost follows the pairs within reach, close to
+row by row: `row_cells`), so the cost follows the pairs within reach, close to
 linear in particles and robots. It is
 compiled (numba) because it runs every control tick: as numpy calls, a few dozen
 particles cost more in dispatch than in arithmetic, and thousands cost index arrays
@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from socs_mj.core.cells import grid_frame, sort_by_cell, square_bound
+from socs_mj.core.cells import row_cells, runs, square_bound
 from socs_mj.core.vec import float_rows
 
 
@@ -85,48 +85,6 @@ def compiled_sums(pos, vel, robot_pos, robot_vel, reach):
     if pos.shape[1] == 3:
         return _sums(pos, vel, robot_pos, robot_vel, reach, 3)
     raise ValueError("particles move in 2D or 3D")
-
-
-@njit(cache=True)
-def row_cells(points, reach):
-    """core.cells.grid's cells (the same origin, width and shape), keyed row by row:
-    the first axis fastest, the order in which core.cells.near visits the cells around
-    a point. The cells of a row then lie side by side, so the three of them around a
-    point are one run of points (`runs`), read straight off, not nine cells copied out
-    one by one: a third of the swarm's sums went into finding the neighbours."""
-    low, cell, shape, cells = grid_frame(points, reach)
-    n, d = points.shape
-    keys = np.empty(n, dtype=np.int64)
-    for p in range(n):
-        key = 0
-        for axis in range(d - 1, -1, -1):
-            key = key * shape[axis] + int((points[p, axis] - low[axis]) / cell)
-        keys[p] = key
-    starts, order = sort_by_cell(keys, cells)
-    return low, cell, shape, starts, order
-
-
-@njit(cache=True, inline="always")
-def runs(points, row, cells, bounds):
-    """Write into `bounds` where each run of the cells around points[row] begins and ends in
-    the cells' order (row_cells); return how many runs. Their points come in the order
-    core.cells.near finds them, the order the sums add in."""
-    low, cell, shape, starts, _ = cells
-    depth, z = 1, 0
-    if len(low) == 3:
-        depth, z = shape[2], int(np.floor((points[row, 2] - low[2]) / cell))
-    y = int(np.floor((points[row, 1] - low[1]) / cell))
-    x = int(np.floor((points[row, 0] - low[0]) / cell))
-    first, last = max(x - 1, 0), min(x + 1, shape[0] - 1)
-    count = 0
-    if first > last:
-        return 0
-    for k in range(max(z - 1, 0), min(z + 2, depth)):
-        for j in range(max(y - 1, 0), min(y + 2, shape[1])):
-            line = (k * shape[1] + j) * shape[0]
-            bounds[count, 0], bounds[count, 1] = starts[line + first], starts[line + last + 1]
-            count += 1
-    return count
 
 
 @njit(cache=True, inline="always")

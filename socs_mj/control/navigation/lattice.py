@@ -27,7 +27,7 @@ def coarsen(
 
 def step_lengths(cell: float) -> tuple[float, float]:
     """The lengths of an axial and of a diagonal step between cells of side `cell`."""
-    return cell * float(np.hypot(1, 0)), cell * float(np.hypot(1, 1))
+    return float(cell), cell * float(np.hypot(1, 1))
 
 
 def warm_up() -> None:
