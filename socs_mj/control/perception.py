@@ -68,13 +68,9 @@ class SharedMap:
         return tuple(np.minimum(idx[..., a], n - 1) for a, n in enumerate(self.shape))
 
     def cell_of(self, point: np.ndarray) -> tuple[int, ...]:
-        """`cells_of` of one point, on plain floats: numpy's calls on one point cost
-        more than the lookup they serve."""
-        cell = self.cell
-        return tuple(
-            min(int(max(x, 0.0) / cell), n - 1)
-            for x, n in zip(np.asarray(point).tolist(), self.shape, strict=True)
-        )
+        """`cells_of` of one point, on plain floats (numpy's calls on one cost more)."""
+        pairs = zip(np.asarray(point).tolist(), self.shape, strict=True)
+        return tuple(min(int(max(x, 0.0) / self.cell), n - 1) for x, n in pairs)
 
     def free_sides(self, points: np.ndarray, normals: np.ndarray, reach: float) -> np.ndarray:
         """(N, 2) free distance from each point along its unit normal and against it:
