@@ -241,6 +241,35 @@ def test_a_navigator_kept_across_map_updates_answers_as_a_fresh_one():
                 assert np.array_equal(got, want)
 
 
+@pytest.mark.parametrize("dims", [2, 3])
+def test_no_travel_falls_below_its_floor(dims):
+    """Navigator.travel_floor, which spares the explorer the searches to clusters not
+    worth a goal, lies under every travel cost: squeezed or not, from a start in a
+    blocked cell, to points off the grid."""
+    rng = np.random.default_rng(11)
+    if dims == 2:
+        shared = SharedMap(SIZE, max_range=3.0)
+        nav, clearances = Navigator(shared), (Clearance(0.6, 0.3, (((5.0, 5.0), 1.0),)), 0.2)
+    else:
+        shared = VoxelMap((12.0, 8.0, 8.0), 3.0, VOXEL, COARSE)
+        nav, clearances = VoxelNavigator(shared), (Clearance(0.6, 0.3), 0.2)
+    size = np.multiply(shared.shape, shared.cell)
+    directions = rng.normal(size=(6, dims))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    checked = 0
+    for scan in range(30):
+        if scan % dims == 0:  # the voxels' fewer, as each hit closes more of them
+            origins = rng.uniform(0.5, size - 0.5, size=(1, dims))
+            shared.integrate_rays(origins, directions, rng.uniform(0.3, 2.9, (1, 6)))
+        start = rng.uniform(0.8, size - 0.8)
+        points = rng.uniform(-1.0, size + 1.0, size=(12, dims))
+        for clearance in clearances:
+            travel = nav.travel(start, points, clearance)
+            assert (travel >= nav.travel_floor(start, points)).all()
+            checked += np.isfinite(travel).sum()
+    assert checked > 150  # of 720: most of the plane, a share of the volume, reached
+
+
 def _descend_as_numpy(start, cell, distance, hard, sight, size, lookahead, every):
     """The descent as GridNavigator.waypoint walked it with numpy before it was compiled."""
 

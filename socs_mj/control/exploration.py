@@ -36,6 +36,8 @@ OUT_OF_REACH = 0.5  # of R_F: a cluster this far beyond its stand point lies whe
 # flock's centre cannot stand
 WAYS_ON = ((False, False), (True, False), (True, True))  # the planner's (squeezed,
 # past_depot) clearances a random goal is looked for under, in turn
+MARGIN = 1e-9  # relative and absolute: a travel floor's cut (_hopeful), far above the
+# rounding of a search's sums (~1e-12 over the longest path of a large arena)
 
 
 @dataclass(frozen=True)
@@ -279,14 +281,41 @@ class Explorer:
         "the closest dense area"). A cluster worth less than MIN_CLUSTER_GAIN
         particles at hand is left for later: exploring pays more. So is one the flock
         could not visit and still reach the goal within the critical distance D_C.
+
+        Only the clusters that could be worth a goal are weighed (_hopeful): most
+        supervisor ticks none is, and the travel search to them is then not run.
         """
         gain = self.scenario.particles.gain
-        value, _ = self.cluster_values(clusters, state, capacity, inflation)
+        centres, stands = self._stands(clusters)
+        hopeful = self._hopeful(clusters, centres, stands, state, capacity)
+        if not len(hopeful):
+            return None
+        picked, at = [clusters[i] for i in hopeful], (centres[hopeful], stands[hopeful])
+        value, _ = self._values(picked, *at, state, capacity, inflation)
         pick = int(np.argmax(value))
         if value[pick] < gain * MIN_CLUSTER_GAIN:
             return None
-        best = clusters[pick]
+        best = picked[pick]
         return TemporaryGoal(best.centre.copy(), "cluster", best.members, time_s, best.count)
+
+    def _hopeful(self, clusters, centres, stands, state, capacity: int) -> np.ndarray:
+        """Indices of the clusters whose value may reach MIN_CLUSTER_GAIN particles at hand
+        and that lie within D_C, weighed on a floor of their travel
+        (Navigator.travel_floor) instead of the travel. A value falls as the travel
+        grows, through each rounded operation too, so a cluster left out has a value
+        under it (the best one, the first of its value, is kept) or lies beyond D_C.
+        The floor is cut by MARGIN: the search's sums round below the lengths they add."""
+        gain = self.scenario.particles.gain
+        if gain <= 0.0:  # every value is 0 then, and the first cluster is picked
+            return np.arange(len(clusters))
+        floor = self.navigator.travel_floor(state.centre, stands)
+        floor = np.maximum(floor * (1.0 - MARGIN) - MARGIN, 0.0)
+        onward = np.linalg.norm(centres - self.goal, axis=1)
+        room = max(capacity - state.collected, 1)
+        counts = np.minimum([cluster.count for cluster in clusters], room)
+        best = gain * counts / (1.0 + floor / CLUSTER_TRAVEL_SCALE)
+        in_time = floor + onward <= state.critical_distance
+        return np.flatnonzero((best >= gain * MIN_CLUSTER_GAIN) & in_time)
 
     def cluster_values(
         self, clusters, state, capacity: int, inflation: float
@@ -294,9 +323,17 @@ class Explorer:
         """Each cluster's value as _best_cluster weighs it (0 beyond D_C), and its travel
         in metres: an outside policy choosing among the clusters sees what the explorer
         sees (socs_mj.env.outside)."""
-        room = max(capacity - state.collected, 1)
+        centres, stands = self._stands(clusters)
+        return self._values(clusters, centres, stands, state, capacity, inflation)
+
+    def _stands(self, clusters) -> tuple[np.ndarray, np.ndarray]:
+        """The clusters' centres and their stand points."""
         centres = np.array([cluster.centre for cluster in clusters])
-        stands = np.array([self.stand_point(centre) for centre in centres])
+        return centres, np.array([self.stand_point(centre) for centre in centres])
+
+    def _values(self, clusters, centres, stands, state, capacity: int, inflation: float):
+        """cluster_values from the clusters' centres and stand points."""
+        room = max(capacity - state.collected, 1)
         travel = self.planner.travel(state.centre, stands, inflation)
         onward = np.linalg.norm(centres - self.goal, axis=1)
         counts = np.minimum([cluster.count for cluster in clusters], room)

@@ -8,6 +8,7 @@ it may squeeze down to (`least`), and the regions it must keep out of. The plann
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Protocol
@@ -70,6 +71,9 @@ class Navigator(Protocol):
     def uncovered(self, unexplored: np.ndarray, footprint_cells: float, cells) -> np.ndarray:
         """Unexplored cells a flock standing on each of `cells` (K, dims) would uncover."""
 
+    def travel_floor(self, start: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """A lower bound of each `travel` cost, without a search."""
+
 
 class CellGrid(ABC):
     """Cell arithmetic shared by the planar grid and the voxels (`cell`, `shape` set by
@@ -93,6 +97,18 @@ class CellGrid(ABC):
                 for x, n in zip(np.asarray(point).tolist(), self.shape, strict=False)
             ]
         )
+
+    def travel_floor(self, start: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """A lower bound of `travel` from `start` to each of `points`: the straight line,
+        short of a cell's diagonal. The lattices' edges weigh at least their length, so
+        a path costs no less than the line between the centres of the cells it joins,
+        and each lies within half a diagonal of its point, once clipped to the grid as
+        its cell is (a planar start cut off at the nearest open cell adds the line to
+        it, which the triangle keeps above)."""
+        box = np.multiply(self.shape, self.cell)
+        ends = np.clip(np.asarray(points, dtype=float), 0.0, box), np.clip(start, 0.0, box)
+        reach = np.linalg.norm(ends[0] - ends[1], axis=-1)
+        return reach - self.cell * math.sqrt(len(self.shape))
 
     def flat_index(self, cells) -> np.ndarray:
         """Flat indices of cells (a tuple of per-axis indices): the wavefronts' nodes."""
