@@ -47,6 +47,9 @@ def test_falling_matches_skfuzzy_trapmf_bit_for_bit(lo, hi):
     expected = fuzz.trapmf(x, [x[0], x[0], lo, hi])
     np.testing.assert_array_equal(falling(x, lo, hi), expected)
     assert [falling(v, lo, hi) for v in x] == expected.tolist()
+    assert [falling(v, lo, hi) for v in x.tolist()] == expected.tolist()  # Python floats
+    assert [falling(v, lo, hi) for v in range(-1, 3)] == falling(np.arange(-1, 3), lo, hi).tolist()
+    assert np.isnan(falling(float("nan"), lo, hi)) == np.isnan(falling(np.array(np.nan), lo, hi))
 
 
 @pytest.mark.parametrize(

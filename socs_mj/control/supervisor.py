@@ -63,7 +63,12 @@ def falling(x: float | np.ndarray, lo: float, hi: float) -> float | np.ndarray:
     """1 up to ``lo``, linear to 0 at ``hi``, 0 beyond: the right flank of ``skfuzzy.trapmf``.
 
     Same arithmetic as skfuzzy, so values agree bit for bit; works on scalars and arrays.
+    A Python number (the supervisor's inputs, several a decision) takes the same float
+    operations outside numpy, whose calls on one value cost microseconds each.
     """
+    if isinstance(x, (int, float)):
+        x = float(x)
+        return float(x <= lo) if hi == lo else min(max((hi - x) / (hi - lo), 0.0), 1.0)
     x = np.asarray(x, dtype=float)
     y = (x <= lo).astype(float) if hi == lo else np.clip((hi - x) / (hi - lo), 0.0, 1.0)
     return float(y) if y.ndim == 0 else y
