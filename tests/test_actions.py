@@ -13,6 +13,7 @@ import pytest
 
 from socs_mj.analysis.sweep import Run, execute
 from socs_mj.config import load_scenario
+from socs_mj.control import deformation
 from socs_mj.control.actions import expansion, split_merge
 from socs_mj.control.controller import FlockController
 from socs_mj.control.exploration import TemporaryGoal
@@ -85,16 +86,19 @@ def test_narrowest_across_is_the_feasibility_edge():
         assert not formation.stretched_along(load, 10, edge - 0.02, SIZING)[1]
 
 
-def test_free_sides_measure_passages_not_single_walls():
+def test_the_probe_measures_passages_not_single_walls():
     shared = SharedMap((10.0, 10.0), 3.0)
     shared.obstacle[:, 60] = True  # a wall along y = 6.0
     shared.obstacle[:, 38] = True  # and one along y = 3.8
-    points = np.array([[5.0, 4.9], [5.0, 8.0]])
-    normals = np.array([[0.0, 1.0], [0.0, 1.0]])
-    sides = shared.free_sides(points, normals, reach=4.0)
-    assert sides[0] == pytest.approx([1.1, 1.1], abs=0.1)  # the middle of the passage
-    assert sides[1, 0] == pytest.approx(2.0, abs=0.1)  # the arena's edge, 2 m away
-    assert sides[1, 1] == pytest.approx(1.9, abs=0.1)  # the wall at y = 6.0 below
+    planner, steps = (np.array([10.0, 10.0]), np.full((34, 34), 9.0), 0.3), np.arange(1, 41) * 0.1
+    across = shared.obstacle, shared.cell, steps
+    line = np.array([2.0, 4.9]), np.array([1.0, 0.0]), 0.0, 3.0  # between the walls
+    width, middle, normal = deformation._narrowest(line, planner, across, 4.0)
+    assert width == pytest.approx(2.2, abs=0.1)  # the passage, measured across
+    assert middle[1] == pytest.approx(4.9, abs=0.1)  # its middle
+    assert np.array_equal(normal, [-0.0, 1.0])
+    line = np.array([2.0, 8.0]), np.array([1.0, 0.0]), 0.0, 3.0  # the wall at y = 6.0 below
+    assert deformation._narrowest(line, planner, across, 3.5)[0] == np.inf  # 3.9 across
 
 
 # ------------------------------------------------------------------ triggers

@@ -61,6 +61,7 @@ class Deformation:
         self.safety_radius = scenario.particles.safety_radius
         self.arena = np.asarray(scenario.arena.size[:2], dtype=float)
         self.dt = 1.0 / scenario.sim.control_hz
+        self._probe_steps: dict[float, np.ndarray] = {}  # reach -> the sides' probe steps
 
     # --------------------------------------------------------------- sensing
     def measure(self, flock: Formation) -> None:
@@ -78,24 +79,28 @@ class Deformation:
         if dist < 1e-6:
             return
         unit = offset / dist
-        points = np.concatenate(
-            [
-                self._free_line(flock.centre, -unit, flock.along)[::-1],
-                self._free_line(flock.centre, unit, flock.along + LOOKAHEAD_EXTRA),
-            ]
-        )
         clear = self.robot_radius + PLANNING_MARGIN
-        widest = self.geometry.radius_range(flock.size)[1] + clear
-        normal = np.array([-unit[1], unit[0]])
-        shared_map = self.navigator.map
-        sides = shared_map.free_sides(points, normal[None].repeat(len(points), 0), 2.0 * widest)
-        tightest, width = _tightest(sides, 2.0 * widest)
-        if tightest < 0:
+        limit = 2.0 * (self.geometry.radius_range(flock.size)[1] + clear)
+        nav = self.navigator
+        width, middle, normal = _narrowest(
+            (flock.centre, unit, flock.along, flock.along + LOOKAHEAD_EXTRA),
+            (self.arena, nav.clearance_grid(), nav.cell),
+            (nav.map.obstacle, nav.map.cell, self._steps(limit)),
+            limit,
+        )
+        if math.isinf(width):
             flock.passage = last if flock.deformed and self._squeezed(flock) else None
             return
-        shift = 0.5 * (sides[tightest, 0] - sides[tightest, 1])
-        middle = points[tightest] + shift * normal
         flock.passage = Passage(width / 2.0 - clear, middle, normal)
+
+    def _steps(self, reach: float) -> np.ndarray:
+        """The distances a point's sides are probed at, a map cell apart up to `reach`
+        (kept per reach: it changes with the formation's size only)."""
+        steps = self._probe_steps.get(reach)
+        if steps is None:
+            cell = self.navigator.map.cell
+            steps = self._probe_steps[reach] = np.arange(1, int(np.ceil(reach / cell)) + 1) * cell
+        return steps
 
     def _squeezed(self, flock: Formation) -> bool:
         """Whether the centre stands where even the tightest circle does not fit: a
@@ -105,14 +110,6 @@ class Deformation:
         lost its load (narrow_passage seed 4, exploring: 10 of 29 particles)."""
         room = self.navigator.clearance_at(flock.centre) - self.robot_radius - PLANNING_MARGIN
         return room < self.geometry.radius_range(flock.size)[0]
-
-    def _free_line(self, start: np.ndarray, unit: np.ndarray, length: float) -> np.ndarray:
-        """Points every LOOKAHEAD_STEP from `start` along `unit` that the line passes
-        through: it ends DEAD_END short of the first mapped obstacle or the arena's
-        edge, since a corner the line runs into is no passage (and beyond lies an
-        obstacle's unmapped inside, or nothing)."""
-        nav = self.navigator
-        return _free_line(start, unit, length, self.arena, nav.clearance_grid(), nav.cell)
 
     # --------------------------------------------------------------- shaping
     def narrowest_clearance(self, flock: Formation) -> float:
@@ -171,11 +168,63 @@ class Deformation:
 
 
 @njit(cache=True)
+def _narrowest(line, planner, shared_map, limit):
+    """Deformation.measure's probe, in one compiled pass: the free width across the
+    points along the line (`line`: the centre, the unit vector to the waypoint, how far
+    behind and ahead; _free_line's points behind, nearest last, then ahead), each the
+    sum of its two sides (_side, on the map's obstacle cells up to the last of the
+    probe steps: `shared_map`), and the first point of the least width under `limit`:
+    (that width, the middle of its sides, the normal), the width inf where none is.
+    A side stops being probed once the point's width can no longer beat the least so
+    far nor `limit`, as only the tightest point's sides are read."""
+    centre, unit, back, ahead = line
+    obstacle, cell, steps = shared_map
+    behind = _free_line(centre, -unit, back, *planner)
+    front = _free_line(centre, unit, ahead, *planner)
+    normal = np.array([-unit[1], unit[0]])
+    least, middle = np.inf, np.empty(2)
+    for i in range(len(behind) + len(front)):
+        point = behind[len(behind) - 1 - i] if i < len(behind) else front[i - len(behind)]
+        bound = min(limit, least)
+        left = _side(point, normal, steps, 1.0, 0.0, bound, obstacle, cell)
+        right = _side(point, normal, steps, -1.0, left, bound, obstacle, cell)
+        width = left + right
+        if width < limit and width < least:
+            least = width
+            shift = 0.5 * (left - right)
+            middle[0], middle[1] = point[0] + shift * normal[0], point[1] + shift * normal[1]
+    return least, middle, normal
+
+
+@njit(cache=True)
+def _side(point, normal, steps, sign, before, bound, obstacle, cell):
+    """The free distance from `point` along `sign` times `normal` to the first mapped
+    obstacle cell or the map's edge, up to the last of `steps` (one probe a step);
+    the step where `before` and it reach `bound`, once they do: the width across
+    then beats nothing, whatever lies beyond."""
+    n0, n1 = obstacle.shape
+    for step in steps:
+        if before + step >= bound:
+            return step
+        along = step if sign > 0.0 else -step
+        x, y = point[0] + along * normal[0], point[1] + along * normal[1]
+        outside = x < 0.0 or x >= n0 * cell or y < 0.0 or y >= n1 * cell
+        if (
+            outside
+            or obstacle[min(int(max(x, 0.0) / cell), n0 - 1), min(int(max(y, 0.0) / cell), n1 - 1)]
+        ):
+            return step
+    return steps[-1]
+
+
+@njit(cache=True)
 def _free_line(start, unit, length, arena, clearance, cell):
-    """Deformation._free_line, compiled: a dozen numpy calls on a dozen points cost most
-    of it. The steps are np.arange(0, length + DEAD_END, LOOKAHEAD_STEP)'s, bit for
-    bit; a point is blocked where the planner's `clearance` grid (cells of side
-    `cell`) is under a cell, or it lies off the arena."""
+    """Points every LOOKAHEAD_STEP from `start` along `unit` that the line passes
+    through: it ends DEAD_END short of the first mapped obstacle or the arena's edge,
+    since a corner the line runs into is no passage (and beyond lies an obstacle's
+    unmapped inside, or nothing). The steps are np.arange(0, length + DEAD_END,
+    LOOKAHEAD_STEP)'s, bit for bit; a point is blocked where the planner's
+    `clearance` grid (cells of side `cell`) is under a cell, or it lies off the arena."""
     total = math.ceil((length + DEAD_END + 1e-9) / LOOKAHEAD_STEP)
     n0, n1 = clearance.shape
     points = np.empty((total, 2))
@@ -196,21 +245,10 @@ def _free_line(start, unit, length, arena, clearance, cell):
     return points[:count]
 
 
-@njit(cache=True)
-def _tightest(sides, limit):
-    """The first point whose free width across (its two `sides`) is the least under
-    `limit`, and that width; (-1, inf) where none is under it."""
-    tightest, least = -1, np.inf
-    for i in range(len(sides)):
-        width = sides[i, 0] + sides[i, 1]
-        if width < limit and width < least:
-            tightest, least = i, width
-    return tightest, least
-
-
 def warm_up() -> None:
     """Compile the passage probe's kernels, or load them from numba's cache, before
     a first plan."""
     one = np.ones(2)
-    _free_line(one, one, 0.0, one, np.ones((1, 1)), 1.0)
-    _tightest(np.zeros((1, 2)), 1.0)
+    _narrowest(
+        (one, one, 0.0, 0.0), (one, np.ones((1, 1)), 1.0), (np.ones((1, 1), bool), 1.0, one), 1.0
+    )

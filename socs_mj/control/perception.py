@@ -72,25 +72,6 @@ class SharedMap:
         pairs = zip(np.asarray(point).tolist(), self.shape, strict=True)
         return tuple(min(int(max(x, 0.0) / self.cell), n - 1) for x, n in pairs)
 
-    def free_sides(self, points: np.ndarray, normals: np.ndarray, reach: float) -> np.ndarray:
-        """(N, 2) free distance from each point along its unit normal and against it:
-        to the first mapped obstacle cell (or the arena's edge), each counted up to
-        `reach`. A passage is narrow only where both sides are near."""
-        steps = np.arange(1, int(np.ceil(reach / self.cell)) + 1) * self.cell
-        points = float_rows(points)
-        sides = np.empty((len(points), 2))
-        _free_sides(
-            points,
-            float_rows(normals),
-            steps,
-            self.cell,
-            self._shape,
-            self._shape * self.cell,
-            self._obstacle_cells,
-            sides,
-        )
-        return sides
-
     def cell_centres(self, *index: np.ndarray) -> np.ndarray:
         return np.stack([(i + 0.5) * self.cell for i in index], axis=-1)
 
@@ -366,33 +347,12 @@ def _fold_sensing(particle_xy, robot_xy, reach, contact, memory, sensed):
     return watched, linear_quantile(steps[:watched], 0.9) if watched >= 3 else np.nan
 
 
-@njit(cache=True)
-def _free_sides(points, normals, steps, cell, shape, size, obstacle, sides):
-    """SharedMap.free_sides into `sides`, probing each side step by step up to its
-    first hit: a few thousand probes per supervisor tick, in numpy, had cost more than
-    the rest of a passage's measurement."""
-    for i in range(len(points)):
-        for side in range(2):
-            sides[i, side] = steps[-1]
-            for s in range(len(steps)):
-                along = steps[s] if side == 0 else -steps[s]
-                flat, outside = 0, False
-                for a in range(len(shape)):
-                    probe = points[i, a] + along * normals[i, a]
-                    outside |= probe < 0.0 or probe >= size[a]
-                    flat = flat * shape[a] + min(int(max(probe, 0.0) / cell), shape[a] - 1)
-                if outside or obstacle[flat]:
-                    sides[i, side] = steps[s]
-                    break
-
-
 def warm_up() -> None:
     """Compile the map's and the memory's kernels, or load them from numba's cache,
     before a first scan."""
     grid, one = SharedMap((CELL, CELL), 1.0), np.zeros((1, 2))
     grid.integrate_rays(one, np.ones((1, 2)), np.zeros((1, 1)), mark_free=False)
     grid.mark_explored(one, CELL)
-    grid.free_sides(one, np.ones((1, 2)), CELL)
     memory = ParticleMemory(1, 1.0)
     memory.sense(one, one)  # the particle is at the robot: known
     memory.clusters(np.zeros(1, dtype=bool))
