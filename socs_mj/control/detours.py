@@ -17,7 +17,7 @@ import numpy as np
 from socs_mj.control.planning import Planner
 from socs_mj.control.shape import LAG_RESET
 from socs_mj.control.state import Formation
-from socs_mj.core.vec import norms
+from socs_mj.core.vec import largest_distance, norms
 
 
 class Detours:
@@ -33,6 +33,8 @@ class Detours:
         for flock in formations:
             if flock.slots is None or len(flock.slots) != len(flock.members):
                 continue
+            if largest_distance(flock.slots, robot_xy, flock.members) <= LAG_RESET:
+                continue  # none is far (the norms' largest, bit for bit): most plans
             far = norms(flock.slots - robot_xy[flock.members]) > LAG_RESET
             for robot, slot in zip(flock.members[far], flock.slots[far], strict=True):
                 waypoint = self.planner.route(robot_xy[robot], slot)  # the slot, in sight

@@ -22,6 +22,7 @@ from socs_mj.control.pushing import left_behind
 from socs_mj.control.state import FlockState, Formation, TemporaryGoal
 from socs_mj.control.walls import start_sweep, sweep_holds
 from socs_mj.core.events import EventLog
+from socs_mj.core.vec import length
 
 REACHED_FRACTION = 0.5  # of R_F: temporary goal reached
 CLUSTER_TRAVEL_SCALE = 4.0  # m: travel that halves a cluster's gain when choosing one
@@ -73,7 +74,7 @@ def aim_point(goal: TemporaryGoal, centre: np.ndarray, radius: float) -> np.ndar
     if goal.kind != "cluster":
         return goal.position
     offset = goal.position - centre
-    return goal.position + AIM_THROUGH * radius * offset / max(np.linalg.norm(offset), 1e-9)
+    return goal.position + AIM_THROUGH * radius * offset / max(length(offset), 1e-9)
 
 
 def announce_goal(goal: TemporaryGoal, state: FlockState, events: EventLog, time_s: float):
@@ -188,7 +189,7 @@ class Explorer:
 
     def _out_of_reach(self, goal: TemporaryGoal, state) -> bool:
         """Whether the cluster lies beyond where the flock's centre can stand."""
-        beyond = np.linalg.norm(goal.position - self.stand_point(goal.position))
+        beyond = length(goal.position - self.stand_point(goal.position))
         return beyond > OUT_OF_REACH * state.radius
 
     def give_up(self, goal: TemporaryGoal, left: np.ndarray) -> None:
@@ -244,7 +245,7 @@ class Explorer:
             return True
         if self._reached(goal, state):
             return True
-        if np.linalg.norm(goal.position - self.goal) < self.scenario.goal.radius + state.radius:
+        if length(goal.position - self.goal) < self.scenario.goal.radius + state.radius:
             return True
         if goal.kind == "cluster":
             members = goal.members
@@ -266,7 +267,7 @@ class Explorer:
     def _reached(self, goal: TemporaryGoal, state) -> bool:
         """Whether the formation's centre stands at the goal's stand point."""
         stand = self.stand_point(goal.position)
-        return bool(np.linalg.norm(stand - state.centre) < REACHED_FRACTION * state.radius)
+        return length(stand - state.centre) < REACHED_FRACTION * state.radius
 
     def _best_cluster(
         self, clusters, state, time_s: float, capacity: int, inflation: float

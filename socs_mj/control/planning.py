@@ -70,6 +70,7 @@ class Planner:
         self.keep_out: KeepOut = ()  # the regions the last plan kept out of
         self.formation: Formation | None = None  # the formation the last plan was for
         self.depot_keep_out: KeepOut = ()  # the parked robots' discs, in the last keep-out
+        self._depot: tuple = ()  # their reach and the parked robots' slots, as bytes
         self.past_depot = False  # the explorer's goal lies past them: plans leave them out
 
     @property
@@ -137,12 +138,20 @@ class Planner:
         out of reach of the robots parked in the depot, which its robots would jam
         against (no rangefinder maps a robot), unless the explorer found the way on
         only past them (`past_depot`). Rounded, so the keep-out, and the grids it
-        shapes, change only when the formation's size does."""
+        shapes, change only when the formation's size does. An unchanged keep-out is
+        kept as the very tuple it was, and so are the depot's discs: the navigator's
+        caches compare it whole on every query, which is one identity test then, not
+        a test of each disc's floats."""
         self.formation = flock
         goal = ((tuple(self.goal), self.goal_radius + flock.radius),) if exploring else ()
         reach = round(flock.radius + 2 * self.robot_radius, 1)
-        self.depot_keep_out = tuple((tuple(p), reach) for p in parked)
-        self.keep_out = goal + (() if self.past_depot else self.depot_keep_out)
+        depot = (reach, parked.tobytes())
+        if depot != self._depot:
+            self._depot = depot
+            self.depot_keep_out = tuple((tuple(p), reach) for p in parked)
+        keep_out = goal + (() if self.past_depot else self.depot_keep_out)
+        if keep_out != self.keep_out:
+            self.keep_out = keep_out
 
     def waypoint(self, flock: Formation, target: np.ndarray) -> np.ndarray:
         """Plan for the formation's circle; if no path fits it and the flock may

@@ -20,6 +20,7 @@ import numpy as np
 from socs_mj.control.exploration import Explorer
 from socs_mj.control.state import FlockState
 from socs_mj.core.events import EventLog
+from socs_mj.core.vec import length
 
 STUCK_S = 30.0  # s without progress after which the flock counts as stuck
 PROGRESS_M = 1.0  # m of progress toward the target (or of motion) that counts
@@ -44,7 +45,7 @@ class StuckWatch:
             self.samples.clear()
         if target is None:
             return False
-        distance = float(np.linalg.norm(target - centre))
+        distance = length(target - centre)
         self.samples.append((time_s, np.array(centre, dtype=float), distance))
         self._recovered(time_s, centre)
         while self.samples and time_s - self.samples[0][0] > STUCK_S:
@@ -52,7 +53,7 @@ class StuckWatch:
         start_time, start_centre, start_distance = self.samples[0]
         if time_s - start_time < STUCK_S - 1e-6:
             return False
-        moved = float(np.linalg.norm(centre - start_centre))
+        moved = length(centre - start_centre)
         if start_distance - distance >= PROGRESS_M or moved >= PROGRESS_M:
             return False
         self.samples.clear()
@@ -85,7 +86,7 @@ class StuckWatch:
 
     def _recovered(self, time_s: float, centre: np.ndarray) -> None:
         """Once the flock is PROGRESS_M away from where it got stuck, it has recovered."""
-        if self.stuck_at is not None and np.linalg.norm(centre - self.stuck_at) >= PROGRESS_M:
+        if self.stuck_at is not None and length(centre - self.stuck_at) >= PROGRESS_M:
             self.events.emit(time_s, "recovered", x=float(centre[0]), y=float(centre[1]))
             self.stuck_at = None
 

@@ -36,7 +36,7 @@ from socs_mj.control.planning import Planner
 from socs_mj.control.potential import FieldGains, neighbour_repulsion, obstacle_repulsion
 from socs_mj.control.state import FlockState
 from socs_mj.core.events import EventLog
-from socs_mj.core.vec import clip_speed
+from socs_mj.core.vec import clip_speed, length
 
 EXPAND_AT = 0.7  # of C(n): load at which the flock weighs an expansion
 MIN_EXTRA_PARTICLES = 2  # expected extra particles below which recruiting is not worth it
@@ -145,7 +145,7 @@ class Expansion:
         """Recruits head for their gap slots and join on arrival; too slow, they go home."""
         for robot, target in zip(list(state.recruits), self._targets(state), strict=True):
             command[robot] = self._command(robot, target, robot_xy, ranges)
-            if np.linalg.norm(target - robot_xy[robot]) < JOIN_DISTANCE:
+            if length(target - robot_xy[robot]) < JOIN_DISTANCE:
                 self._join(state, time_s, robot)
         if state.recruits and time_s - self.since > RECRUIT_PATIENCE:
             self._abandon(state, time_s)
