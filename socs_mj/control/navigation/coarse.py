@@ -104,17 +104,21 @@ def _nearer(distance: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def _nearer_voxels(distance, points):
-    """Compiled: numpy made one whole-grid array per point."""
+    """Compiled: numpy made one whole-grid array per point. The least squared distance
+    of a row of cells is taken point by point along the row, which the compiler runs
+    several cells at a time; whole numbers, so in any order the same least."""
     out = distance.copy()
     n0, n1, n2 = out.shape
+    least = np.empty(n2, dtype=np.int64)
     for i in range(n0):
         for j in range(n1):
+            least[:] = np.iinfo(np.int64).max
+            for p in range(len(points)):
+                a, b, c = i - points[p, 0], j - points[p, 1], points[p, 2]
+                across = a * a + b * b
+                for k in range(n2):
+                    squared = across + (k - c) * (k - c)
+                    least[k] = min(least[k], squared)
             for k in range(n2):
-                least = -1
-                for p in range(len(points)):
-                    a, b, c = i - points[p, 0], j - points[p, 1], k - points[p, 2]
-                    squared = a * a + b * b + c * c
-                    if least < 0 or squared < least:
-                        least = squared
-                out[i, j, k] = min(out[i, j, k], math.sqrt(least))
+                out[i, j, k] = min(out[i, j, k], math.sqrt(least[k]))
     return out

@@ -33,6 +33,7 @@ from scipy import ndimage
 
 from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.lattice import (
+    blocked_cells,
     coarsen,
     descend,
     disc_kernel,
@@ -47,6 +48,7 @@ COARSE = 0.3
 SQUEEZE_COST = 3.0  # extra cost per metre through the tightest allowed clearance
 LOOKAHEAD = 40  # cells followed down the wavefront when picking a waypoint
 SIGHT_EVERY = 3  # cells between line-of-sight checks along the descent
+NO_GRID = np.zeros((0, 0), dtype=bool)  # the grid before the first, like none
 
 
 class GridNavigator(CellGrid):
@@ -199,8 +201,11 @@ class GridNavigator(CellGrid):
         state = (self._clearance_version, keep_out)
         if entry is None or entry[0] != state:
             coarse, clearance = self._coarse_clearance
-            blocked = coarse | (clearance < inflation) | self._keep_out_mask(keep_out)
-            if entry is None or not np.array_equal(blocked, entry[1]):
+            last = NO_GRID if entry is None else entry[1]
+            blocked, same = blocked_cells(
+                coarse, clearance, inflation, self._keep_out_mask(keep_out), last
+            )
+            if not same:
                 self._versions += 1
                 entry = (state, blocked, self._versions)
             else:

@@ -1,6 +1,7 @@
 """The planar grid's building blocks (socs_mj.control.navigation.grid): the lengths of
 its 8-connected steps (core.paths.LatticeWavefront searches the lattice), coarsening
-the shared map onto it, the flock's footprint as a kernel, and a line of sight."""
+the shared map onto it, its blocked cells, the flock's footprint as a kernel, and a
+line of sight."""
 
 from __future__ import annotations
 
@@ -30,11 +31,28 @@ def step_lengths(cell: float) -> tuple[float, float]:
     return float(cell), cell * float(np.hypot(1, 1))
 
 
+@njit(cache=True)
+def blocked_cells(coarse, clearance, inflation, keep_out, last):
+    """coarse | (clearance < inflation) | keep_out, the cells a clearance blocks, and
+    whether they are `last`'s (a grid of the same shape) in one pass: three numpy
+    passes, their arrays and an np.array_equal cost a few times more, whenever the map
+    changes the grid of each clearance asked for."""
+    blocked = np.empty(coarse.shape, dtype=np.bool_)
+    same = last.shape == coarse.shape
+    for i in range(coarse.shape[0]):
+        for j in range(coarse.shape[1]):
+            cell = coarse[i, j] or clearance[i, j] < inflation or keep_out[i, j]
+            blocked[i, j] = cell
+            same = same and last[i, j] == cell
+    return blocked, same
+
+
 def warm_up() -> None:
     """Compile the coarse distance update and the line of sight, or load them from
     numba's cache, before an episode's first plan."""
     coarse.warm_up()
     nothing = np.zeros((2, 2), dtype=bool)
+    blocked_cells(nothing, np.zeros((2, 2)), 1.0, nothing, nothing)
     _in_sight(0.0, 0.0, 1.0, 1.0, 1.0, nothing)
     descend(np.zeros(2), (0, 0), np.zeros((2, 2)), nothing, nothing, 1.0, 1, 1)
 
