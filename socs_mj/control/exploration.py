@@ -22,7 +22,7 @@ from socs_mj.control.pushing import left_behind
 from socs_mj.control.state import FlockState, Formation, TemporaryGoal
 from socs_mj.control.walls import start_sweep, sweep_holds
 from socs_mj.core.events import EventLog
-from socs_mj.core.vec import length
+from socs_mj.core.vec import centroid, length, norms
 
 REACHED_FRACTION = 0.5  # of R_F: temporary goal reached
 CLUSTER_TRAVEL_SCALE = 4.0  # m: travel that halves a cluster's gain when choosing one
@@ -222,8 +222,7 @@ class Explorer:
     def open_clusters(self, state, time_s: float) -> list:
         """Clusters of known particles not caged, not next to the goal, not let be."""
         near_goal = (
-            np.linalg.norm(self.memory.position - self.goal, axis=1)
-            < self.scenario.goal.radius + state.radius
+            norms(self.memory.position - self.goal) < self.scenario.goal.radius + state.radius
         )
         ignored = self.ignored_until > time_s
         return self.memory.clusters(exclude=state.caged | near_goal | ignored)
@@ -233,7 +232,7 @@ class Explorer:
         if goal.kind == "cluster":
             alive = goal.members[self.memory.known[goal.members] & ~state.caged[goal.members]]
             if len(alive):  # a sweep holds its goal after it caged them all
-                goal.position = self.memory.position[alive].mean(axis=0)
+                goal.position = centroid(self.memory.position[alive])  # mean(axis=0)
 
     def _done(self, goal: TemporaryGoal, state, time_s: float, inflation: float) -> bool:
         """Reached, emptied, given up on, drifted next to the final goal, or found to lie

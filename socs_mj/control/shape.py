@@ -187,5 +187,6 @@ class ShapeDynamics:
 
     def delivering(self, flock: Formation, exploiting: bool) -> bool:
         """Near the goal in Exploitation: the arc opens into a pushing line."""
-        reach = self.goal_radius + 2 * flock.radius
-        return exploiting and length(flock.centre - self.goal) < reach
+        if not exploiting:  # exploring: no distance to measure, twice a tick
+            return False
+        return length(flock.centre - self.goal) < self.goal_radius + 2 * flock.radius

@@ -76,6 +76,13 @@ class GridNavigator(CellGrid):
         self._wavefronts: dict = {}  # wavefront key -> its lazy search (core.paths)
         self._costs: dict = {}  # map state and clearances -> each cell's squeeze cost
 
+    def cell_of(self, point) -> tuple[int, int]:
+        """CellGrid.cell_of written out for the plane's two axes (the same cell): the
+        formation's room is looked up every control tick (clearance_at)."""
+        x, y = (point.tolist() if isinstance(point, np.ndarray) else point)[:2]
+        (n0, n1), cell = self.shape, self.cell
+        return min(int(max(x, 0.0) / cell), n0 - 1), min(int(max(y, 0.0) / cell), n1 - 1)
+
     def blocked(self, clearance) -> np.ndarray:
         """Coarse cells within the inflation of a mapped obstacle, or in a keep-out disc."""
         return self.blocked_grid(Clearance.of(clearance))[0]
