@@ -10,7 +10,7 @@ from scipy import ndimage
 
 from socs_mj.control.navigation.coarse import CoarseObstacles
 from socs_mj.control.navigation.grid import GridNavigator as Navigator
-from socs_mj.control.navigation.lattice import descend, disc_kernel, in_sight
+from socs_mj.control.navigation.lattice import coarsen, descend, disc_kernel, in_sight
 from socs_mj.control.navigation.protocol import Clearance, any_blocks
 from socs_mj.control.navigation.voxel import COARSE, VOXEL, VoxelMap, VoxelNavigator
 from socs_mj.control.perception import SharedMap
@@ -268,6 +268,19 @@ def test_no_travel_falls_below_its_floor(dims):
             assert (travel >= nav.travel_floor(start, points)).all()
             checked += np.isfinite(travel).sum()
     assert checked > 150  # of 720: most of the plane, a share of the volume, reached
+
+
+@pytest.mark.parametrize("size", [(200, 200), (31, 17)])
+def test_coarse_cells_count_their_set_fine_cells_as_numpy_did(size):
+    """coarsen's compiled count over the blocks, past the fine grid's edge too."""
+    rng = np.random.default_rng(2)
+    fine = rng.random(size) < 0.4
+    shape = tuple(-(-n // 3) for n in size)
+    padded = np.zeros((shape[0] * 3, shape[1] * 3), dtype=bool)
+    padded[: size[0], : size[1]] = fine
+    counts = np.count_nonzero(padded.reshape(shape[0], 3, shape[1], 3), axis=(1, 3))
+    for fraction in (0.0, 0.2, 0.5, 0.9):
+        assert np.array_equal(coarsen(fine, 3, shape, fraction), counts > fraction * 9)
 
 
 def _descend_as_numpy(start, cell, distance, hard, sight, size, lookahead, every):

@@ -246,3 +246,19 @@ def test_a_points_cell_is_the_one_cells_of_gives():
     shared = SharedMap((4.0, 3.0), max_range=3.0)
     for point in np.random.default_rng(0).uniform(-0.5, 4.5, size=(200, 2)):
         assert shared.cell_of(point) == tuple(int(a[0]) for a in shared.cells_of(point[None]))
+
+
+def test_kept_clusters_follow_the_memory_and_the_exclusion():
+    """ParticleMemory.clusters keeps its last clusters for the same particles at the
+    same places, and only for them."""
+    memory = ParticleMemory(3, sensing_range=2.0)
+    memory.known[:] = True
+    memory.position[:] = [[0.0, 0.0], [0.5, 0.0], [5.0, 5.0]]
+    none = np.zeros(3, dtype=bool)
+    assert [c.count for c in memory.clusters(none)] == [2, 1]
+    assert [c.count for c in memory.clusters(none)] == [2, 1]
+    memory.position[2] = [0.9, 0.0]  # joins the others
+    clusters = memory.clusters(none)
+    assert [c.count for c in clusters] == [3]
+    assert np.array_equal(clusters[0].centre, memory.position.mean(axis=0))
+    assert [c.count for c in memory.clusters(np.array([False, False, True]))] == [2]

@@ -197,6 +197,7 @@ class ParticleMemory:
         self.top_speed = 0.0
         self.watched = 0
         self._last_sensed = np.zeros(count, dtype=bool)
+        self._clusters: tuple[bytes, list] = (b"", [])  # the last clusters, by particles
 
     @classmethod
     def for_scenario(cls, scenario: Scenario) -> ParticleMemory:
@@ -233,11 +234,20 @@ class ParticleMemory:
     def clusters(self, exclude: np.ndarray) -> list[ParticleCluster]:
         """Clusters of known particles outside `exclude` (e.g. those already caged),
         their centres in one compiled pass (_run_means) rather than a centroid call
-        and a split per cluster."""
+        and a split per cluster. The same particles at the same places give the same
+        clusters, kept from the last call (half the supervisor ticks of paper_fig8:
+        remembered particles no robot senses stay where they were seen)."""
         ids = np.flatnonzero(self.known & ~exclude)
         if len(ids) == 0:
             return []
-        labels = linked_labels(self.position[ids], CLUSTER_EPS)
+        points = self.position[ids]
+        key = ids.tobytes() + points.tobytes()
+        if self._clusters[0] != key:
+            self._clusters = key, self._cluster(ids, points)
+        return list(self._clusters[1])
+
+    def _cluster(self, ids: np.ndarray, points: np.ndarray) -> list[ParticleCluster]:
+        labels = linked_labels(points, CLUSTER_EPS)
         order = np.argsort(labels, kind="stable")  # each cluster's members in index order
         members = ids[order]
         cuts = [0, *(np.flatnonzero(np.diff(labels[order])) + 1).tolist(), len(members)]

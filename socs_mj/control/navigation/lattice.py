@@ -20,10 +20,22 @@ def coarsen(
     """Coarse cells in which more than `fraction` of the fine cells are set."""
     if fraction == 0.0:
         return any_blocks(fine, factor, shape)
-    padded = np.zeros((shape[0] * factor, shape[1] * factor), dtype=bool)
-    padded[: fine.shape[0], : fine.shape[1]] = fine
-    blocks = padded.reshape(shape[0], factor, shape[1], factor)
-    return np.count_nonzero(blocks, axis=(1, 3)) > fraction * factor * factor
+    return _set_per_block(fine, factor, shape[0], shape[1]) > fraction * factor * factor
+
+
+@njit(cache=True)
+def _set_per_block(fine, factor, n0, n1):
+    """How many fine cells are set in each coarse one (`factor` a side; those past the
+    fine grid's edge count as unset), compiled: numpy's count over the blocks of the
+    explored map cost a tenth of a millisecond each time a random goal is looked for."""
+    counts = np.zeros((n0, n1), dtype=np.int64)
+    rows, cols = fine.shape
+    for i in range(rows):
+        row = counts[i // factor]
+        for block in range(n1):
+            for j in range(block * factor, min(block * factor + factor, cols)):
+                row[block] += fine[i, j]
+    return counts
 
 
 def step_lengths(cell: float) -> tuple[float, float]:
@@ -53,6 +65,7 @@ def warm_up() -> None:
     coarse.warm_up()
     nothing = np.zeros((2, 2), dtype=bool)
     blocked_cells(nothing, np.zeros((2, 2)), 1.0, nothing, nothing)
+    coarsen(nothing, 1, (2, 2), 0.5)
     _in_sight(0.0, 0.0, 1.0, 1.0, 1.0, nothing)
     descend(np.zeros(2), (0, 0), np.zeros((2, 2)), nothing, nothing, 1.0, 1, 1)
 
