@@ -28,6 +28,7 @@ the supervisor says so, heads for the final goal.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -365,5 +366,11 @@ def supervisor_input(state: FlockState, time_s: float, arena_size) -> Supervisor
         collected=state.collected,
         capacity_max=state.capacity,
         distance_to_temporary_goal=None if goal is None else length(goal.position - state.centre),
-        arena_diagonal=float(np.hypot(*arena_size[:2])),
+        arena_diagonal=arena_diagonal(tuple(arena_size)),
     )
+
+
+@functools.lru_cache(maxsize=8)
+def arena_diagonal(arena_size: tuple[float, ...]) -> float:
+    """The arena's diagonal in the plane, worked out once per arena: every decision's."""
+    return float(np.hypot(*arena_size[:2]))

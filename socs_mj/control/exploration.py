@@ -310,7 +310,7 @@ class Explorer:
             return np.arange(len(clusters))
         floor = self.navigator.travel_floor(state.centre, stands)
         floor = np.maximum(floor * (1.0 - MARGIN) - MARGIN, 0.0)
-        onward = np.linalg.norm(centres - self.goal, axis=1)
+        onward = norms(centres - self.goal)
         room = max(capacity - state.collected, 1)
         counts = np.minimum([cluster.count for cluster in clusters], room)
         best = gain * counts / (1.0 + floor / CLUSTER_TRAVEL_SCALE)

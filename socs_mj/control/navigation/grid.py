@@ -282,7 +282,8 @@ class GridNavigator(CellGrid):
             if inflation <= least:
                 cost = np.ones(self.shape)
             else:
-                tight = np.clip((inflation - clearance) / (inflation - least), 0.0, 1.0)
+                tight = (inflation - clearance) / (inflation - least)  # clipped to [0, 1]:
+                tight = np.minimum(np.maximum(tight, 0.0), 1.0)  # np.clip's values, no NaN
                 cost = 1.0 + SQUEEZE_COST * tight
             remember(self._costs, key, cost)
         return cost

@@ -50,13 +50,16 @@ def blocked_cells(coarse, clearance, inflation, keep_out, last):
     passes, their arrays and an np.array_equal cost a few times more, whenever the map
     changes the grid of each clearance asked for."""
     blocked = np.empty(coarse.shape, dtype=np.bool_)
-    same = last.shape == coarse.shape
     for i in range(coarse.shape[0]):
         for j in range(coarse.shape[1]):
-            cell = coarse[i, j] or clearance[i, j] < inflation or keep_out[i, j]
-            blocked[i, j] = cell
-            same = same and last[i, j] == cell
-    return blocked, same
+            blocked[i, j] = coarse[i, j] | (clearance[i, j] < inflation) | keep_out[i, j]
+    if last.shape != coarse.shape:
+        return blocked, False
+    differ = False
+    for i in range(coarse.shape[0]):
+        for j in range(coarse.shape[1]):
+            differ |= blocked[i, j] != last[i, j]
+    return blocked, not differ
 
 
 def warm_up() -> None:

@@ -16,6 +16,7 @@ from typing import Protocol
 import numpy as np
 
 from socs_mj.control.perception import SharedMap
+from socs_mj.core.vec import norms
 
 KeepOut = tuple[tuple[tuple[float, ...], float], ...]  # (centre, radius) discs or balls
 
@@ -106,8 +107,8 @@ class CellGrid(ABC):
         its cell is (a planar start cut off at the nearest open cell adds the line to
         it, which the triangle keeps above)."""
         box = np.multiply(self.shape, self.cell)
-        ends = np.clip(np.asarray(points, dtype=float), 0.0, box), np.clip(start, 0.0, box)
-        reach = np.linalg.norm(ends[0] - ends[1], axis=-1)
+        ends = (np.minimum(np.maximum(end, 0.0), box) for end in (points, start))  # np.clip
+        reach = norms(np.subtract(*ends))
         return reach - self.cell * math.sqrt(len(self.shape))
 
     def flat_index(self, cells) -> np.ndarray:
