@@ -95,7 +95,9 @@ def time_episode(scenario, seed: int) -> tuple[float, float, float, dict]:
     return wall, float(env.physics.time()), per_tick, env.task.summary(env.physics)
 
 
-def _initial_physics(scenario, seed: int) -> SocsPhysics:
+def initial_physics(scenario, seed: int) -> SocsPhysics:
+    """A fresh physics of the scenario in the state its episode starts from, with no
+    command and no particle force: what the legs without the controller step."""
     physics = SocsPhysics.from_scenario(scenario)
     task = SocsTask(scenario, seed)
     with physics.reset_context():
@@ -107,7 +109,7 @@ def _initial_physics(scenario, seed: int) -> SocsPhysics:
 
 def time_controller_free(scenario, seed: int, sim_time: float) -> float:
     """Wall seconds of stepping the episode's physics, as the episode does, with no controller."""
-    physics = _initial_physics(scenario, seed)
+    physics = initial_physics(scenario, seed)
     per_tick = scenario.sim.steps_per_control
     ticks = round(sim_time / (per_tick * scenario.sim.timestep))
     start = time.perf_counter()
@@ -127,7 +129,7 @@ def recorded_inputs(scenario, seed: int) -> tuple[list, np.ndarray]:
 def time_replay(scenario, seed: int, inputs: list, final_qpos: np.ndarray) -> float:
     """Wall seconds of stepping a fresh physics with the recorded inputs; raises if it
     does not end where the episode did (then it would not be the same motion)."""
-    physics = _initial_physics(scenario, seed)
+    physics = initial_physics(scenario, seed)
     data = physics.data.ptr
     start = time.perf_counter()
     for nstep, ctrl, force in inputs:
@@ -142,7 +144,7 @@ def time_replay(scenario, seed: int, inputs: list, final_qpos: np.ndarray) -> fl
 
 def time_raw_mj_step(scenario, seed: int, sim_time: float) -> float:
     """Wall seconds of raw mj_step (rangefinders on every step) for the same time."""
-    physics = _initial_physics(scenario, seed)
+    physics = initial_physics(scenario, seed)
     model, data = physics.model.ptr, physics.data.ptr
     start = time.perf_counter()
     mujoco.mj_step(model, data, round(sim_time / model.opt.timestep))

@@ -16,6 +16,10 @@ sys.path.insert(0, str(BENCHMARKS))  # episode.py imports scenes.py beside it
 spec = importlib.util.spec_from_file_location("episode_benchmark", BENCHMARKS / "episode.py")
 episode = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(episode)
+sys.modules["episode"] = episode  # motion_physics.py imports it
+spec = importlib.util.spec_from_file_location("motion_physics", BENCHMARKS / "motion_physics.py")
+motion = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(motion)
 
 
 def test_the_time_outside_the_physics_is_part_of_the_episode_and_the_run_is_the_same():
@@ -48,3 +52,17 @@ def test_a_bad_override_is_one_line_and_exit_code_2(capsys):
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "[sim] nope: unknown key" in err
+
+
+@pytest.mark.parametrize("rays", [True, False])
+def test_the_motion_legs_move_as_the_episode_did_with_the_rangefinders_on_or_off(rays):
+    """The rangefinders do not act on the motion, so the replay ends where the episode
+    did either way; off, they keep the readings the episode started with."""
+    scenario = parse_scenario(small_flock("small", 20.0))
+    inputs, final_qpos = episode.recorded_inputs(scenario, seed=0)
+    start = episode.initial_physics(scenario, 0).range_data.copy()
+    _, contacts, physics = motion.time_leg(scenario, 0, inputs, moving=True, rays=rays)
+    assert (physics.data.qpos == final_qpos).all() and contacts >= 0
+    assert (physics.range_data == start).all() != rays
+    _, _, frozen = motion.time_leg(scenario, 0, inputs, moving=False, rays=rays)
+    assert not (frozen.data.qpos == final_qpos).all()  # the frozen leg did not move
