@@ -18,7 +18,8 @@ from socs_mj.analysis.workspaces import generate
 from socs_mj.config import parse_scenario
 from socs_mj.control.controller import FlockController
 from socs_mj.control.delivery import Delivery
-from socs_mj.control.stuck import PROGRESS_M, STUCK_S, StuckWatch
+from socs_mj.control.stuck import AVOID_S, PROGRESS_M, STUCK_S, StuckWatch
+from socs_mj.control.supervisor import Behaviour
 from socs_mj.core.events import EventLog, places
 from socs_mj.env.metrics import CARRY_M, EpisodeMetrics
 from socs_mj.env.rollout import run_episode
@@ -304,3 +305,27 @@ def test_a_flock_in_the_goal_holds_on_until_its_load_is_in_or_its_patience_is_sp
     assert delivery.unloaded(10.0 + delivery.patience, True, both, xy)
     assert not delivery.unloaded(30.0 + delivery.patience, False, both, xy)  # left: anew
     assert not delivery.unloaded(31.0 + delivery.patience, True, both, xy)
+
+
+def test_an_exploiting_flock_stuck_again_where_squeezing_failed_keeps_out_of_that_spot():
+    """Squeezing was the only way out for an exploiting flock: generated `large-0`
+    squeezed 23 times at one gap and finished 77 s short of the hard cap. Stuck a second
+    time before it got away, the flock keeps its centre out of the spot (the planner
+    routes round it) until AVOID_S has passed."""
+    scenario = parse_scenario(DEPOT_BY_THE_WALL)
+    controller = FlockController(scenario, np.random.default_rng(0))
+    state, planner, watch = controller.state, controller.planner, controller.stuck
+    state.behaviour, state.formed = Behaviour.EXPLOITATION, True
+    flock, target = state.first, np.array([10.5, 12.0])
+    flock.centre = np.array([6.0, 6.0])
+    found = [t for t in np.arange(0.0, 2 * STUCK_S + 1.5, 1.0)
+             if watch.watch(float(t), state, target, controller.explorer)]  # fmt: skip
+    assert found == [STUCK_S, 2 * STUCK_S + 1]
+    kinds = [event.data["action"] for event in controller.events.of_kind("stuck")]
+    assert kinds == ["squeezed", "kept out"]
+    assert planner.traps == (((6.0, 6.0), round(flock.radius, 1)),)
+    parked = controller.parking[state.parked(scenario.robots.count)]
+    planner.keep_out_for(flock, exploring=False, parked=parked)
+    assert planner.traps[0] in planner.keep_out
+    watch.watch(2 * STUCK_S + 1 + AVOID_S + 1.0, state, target, controller.explorer)
+    assert planner.traps == ()

@@ -72,6 +72,7 @@ class Planner:
         self.depot_keep_out: KeepOut = ()  # the parked robots' discs, in the last keep-out
         self._depot: tuple = ()  # their reach and the parked robots' slots, as bytes
         self.past_depot = False  # the explorer's goal lies past them: plans leave them out
+        self.traps: KeepOut = ()  # where the flock got stuck for good (control.stuck)
 
     @property
     def map(self):
@@ -137,11 +138,12 @@ class Planner:
         """While exploring, the formation's centre keeps out of the goal region; always,
         out of reach of the robots parked in the depot, which its robots would jam
         against (no rangefinder maps a robot), unless the explorer found the way on
-        only past them (`past_depot`). Rounded, so the keep-out, and the grids it
-        shapes, change only when the formation's size does. An unchanged keep-out is
-        kept as the very tuple it was, and so are the depot's discs: the navigator's
-        caches compare it whole on every query, which is one identity test then, not
-        a test of each disc's floats."""
+        only past them (`past_depot`), and out of the `traps` the stuck watch set.
+        Rounded, so the keep-out, and the grids it shapes, change only when the
+        formation's size does. An unchanged keep-out is kept as the very tuple it
+        was, and so are the depot's discs: the navigator's caches compare it whole on
+        every query, which is one identity test then, not a test of each disc's
+        floats."""
         self.formation = flock
         goal = ((tuple(self.goal), self.goal_radius + flock.radius),) if exploring else ()
         reach = round(flock.radius + 2 * self.robot_radius, 1)
@@ -149,7 +151,7 @@ class Planner:
         if depot != self._depot:
             self._depot = depot
             self.depot_keep_out = tuple((tuple(p), reach) for p in parked)
-        keep_out = goal + (() if self.past_depot else self.depot_keep_out)
+        keep_out = goal + (() if self.past_depot else self.depot_keep_out) + self.traps
         if keep_out != self.keep_out:
             self.keep_out = keep_out
 

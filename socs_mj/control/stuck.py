@@ -7,8 +7,12 @@ flock is stuck (a small obstacle inside or astride the arc, a pocket the potenti
 field holds it in). It then, while exploring, drops its temporary goal and keeps
 away from that goal's area for AVOID_S (control.exploration's `avoid`); in
 Exploitation, where the goal cannot be dropped, it squeezes to its tightest circle
-for SQUEEZE_S so the planner's narrowest way fits it. Each time it logs a `stuck`
-event, and `recovered` once it moves on again.
+for SQUEEZE_S so the planner's narrowest way fits it. Stuck there again, not having
+got away (squeezing did not get it through), it also keeps its centre out of that
+spot for AVOID_S, so the planner routes round it (or, with no way round, waits by it
+until then): generated `large-0` squeezed 23 times at one gap, and finished 77 s short
+of the hard cap. Each time it logs a `stuck` event, and `recovered` once it moves on
+again.
 """
 
 from __future__ import annotations
@@ -37,6 +41,8 @@ class StuckWatch:
         self.target: np.ndarray | None = None
         self.stuck_at: np.ndarray | None = None  # where the flock last got stuck
         self.squeeze_until = -np.inf
+        self.again = False  # the last stuck came before it had got away from the one before
+        self.traps: list = []  # ((centre, radius), until): spots kept out of (Planner.traps)
 
     def check(self, time_s: float, centre: np.ndarray, target: np.ndarray | None) -> bool:
         """True when the flock has just been found stuck (the caller recovers)."""
@@ -57,6 +63,7 @@ class StuckWatch:
         if start_distance - distance >= PROGRESS_M or moved >= PROGRESS_M:
             return False
         self.samples.clear()
+        self.again = self.stuck_at is not None
         self.stuck_at = np.array(centre, dtype=float)
         return True
 
@@ -66,6 +73,7 @@ class StuckWatch:
         single, formed formation is watched (sub-flocks wait for each other)."""
         flock = state.first
         single = len(state.formations) == 1 and state.formed
+        self._lift_traps(time_s, explorer.planner)
         if not self.check(time_s, flock.centre, target if single else None):
             return False
         goal = flock.temporary_goal
@@ -73,10 +81,21 @@ class StuckWatch:
             explorer.avoid(goal, time_s + AVOID_S)
             flock.temporary_goal = None
             self.report(time_s, flock.centre, "left its goal")
-        else:
-            self.squeeze_until = time_s + SQUEEZE_S
-            self.report(time_s, flock.centre, "squeezed")
+            return True
+        self.squeeze_until = time_s + SQUEEZE_S
+        if self.again:
+            spot = (tuple(round(v, 1) for v in flock.centre.tolist()), round(flock.radius, 1))
+            self.traps.append((spot, time_s + AVOID_S))
+            self._lift_traps(time_s, explorer.planner)
+        self.report(time_s, flock.centre, "kept out" if self.again else "squeezed")
         return True
+
+    def _lift_traps(self, time_s: float, planner) -> None:
+        """The planner's traps: the spots still kept out of."""
+        self.traps = [(spot, until) for spot, until in self.traps if until > time_s]
+        traps = tuple(spot for spot, _ in self.traps)
+        if traps != planner.traps:
+            planner.traps = traps
 
     def report(self, time_s: float, centre: np.ndarray, action: str) -> None:
         self.events.emit(time_s, "stuck", x=float(centre[0]), y=float(centre[1]), action=action)
