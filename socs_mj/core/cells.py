@@ -98,16 +98,24 @@ def row_cells(points, reach):
 
 
 @njit(cache=True, inline="always")
-def runs(points, row, cells, bounds):
-    """Write into `bounds` where each run of the cells around points[row] begins and ends in
-    the cells' order (row_cells); return how many runs. Their points come in the order
-    near finds them, the order the sums add in."""
-    low, cell, shape, starts, _ = cells
+def _cell_of(points, row, low, cell, shape):
+    """The cell of points[row] in a grid (its x, y and z, z 0 in the plane) and the
+    grid's depth (1 in the plane); inlined where the neighbours are looked for."""
     depth, z = 1, 0
     if len(low) == 3:
         depth, z = shape[2], int(np.floor((points[row, 2] - low[2]) / cell))
     y = int(np.floor((points[row, 1] - low[1]) / cell))
     x = int(np.floor((points[row, 0] - low[0]) / cell))
+    return x, y, z, depth
+
+
+@njit(cache=True, inline="always")
+def runs(points, row, cells, bounds):
+    """Write into `bounds` where each run of the cells around points[row] begins and ends in
+    the cells' order (row_cells); return how many runs. Their points come in the order
+    near finds them, the order the sums add in."""
+    low, cell, shape, starts, _ = cells
+    x, y, z, depth = _cell_of(points, row, low, cell, shape)
     first, last = max(x - 1, 0), min(x + 1, shape[0] - 1)
     count = 0
     if first > last:
@@ -127,11 +135,7 @@ def near(points, row, grid, found):
     callers' sums add in; the point's own cell is worked out once, not per neighbour
     cell, as this runs for every point at every control tick."""
     low, cell, shape, starts, order = grid
-    depth, z = 1, 0
-    if len(low) == 3:
-        depth, z = shape[2], int(np.floor((points[row, 2] - low[2]) / cell))
-    y = int(np.floor((points[row, 1] - low[1]) / cell))
-    x = int(np.floor((points[row, 0] - low[0]) / cell))
+    x, y, z, depth = _cell_of(points, row, low, cell, shape)
     count = 0
     for k in range(max(z - 1, 0), min(z + 2, depth)):
         for j in range(max(y - 1, 0), min(y + 2, shape[1])):
