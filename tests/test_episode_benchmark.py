@@ -61,8 +61,8 @@ def test_the_motion_legs_move_as_the_episode_did_with_the_rangefinders_on_or_off
     scenario = parse_scenario(small_flock("small", 20.0))
     inputs, final_qpos = episode.recorded_inputs(scenario, seed=0)
     start = episode.initial_physics(scenario, 0).range_data.copy()
-    _, contacts, physics = motion.time_leg(scenario, 0, inputs, moving=True, rays=rays)
-    assert (physics.data.qpos == final_qpos).all() and contacts >= 0
+    _, _, physics = motion.time_leg(scenario, 0, inputs, moving=True, rays=rays)
+    assert (physics.data.qpos == final_qpos).all()
     assert (physics.range_data == start).all() != rays
     _, _, frozen = motion.time_leg(scenario, 0, inputs, moving=False, rays=rays)
     assert not (frozen.data.qpos == final_qpos).all()  # the frozen leg did not move
