@@ -1,0 +1,108 @@
+"""Wall capture: one cluster against a wall, in an open arena, and nothing else.
+
+The `walls` and `concave` families lose most of their particles at walls (over half of
+them: `benchmarks/generalization.py`'s second table), but each of their runs mixes
+exploration, several clusters and the clock, and one run's delivered share swings by
+up to 0.3 with any change to the flock's motion. Here the flock meets a single
+cluster of CLUSTER particles against the north wall of a 12 x 10 m arena, so what a
+run delivers says how well the flock takes a cluster off a wall, and the seeds'
+spread is small enough to compare two versions of the wall sweep on a minute of runs.
+
+Placements (the cluster's centre): `wall`, 0.3 m off the north wall in the middle;
+`off`, 0.8 m off it; `corner`, 0.3 m off both walls of the north-east corner. Each
+runs at episode seeds 0..K-1, every controller key at its default. Prints, per
+placement and overall: runs, the median and mean delivered share, the mean share the
+cage ever collected, and runs with a `wall_sweep` event; the last line is one JSON
+object of the same figures.
+
+    MUJOCO_GL=disable python benchmarks/wall_capture.py [--seeds 8] [--jobs 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+
+os.environ.setdefault("MUJOCO_GL", "disable")
+
+from socs_mj.analysis.sweep import Run, episode_result, execute, markdown_table  # noqa: E402
+from socs_mj.config import parse_scenario  # noqa: E402
+
+CLUSTER = 20  # particles: the auto flock has 7 robots, as in the `walls` workspaces
+PLACEMENTS = {"wall": (6.0, 9.7), "off": (6.0, 9.2), "corner": (11.7, 9.7)}
+TEMPLATE = """
+name = "wall_capture_{placement}"
+[arena]
+size = [12.0, 10.0]
+[robots]
+count = 10
+[depot]
+center = [6.0, 1.0]
+size = [2.6, 1.6]
+[goal]
+center = [1.8, 4.0]
+radius = 1.4
+[supervisor]
+t_max = 240.0
+[[particles.clusters]]
+center = [{x}, {y}]
+count = {count}
+spread = 0.7
+"""
+
+
+def placement_runs(seeds: int) -> list[Run]:
+    """Every placement at episode seeds 0..seeds-1."""
+    runs = []
+    for placement, (x, y) in PLACEMENTS.items():
+        text = TEMPLATE.format(placement=placement, x=x, y=y, count=CLUSTER)
+        scenario = parse_scenario(text, f"wall_capture_{placement}.toml")
+        runs += [Run(scenario, seed, values=(("placement", placement),)) for seed in range(seeds)]
+    return runs
+
+
+def capture_row(run: Run) -> dict:
+    """What one run delivered and caged, and whether it swept the wall."""
+    result = episode_result(run)
+    summary = result.summary
+    total = summary["particles_total"]
+    return {
+        **dict(run.values),
+        "seed": run.seed,
+        "delivered_share": summary["particles_delivered"] / total,
+        "collected_share": summary["particles_collected"] / total,
+        "swept": any(event.kind == "wall_sweep" for event in result.metrics.events),
+    }
+
+
+def figures(rows: list[dict], name: str) -> dict:
+    """A group of runs' figures."""
+    delivered = [row["delivered_share"] for row in rows]
+    return {
+        "placement": name,
+        "runs": len(rows),
+        "delivered_median": round(statistics.median(delivered), 3),
+        "delivered_mean": round(statistics.fmean(delivered), 3),
+        "collected_mean": round(statistics.fmean(row["collected_share"] for row in rows), 3),
+        "swept": sum(row["swept"] for row in rows),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=8, help="episode seeds per placement")
+    parser.add_argument("--jobs", type=int, default=1, help="parallel runs (default 1)")
+    args = parser.parse_args(argv)
+    if args.seeds < 1 or args.jobs < 1:
+        parser.error("--seeds and --jobs must be at least 1")
+    rows = execute(placement_runs(args.seeds), jobs=args.jobs, work=capture_row)
+    table = [figures([r for r in rows if r["placement"] == p], p) for p in PLACEMENTS]
+    table.append(figures(rows, "overall"))
+    print(markdown_table(table, list(table[0])))
+    print(json.dumps(table))
+
+
+if __name__ == "__main__":
+    main()
