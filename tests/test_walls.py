@@ -66,3 +66,25 @@ def test_no_sweep_without_a_wall_or_from_beyond_it():
     assert not start_sweep(goal, shared, np.array([6.0, 4.0]), 0.0)
     shared.obstacle[:, int(6.5 / shared.cell)] = True  # a wall on the flock's side
     assert not start_sweep(goal, shared, np.array([6.0, 7.5]), 0.0)
+
+
+def test_a_closing_arc_turns_its_mouth_square_to_the_wall_though_it_drifts_sideways():
+    """The sweep closes in only till, facing the wall, its tips reach it; an arc turned
+    along its motion, which drifts sideways onto a cluster off to one side, never
+    faced it, closed in till its patience ran out, and never backed off."""
+    env = environment(parse_scenario(AGAINST_THE_WALL), seed=0)
+    env.reset()
+    controller = env.task.controller
+    shape, geometry = controller.shape, controller.geometry
+    flock = geometry.new_formation(np.array([4.0, 9.0]), np.array([1.0, 0.0]), 1.0, np.arange(9))
+    goal = TemporaryGoal(np.array([6.5, 11.7]), "cluster", np.arange(10), 0.0, 10)
+    flock.temporary_goal = goal
+    controller.map.obstacle[:, -1] = True  # the north wall, as the rangefinders map it
+    assert start_sweep(goal, controller.map, flock.centre, 0.0)
+    for _ in range(45):  # 9 s at 5 Hz: the turn to the wall takes about 8 s
+        flock.slots = geometry.slots(flock)
+        shape.advance(flock, shape.velocity(flock, 0.0, False), False, 0, 0, 0.0)
+    assert goal.sweep.phase == "close"  # not at the wall yet: 2 m off it
+    facing = np.array([np.cos(flock.heading), np.sin(flock.heading)]) @ -goal.sweep.normal
+    assert facing > np.cos(np.radians(10.0))
+    assert flock.centre[0] > 4.5  # it drifted toward the cluster all the same

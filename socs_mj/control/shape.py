@@ -138,7 +138,7 @@ class ShapeDynamics:
         centre moved at, slowed by the turn (the robots' common velocity). A wall sweep
         holds the size, and backing off the wall the heading too."""
         if math.hypot(*velocity.tolist()) > 1e-3 and not backing(flock):
-            velocity = self._turn(flock, velocity)
+            velocity = self._turn(flock, velocity, self.sweep.facing(flock))
         dt = self.dt
         flock.centre = np.array(
             [c + v * dt for c, v in zip(flock.centre.tolist(), velocity.tolist(), strict=True)]
@@ -154,15 +154,18 @@ class ShapeDynamics:
         flock.span = clamp(wanted_span, flock.span - turn, flock.span + turn)
         return velocity
 
-    def _turn(self, flock: Formation, velocity: np.ndarray) -> np.ndarray:
-        """Turn toward the motion as fast as the outermost slots can be followed, and
-        slow the centre by what the turn's swing takes of the slots' speed.
+    def _turn(
+        self, flock: Formation, velocity: np.ndarray, toward: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Turn toward the motion (or `toward`) as fast as the outermost slots can be
+        followed, and slow the centre by what the turn's swing takes of the slots' speed.
 
         The swing is measured at the radius, the formation's half-width: an arc
         deformed along its heading is in a passage, and turning it at the rate its
         length allows would press it into the passage's walls."""
         turn_rate = min(TURN_RATE, TURN_SHARE * self.slot_speed / max(flock.radius, 1e-9))
-        swing = self.geometry.turn(flock, velocity, turn_rate * self.dt) / self.dt * flock.radius
+        heading = velocity if toward is None else toward
+        swing = self.geometry.turn(flock, heading, turn_rate * self.dt) / self.dt * flock.radius
         return clip_vector(velocity, max(self.slot_speed - swing, 0.0))
 
     def _size(self, flock: Formation, load: int, exploiting: bool, caged: int, time_s, squeeze):

@@ -97,6 +97,16 @@ class SweepMotion:
         chord = min(self.spacing / (2.0 * flock.radius), 1.0)
         return max(span, min(CLOSED_SPAN, (flock.size - 1) * 2.0 * math.asin(chord)))
 
+    def facing(self, flock: Formation) -> np.ndarray | None:
+        """Where a closing arc turns its mouth: square to the wall, not along its motion.
+        Turned along it, the sideways drift onto particles fleeing along the wall held
+        the heading off square, so the arc never counted as facing the wall, and closed
+        in till its patience ran out, never backing off (generated `walls-3`: 45 s at
+        23 particles, 0 caged). None when not closing in: the motion leads."""
+        if not sweeping(flock) or flock.temporary_goal.sweep.phase != "close":
+            return None
+        return -flock.temporary_goal.sweep.normal
+
     def velocity(self, flock: Formation, speed: float) -> np.ndarray | None:
         """The centre's velocity for its sweep's phase, moving the sweep on as its
         phases end; None once it is done (normal control again)."""
