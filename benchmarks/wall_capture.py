@@ -5,17 +5,19 @@ them: `benchmarks/generalization.py`'s second table), but each of their runs mix
 exploration, several clusters and the clock, and one run's delivered share swings by
 up to 0.3 with any change to the flock's motion. Here the flock meets a single
 cluster of CLUSTER particles against the north wall of a 12 x 10 m arena, so what a
-run delivers says how well the flock takes a cluster off a wall, and the seeds'
-spread is small enough to compare two versions of the wall sweep on a minute of runs.
+run delivers says how well the flock takes a cluster off a wall. At 16 seeds (48
+runs, about 30 s on 2 cores) the sweep's facing fix moved the overall mean delivered
+share by 0.002 (0.288 to 0.290) and the sweep of branch `gen-sweep` by 0.09 (to
+0.379): CHANGELOG.md.
 
 Placements (the cluster's centre): `wall`, 0.3 m off the north wall in the middle;
 `off`, 0.8 m off it; `corner`, 0.3 m off both walls of the north-east corner. Each
-runs at episode seeds 0..K-1, every controller key at its default. Prints, per
-placement and overall: runs, the median and mean delivered share, the mean share the
-cage ever collected, and runs with a `wall_sweep` event; the last line is one JSON
-object of the same figures.
+runs at episode seeds 0..K-1 (default 16), every controller key at its default.
+Prints, per placement and overall: runs, the median and mean delivered share, the
+mean share the cage ever collected, and runs with a `wall_sweep` event; the last line
+is one JSON object of the same figures.
 
-    MUJOCO_GL=disable python benchmarks/wall_capture.py [--seeds 8] [--jobs 2]
+    MUJOCO_GL=disable python benchmarks/wall_capture.py [--seeds 16] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -92,7 +94,7 @@ def figures(rows: list[dict], name: str) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=8, help="episode seeds per placement")
+    parser.add_argument("--seeds", type=int, default=16, help="episode seeds per placement")
     parser.add_argument("--jobs", type=int, default=1, help="parallel runs (default 1)")
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.jobs < 1:
