@@ -24,7 +24,7 @@ def test_every_placement_runs_at_every_seed_with_its_cluster_against_a_wall():
         (cluster,) = scenario.particles.clusters
         centre, size = np.asarray(cluster.center), np.asarray(scenario.arena.size)
         assert np.minimum(centre, size - centre).min() < 1.0  # within reach of a wall
-        assert scenario.obstacles == () or not len(scenario.obstacles)
+        assert not scenario.obstacles  # an open arena: the wall is all there is
 
 
 def test_a_run_reports_its_shares_and_whether_it_swept():

@@ -6,7 +6,7 @@ import numpy as np
 
 from socs_mj.config import parse_scenario
 from socs_mj.control.state import TemporaryGoal
-from socs_mj.control.walls import start_sweep
+from socs_mj.control.walls import SQUARE, start_sweep
 from socs_mj.env.rollout import run_episode
 from socs_mj.env.task import environment
 
@@ -86,5 +86,5 @@ def test_a_closing_arc_turns_its_mouth_square_to_the_wall_though_it_drifts_sidew
         shape.advance(flock, shape.velocity(flock, 0.0, False), False, 0, 0, 0.0)
     assert goal.sweep.phase == "close"  # not at the wall yet: 2 m off it
     facing = np.array([np.cos(flock.heading), np.sin(flock.heading)]) @ -goal.sweep.normal
-    assert facing > np.cos(np.radians(10.0))
+    assert facing > SQUARE
     assert flock.centre[0] > 4.5  # it drifted toward the cluster all the same

@@ -136,7 +136,8 @@ class ShapeDynamics:
         """Turn the heading, move the virtual centre, size the formation and its span
         (`squeeze`: to its tightest circle, to get unstuck); returns the velocity the
         centre moved at, slowed by the turn (the robots' common velocity). A wall sweep
-        holds the size, and backing off the wall the heading too."""
+        holds the size; closing in, it turns square to the wall (SweepMotion.facing),
+        and backing off it holds the heading."""
         if math.hypot(*velocity.tolist()) > 1e-3 and not backing(flock):
             velocity = self._turn(flock, velocity, self.sweep.facing(flock))
         dt = self.dt

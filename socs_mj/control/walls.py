@@ -101,8 +101,8 @@ class SweepMotion:
         """Where a closing arc turns its mouth: square to the wall, not along its motion.
         Turned along it, the sideways drift onto particles fleeing along the wall held
         the heading off square, so the arc never counted as facing the wall, and closed
-        in till its patience ran out, never backing off (generated `walls-3`: 45 s at
-        23 particles, 0 caged). None when not closing in: the motion leads."""
+        in till its patience ran out, never backing off (generated `walls-3`, seed 0:
+        23 particles, none caged). None when not closing in: the motion leads."""
         if not sweeping(flock) or flock.temporary_goal.sweep.phase != "close":
             return None
         return -flock.temporary_goal.sweep.normal
