@@ -179,6 +179,48 @@ def test_static_particles_are_pushed_into_the_goal(static_delivery):
     assert static_delivery["particles_delivered"] > 0
 
 
+@pytest.fixture(scope="module")
+def static_load() -> dict:
+    """30 static particles, more than the first formation of 12 robots' C(n) times
+    Expansion's EXPAND_AT: a load pushed all the way, with robots to spare."""
+    text = """
+name = "static_load"
+[arena]
+size = [12.0, 12.0]
+[robots]
+count = 12
+[depot]
+center = [10.0, 1.5]
+size = [2.0, 2.0]
+[goal]
+center = [6.0, 10.0]
+radius = 1.5
+[supervisor]
+t_max = 250.0
+[particles]
+motion = "static"
+[[particles.clusters]]
+center = [6.0, 5.0]
+count = 30
+spread = 0.5
+"""
+    return run_episode(parse_scenario(text), seed=0).summary
+
+
+def test_a_pushed_static_load_does_not_squeeze_out_through_the_back(static_load):
+    """Static particles do not collide with one another: a pushed load piles against
+    the back, and its pile pressed apart two robots PUSH_GAP_SHARE = 0.7 of a
+    particle's width apart, till it passed between them (0 of 30 delivered)."""
+    assert static_load["particles_delivered"] >= 20
+
+
+def test_a_flock_pushing_its_load_recruits_no_one(static_load):
+    """A recruit's gap in a pushing formation's back lets the load out, and a recruit
+    caught inside its tight ring rides at its centre."""
+    events = [action["event"] for action in static_load["actions"]]
+    assert "expansion_start" not in events
+
+
 DEPOT_BY_THE_WALL = """
 name = "depot_by_the_wall"
 [arena]

@@ -208,6 +208,22 @@ def test_particle_memory_senses_only_within_range():
     np.testing.assert_array_equal(memory.known, [True, True, True, False])
 
 
+def test_particles_a_robot_outside_the_flock_pushes_do_not_count_as_moving_on_their_own():
+    """A recruit ploughing through a static load knocks its particles about; taken for
+    their own speed, they made the flock let its load go (generated `static-4`)."""
+    flock_robot, recruit = [0.0, 0.0], [0.6, 0.0]
+    before = np.array([[0.75, -0.1], [0.8, 0.0], [0.75, 0.1]])  # touching the recruit
+    after = before + [0.1, 0.0]  # 0.5 m/s in one 0.2 s tick
+    speeds = []
+    for every_robot in (None, np.array([flock_robot, recruit])):
+        memory = ParticleMemory(3, sensing_range=2.0, dt=0.2, contact=0.31)
+        for particles in (before, after):
+            memory.sense(np.array([flock_robot]), particles, every_robot)
+        speeds.append(memory.top_speed)
+    assert speeds[0] == pytest.approx(0.5)  # the flock's robots alone: taken as their own
+    assert speeds[1] == 0.0
+
+
 def test_step_computes_sensors_at_the_latest_position(physics):
     # Robot 0 drives east along y = 3.5 toward the square's west face (x = 3.5).
     place(physics, [[1.0, 3.5], [1.0, 1.0]], FAR_PARTICLES)

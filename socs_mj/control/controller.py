@@ -142,16 +142,9 @@ class FlockController:
         self.shape = ShapeDynamics(s, geometry, self.navigator, self.deformation, self.pushing)
         self.stuck = StuckWatch(self.events)
         self.detours = Detours(self.planner)
+        recruiting = (self.gains, self.ray_directions, self.pushing)
         self.expansion = (
-            Expansion(
-                s,
-                geometry,
-                self.planner,
-                self.memory,
-                self.events,
-                self.gains,
-                self.ray_directions,
-            )
+            Expansion(s, geometry, self.planner, self.memory, self.events, *recruiting)
             if s.flock.expansion
             else None
         )
@@ -188,7 +181,7 @@ class FlockController:
         members = state.members
         xy = robot_xy[members]
         self.map.integrate_rays(xy, self.ray_directions, ranges[members], mark_free=self.slow)
-        sensed = self.memory.sense(xy, particle_xy)
+        sensed = self.memory.sense(xy, particle_xy, robot_xy)
         if self.slow:
             self._update_cage(robot_xy, sensed)
             self.map.mark_explored(xy, self.scenario.robots.sensors.particle_range)

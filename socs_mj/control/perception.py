@@ -212,18 +212,27 @@ class ParticleMemory:
             contact=s.robots.radius + s.particles.radius + CONTACT_MARGIN,
         )
 
-    def sense(self, robot_xy: np.ndarray, particle_xy: np.ndarray) -> np.ndarray:
+    def sense(
+        self, robot_xy: np.ndarray, particle_xy: np.ndarray, every_robot: np.ndarray | None = None
+    ) -> np.ndarray:
         """Update from the particles within R_part of any robot; returns the sensed mask.
 
         A remembered particle whose last position is in range but which is no
         longer seen there has moved away; it is forgotten until sensed again. The
         particles' speeds are folded in on the way (`top_speed`): those sensed twice
-        in a row that a robot is near enough to stir (REACT_RANGE) but does not touch.
+        in a row that a robot is near enough to stir (REACT_RANGE) but that no robot
+        touches, of the flock or of `every_robot` (default: the flock's). A recruit
+        is not of the flock yet, but the particles it pushes do not move on their
+        own: generated `static-4`'s recruit, ploughing out through a pushed load,
+        knocked particles at 0.44 m/s, and the flock took its static load for one
+        that follows it, and let it go.
         """
         sensed = np.empty(len(particle_xy), dtype=bool)
         memory = (self.position, self.known, self.ever_sensed, self._last_sensed)
+        robots = float_rows(robot_xy)
+        touching = robots if every_robot is None else float_rows(every_robot)
         watched, step = _fold_sensing(
-            float_rows(particle_xy), float_rows(robot_xy), self.range, self.contact, memory, sensed
+            float_rows(particle_xy), robots, touching, self.range, self.contact, memory, sensed
         )
         self._last_sensed = sensed
         if watched >= 3:
@@ -330,7 +339,7 @@ def _mark_hits(origins, directions, dists, limit, cell, shape, obstacle, fresh):
 
 
 @njit(cache=True)
-def _fold_sensing(particle_xy, robot_xy, reach, contact, memory, sensed):
+def _fold_sensing(particle_xy, robot_xy, every_robot, reach, contact, memory, sensed):
     """One tick's sensing, particle by particle, into the memory's arrays (`memory`:
     its positions, known, ever sensed and last sensed); returns how many particles were
     watched for their speed and the 90th percentile of how far they moved since the
@@ -338,12 +347,13 @@ def _fold_sensing(particle_xy, robot_xy, reach, contact, memory, sensed):
     dozen particles, and no second call for the percentile."""
     position, known, ever, last = memory
     nearest = nearest_within(particle_xy, robot_xy, reach)
+    touched = nearest_within(particle_xy, every_robot, contact)
     steps = np.empty(len(nearest))
     watched = 0
     for p in range(len(nearest)):
         seen = nearest[p] < reach
         sensed[p] = seen
-        if seen and last[p] and contact < nearest[p] < REACT_RANGE:
+        if seen and last[p] and contact < nearest[p] < REACT_RANGE and touched[p] == np.inf:
             steps[watched] = np.sqrt(squared_distance(particle_xy[p], position[p]))
             watched += 1
         if seen:

@@ -5,9 +5,14 @@ The flock tells from its own sensing: ParticleMemory.top_speed is the fastest th
 particles were seen to move while no robot touched them. Below FOLLOW_SHARE of the
 cruise speed they are pushed, not led. A formation that then carries particles
 
-* closes its gaps below a particle's width (PUSH_GAP_SHARE of it; tighter than
-  D_Rmin if need be) and its neighbours repel each other only inside that gap, so
-  its back holds the load instead of letting it slip through;
+* closes its gaps well below a particle's width (PUSH_GAP_SHARE of it; tighter
+  than D_Rmin if need be) and its neighbours repel each other only inside that gap,
+  so its back holds the load instead of letting it slip through. Particles do not
+  collide with one another, so a pushed load piles up against the back, and the
+  pile presses the robots beside it apart: at 0.7 of a particle's width, the gap
+  at the back of 10 robots pushing 39 particles opened to the whole width (0.12 m)
+  and the pile went through (generated `static-12`);
+* recruits no one (actions.expansion): a recruit's gap is a hole in the back;
 * stops dodging its load: its robots hold their slots against the particles;
 * slows to PUSH_SPEED_SHARE of the cruise speed;
 * delivers with a flat blade: a pushed load rides just in front of the formation's
@@ -36,7 +41,7 @@ from socs_mj.control.state import Formation
 from socs_mj.core.vec import centroid, clamp
 
 FOLLOW_SHARE = 0.5  # of cruise speed: particles seen slower than this are pushed, not led
-PUSH_GAP_SHARE = 0.7  # of a particle's width: the widest gap between robots while pushing
+PUSH_GAP_SHARE = 0.3  # of a particle's width: the widest gap between robots while pushing
 PUSH_INFLUENCE = 0.8  # of the push gap: how far neighbours repel each other while pushing
 PUSH_SPEED_SHARE = 0.6  # of cruise speed: how fast a formation pushes its load
 BLADE_DEPTH = 0.1  # m: semi-axis along the heading of the blade that delivers a pushed load

@@ -14,7 +14,11 @@ recruiting one or two of them:
 It takes two robots when the expected particles exceed what one more robot adds,
 one otherwise, and none when the gain is below MIN_EXTRA_PARTICLES. With no robot
 left in the depot the flock cannot grow, and a full flock then exploits (the
-supervisor's capacity condition, eq. 4).
+supervisor's capacity condition, eq. 4). Nor does a formation that pushes its load
+(control.pushing) recruit: a recruit's gap is a hole in its back, and a recruit that
+gets inside its tight ring is held at the centre by the ring's repulsion (generated
+`static-4`: one rode there some 90 s, and ploughed the load out when it gave up and went
+home).
 
 The formation opens gaps next to its tip nearest the recruits and grows onto its
 larger layout; the recruits travel through the planner and join within
@@ -34,6 +38,7 @@ from socs_mj.control.geometry.base import FormationGeometry, assign_slots
 from socs_mj.control.perception import ParticleMemory
 from socs_mj.control.planning import Planner
 from socs_mj.control.potential import FieldGains, neighbour_repulsion, obstacle_repulsion
+from socs_mj.control.pushing import Pushing
 from socs_mj.control.state import FlockState
 from socs_mj.core.events import EventLog
 from socs_mj.core.vec import clip_speed, length
@@ -72,8 +77,11 @@ class Expansion:
         events: EventLog,
         gains: FieldGains,
         ray_directions: np.ndarray,
+        pushing: Pushing | None = None,
     ):
+        """`pushing` tells whether the formation pushes its load (None: it never does)."""
         self.scenario = scenario
+        self.pushing = pushing
         self.geometry = geometry
         self.planner = planner
         self.memory = memory
@@ -88,6 +96,8 @@ class Expansion:
     def plan(self, state: FlockState, robot_xy: np.ndarray, mean_speed: float) -> list[int]:
         """Robots to recruit from the depot now (module docstring); empty for none."""
         flock, capacity = state.first, self.geometry.capacity
+        if self.pushing is not None and self.pushing.pushes(flock):
+            return []
         parked = state.parked(self.scenario.robots.count)
         n = flock.size
         now = capacity(n)
