@@ -159,3 +159,23 @@ def test_a_turning_formation_moves_no_slot_faster_than_a_robot_can_follow(radius
         assert fastest <= SLOT_SPEED_SHARE * top * 1.01
         slots = moved
     assert flock.heading == pytest.approx(np.pi / 2)
+
+
+@pytest.mark.parametrize("collected", [0, 12])
+def test_a_loaded_exploring_arc_turns_before_it_moves_back_over_its_load(collected):
+    """Its particles follow the robots only as far as the robots surround them: an arc
+    backing up, as its heading lagged a waypoint behind it, left those in its mouth
+    (generated `rooms-12`, seed 1: 27 of 30 lost). Loaded and exploring, it turns
+    first and moves off only along where it faces; empty, it moves off at once."""
+    scenario = load_scenario("expansion")
+    controller = FlockController(scenario, np.random.default_rng(0))
+    shape, flock = controller.shape, controller.state.first
+    flock.centre, flock.heading, flock.collected = np.zeros(2), 0.0, collected
+    behind = np.array([-scenario.flock.cruise_speed, 0.0])
+    moved = [shape.advance(flock, behind, False, collected, collected, 0.0) for _ in range(5)]
+    back = -min(v[0] for v in moved)
+    if collected:
+        assert back == 0.0
+    else:
+        assert back > 0.5 * scenario.flock.cruise_speed
+    assert 0.0 < abs(flock.heading) < np.pi / 2  # turning, the short way or not

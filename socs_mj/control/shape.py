@@ -11,7 +11,10 @@ how the heading turns, how wide the formation opens and how far its span.
   to what the swing leaves. A wide formation therefore turns slower and advances
   slower while it turns, and its robots keep their slots and their spacing
   (`expansion`'s 14 robots round 110 particles had swung their tips faster than
-  a robot drives, and lost their spacing in about 6% of ticks).
+  a robot drives, and lost their spacing in about 6% of ticks). A planar arc that
+  carries particles while exploring moves only where it faces, slowing to a stop as
+  its motion turns half its span off its heading, and turns there: backing up, it
+  left the particles in its mouth behind.
 * Size: the formation opens as far as its load needs and shrinks to the room the
   map leaves around its centre, within its spacing limits; Deformation takes over
   where even the tightest circle does not fit a passage.
@@ -140,6 +143,8 @@ class ShapeDynamics:
         and backing off it holds the heading."""
         if math.hypot(*velocity.tolist()) > 1e-3 and not backing(flock):
             velocity = self._turn(flock, velocity, self.sweep.facing(flock))
+            if flock.collected and flock.forward is None and not exploiting:
+                velocity = velocity * self._ahead_of_load(flock, velocity)
         dt = self.dt
         flock.centre = np.array(
             [c + v * dt for c, v in zip(flock.centre.tolist(), velocity.tolist(), strict=True)]
@@ -168,6 +173,22 @@ class ShapeDynamics:
         heading = velocity if toward is None else toward
         swing = self.geometry.turn(flock, heading, turn_rate * self.dt) / self.dt * flock.radius
         return clip_vector(velocity, max(self.slot_speed - swing, 0.0))
+
+    @staticmethod
+    def _ahead_of_load(flock: Formation, velocity: np.ndarray) -> float:
+        """The share of its speed a loaded arc moves at: all of it straight ahead, none
+        at half its span off its heading or more, linear in the cosine between. Its
+        particles follow the robots only as far as the robots surround them, so an arc
+        backing up (its heading lagging a waypoint behind it) left those in its mouth:
+        generated `rooms-12`, seed 1, lost 27 of 30 so. Stopping already where the
+        motion turns sideways cost a wide flock, which turns slowly, its time to
+        explore (`large`). Exploiting, a flock heads for the goal along its plan and
+        the rule only cost the `expansion` task its spacing (seed 2: 92.6% of ticks
+        within [D_Rmin, D_Rmax], below the 95% its actions keep), so it holds only
+        while exploring."""
+        stop = math.cos(0.5 * flock.span)
+        cosine = flock.facing(velocity) / math.hypot(*velocity.tolist())
+        return clamp((cosine - stop) / (1.0 - stop), 0.0, 1.0)
 
     def _size(self, flock: Formation, load: int, exploiting: bool, caged: int, time_s, squeeze):
         """Open with the load, shrink to the room there is (or deform, where it must)."""

@@ -7,6 +7,7 @@ rule on them. `FlockState` is also what observations, metrics and logs read.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -86,6 +87,11 @@ class Formation:
     @property
     def deformed(self) -> bool:
         return self.along > self.radius + 1e-6
+
+    def facing(self, direction: np.ndarray) -> float:
+        """Cosine of the angle between the heading and the planar unit `direction`."""
+        x, y = direction.tolist()
+        return math.cos(self.heading) * x + math.sin(self.heading) * y
 
     def slot_order(self) -> np.ndarray:
         """Robot per slot index, -1 in the gaps."""

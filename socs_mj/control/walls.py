@@ -111,7 +111,7 @@ class SweepMotion:
         """The centre's velocity for its sweep's phase, moving the sweep on as its
         phases end; None once it is done (normal control again)."""
         sweep = flock.temporary_goal.sweep
-        facing = _facing(flock, -sweep.normal)
+        facing = flock.facing(-sweep.normal)
         if sweep.phase == "close" and facing > SQUARE and self._at_wall(flock):
             sweep.phase, sweep.stop = "back", flock.centre.copy()
         if sweep.phase == "close":
@@ -140,8 +140,3 @@ def _closing(flock: Formation, normal: np.ndarray) -> np.ndarray:
     offset = flock.temporary_goal.position - flock.centre
     way = -normal + (offset - (offset @ normal) * normal) / max(flock.radius, 1e-9)
     return way / np.linalg.norm(way)
-
-
-def _facing(flock: Formation, direction: np.ndarray) -> float:
-    """Cosine of the angle between the formation's heading and `direction`."""
-    return math.cos(flock.heading) * direction[0] + math.sin(flock.heading) * direction[1]
