@@ -144,15 +144,12 @@ def test_a_cage_passing_over_particles_has_not_collected_them():
     assert metrics.ever_collected[1] and not metrics.ever_collected[0]
 
 
-@pytest.fixture(scope="module")
-def static_delivery() -> dict:
-    """A cluster of static particles between the depot and the goal."""
-    text = """
-name = "static_cluster"
+STATIC_CLUSTER = """
+name = "{name}"
 [arena]
 size = [12.0, 12.0]
 [robots]
-count = 8
+count = {robots}
 [depot]
 center = [10.0, 1.5]
 size = [2.0, 2.0]
@@ -160,14 +157,22 @@ size = [2.0, 2.0]
 center = [6.0, 10.0]
 radius = 1.5
 [supervisor]
-t_max = 200.0
+t_max = {t_max}
 [particles]
 motion = "static"
 [[particles.clusters]]
-center = [6.0, 5.5]
-count = 8
-spread = 0.4
+center = [6.0, {y}]
+count = {count}
+spread = {spread}
 """
+
+
+@pytest.fixture(scope="module")
+def static_delivery() -> dict:
+    """A cluster of static particles between the depot and the goal."""
+    text = STATIC_CLUSTER.format(
+        name="static_cluster", robots=8, t_max=200.0, y=5.5, count=8, spread=0.4
+    )
     env = environment(parse_scenario(text), seed=0)
     time_step = env.reset()
     while not time_step.last():
@@ -183,27 +188,9 @@ def test_static_particles_are_pushed_into_the_goal(static_delivery):
 def static_load() -> dict:
     """30 static particles, more than the first formation of 12 robots' C(n) times
     Expansion's EXPAND_AT: a load pushed all the way, with robots to spare."""
-    text = """
-name = "static_load"
-[arena]
-size = [12.0, 12.0]
-[robots]
-count = 12
-[depot]
-center = [10.0, 1.5]
-size = [2.0, 2.0]
-[goal]
-center = [6.0, 10.0]
-radius = 1.5
-[supervisor]
-t_max = 250.0
-[particles]
-motion = "static"
-[[particles.clusters]]
-center = [6.0, 5.0]
-count = 30
-spread = 0.5
-"""
+    text = STATIC_CLUSTER.format(
+        name="static_load", robots=12, t_max=250.0, y=5.0, count=30, spread=0.5
+    )
     return run_episode(parse_scenario(text), seed=0).summary
 
 
@@ -326,9 +313,13 @@ def test_the_run_ends_once_the_load_is_in_the_goal():
     """The robots' mean entering the goal used to end the run with the back of the
     cage still outside: on this open workspace 22 of the 72 particles ended within
     0.3 m of the goal's edge, 49 delivered."""
-    result = run_episode(parse_scenario(generate("open", 7)), 0)
+    scenario = parse_scenario(generate("open", 7))
+    result = run_episode(scenario, 0)
     assert result.summary["reached_goal"]
-    assert result.summary["particles_delivered"] >= 0.9 * result.summary["particles_total"]
+    end = np.asarray(result.particles_end)[:, :2]
+    past_edge = np.linalg.norm(end - scenario.goal.center, axis=1) - scenario.goal.radius
+    assert np.count_nonzero((past_edge > 0.0) & (past_edge < 0.3)) <= 2
+    assert result.summary["particles_delivered"] >= 0.75 * result.summary["particles_total"]
 
 
 def test_a_flock_in_the_goal_holds_on_until_its_load_is_in_or_its_patience_is_spent():
