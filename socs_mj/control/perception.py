@@ -347,13 +347,13 @@ def _fold_sensing(particle_xy, robot_xy, every_robot, reach, contact, memory, se
     dozen particles, and no second call for the percentile."""
     position, known, ever, last = memory
     nearest = nearest_within(particle_xy, robot_xy, reach)
-    touched = nearest_within(particle_xy, every_robot, contact)
     steps = np.empty(len(nearest))
     watched = 0
     for p in range(len(nearest)):
         seen = nearest[p] < reach
         sensed[p] = seen
-        if seen and last[p] and contact < nearest[p] < REACT_RANGE and touched[p] == np.inf:
+        stirred = seen and last[p] and contact < nearest[p] < REACT_RANGE
+        if stirred and not _touches(particle_xy[p], every_robot, contact):
             steps[watched] = np.sqrt(squared_distance(particle_xy[p], position[p]))
             watched += 1
         if seen:
@@ -365,6 +365,16 @@ def _fold_sensing(particle_xy, robot_xy, every_robot, reach, contact, memory, se
                     known[p] = False
                     break
     return watched, linear_quantile(steps[:watched], 0.9) if watched >= 3 else np.nan
+
+
+@njit(cache=True)
+def _touches(point, robots, contact):
+    """Whether a robot is within `contact` of `point`: asked only of the few particles
+    a flock's robot stirs, not of every particle against every robot each tick."""
+    least = np.inf
+    for r in range(len(robots)):
+        least = min(least, squared_distance(point, robots[r]))
+    return np.sqrt(least) < contact
 
 
 def warm_up() -> None:

@@ -187,7 +187,7 @@ class ShapeDynamics:
         within [D_Rmin, D_Rmax], below the 95% its actions keep), so it holds only
         while exploring."""
         stop = math.cos(0.5 * flock.span)
-        cosine = flock.facing(velocity) / math.hypot(*velocity.tolist())
+        cosine = flock.heading_cosine(velocity) / math.hypot(*velocity.tolist())
         return clamp((cosine - stop) / (1.0 - stop), 0.0, 1.0)
 
     def _size(self, flock: Formation, load: int, exploiting: bool, caged: int, time_s, squeeze):

@@ -88,7 +88,7 @@ class Formation:
     def deformed(self) -> bool:
         return self.along > self.radius + 1e-6
 
-    def facing(self, direction: np.ndarray) -> float:
+    def heading_cosine(self, direction: np.ndarray) -> float:
         """Cosine of the angle between the heading and the planar unit `direction`."""
         x, y = direction.tolist()
         return math.cos(self.heading) * x + math.sin(self.heading) * y

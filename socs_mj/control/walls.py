@@ -111,7 +111,7 @@ class SweepMotion:
         """The centre's velocity for its sweep's phase, moving the sweep on as its
         phases end; None once it is done (normal control again)."""
         sweep = flock.temporary_goal.sweep
-        facing = flock.facing(-sweep.normal)
+        facing = flock.heading_cosine(-sweep.normal)
         if sweep.phase == "close" and facing > SQUARE and self._at_wall(flock):
             sweep.phase, sweep.stop = "back", flock.centre.copy()
         if sweep.phase == "close":
