@@ -135,6 +135,32 @@ def test_a_wall_cluster_left_uncaged_at_its_stand_point_is_swept_then_given_up_f
     assert explorer.given_up == [] and explorer.swept == []
 
 
+def test_a_wall_cluster_is_swept_from_a_radius_off_its_stand_point():
+    """Its particles flee the arc along the wall, and its stand point goes with them:
+    swept only from the stand point, the cluster was chased along the wall into a
+    corner (benchmarks/wall_capture.py's `wall` cluster, seed 0: 2 of 20 delivered)."""
+    explorer, state = explorer_by_a_wall()
+    goal = state.temporary_goal = explorer.update(state, 0.0, 1.5, capacity=50)
+    stand = explorer.stand_point(goal.position)
+    state.centre = stand - np.array([1.5, 0.0])  # 1.5 radii off: not yet
+    assert explorer.update(state, 5.0, 1.5, capacity=50) is goal and goal.sweep is None
+    state.centre = stand - np.array([0.8, 0.0])  # not at the stand point (0.5 radii)
+    assert explorer.update(state, 6.0, 1.5, capacity=50) is goal
+    assert goal.sweep is not None and goal.sweep.phase == "close"
+
+
+def test_a_cluster_a_fifth_of_a_radius_past_its_stand_point_is_a_wall_cluster():
+    """0.3 radii beyond where the centre may stand, an arc moving along the wall has
+    the cluster level with its flank, not in its mouth, and drives it ahead."""
+    explorer, state = explorer_by_a_wall()
+    explorer.memory.position[:, 0] = 9.3
+    goal = state.temporary_goal = explorer.update(state, 0.0, 1.5, capacity=50)
+    state.centre = explorer.stand_point(goal.position)
+    assert 0.2 < np.linalg.norm(goal.position - state.centre) < 0.5
+    assert explorer.update(state, 5.0, 1.5, capacity=50) is goal
+    assert goal.sweep is not None
+
+
 def test_a_loaded_flock_gives_a_wall_cluster_up_instead_of_sweeping_it():
     """Mouth turned to the wall and widened, a sweep lets a load out (generated
     `large-3` lost all 86 particles it carried)."""

@@ -25,6 +25,7 @@ from socs_mj.core.events import EventLog
 from socs_mj.core.vec import centroid, length, norms
 
 REACHED_FRACTION = 0.5  # of R_F: temporary goal reached
+SWEEP_START = 1.0  # of R_F from a wall cluster's stand point: its sweep starts
 CLUSTER_TRAVEL_SCALE = 4.0  # m: travel that halves a cluster's gain when choosing one
 MIN_CLUSTER_GAIN = 2.0  # particles at hand: a cluster worth less is not a goal
 GOAL_PATIENCE = 60.0  # s: a temporary goal not reached by then is given up
@@ -33,8 +34,10 @@ RANDOM_GOAL_SCALE = 4.0  # m: travel that halves a random temporary goal's appea
 RANDOM_CANDIDATES = 32  # random cells weighed when choosing a random temporary goal
 AIM_THROUGH = 0.5  # of R_F: how far beyond a cluster's centroid the flock aims
 AVOID_RADIUS = 2.0  # m around a goal the flock got stuck at, kept away from
-OUT_OF_REACH = 0.5  # of R_F: a cluster this far beyond its stand point lies where the
-# flock's centre cannot stand
+OUT_OF_REACH = 0.5  # of R_F: a school this far beyond its stand point lies where the
+# net's centre cannot stand (in 3D)
+WALL_CLUSTER = 0.2  # of R_F: in the plane, a cluster this far beyond its stand point is
+# against a wall: an arc standing that far short of it drives it along the wall
 WAYS_ON = ((False, False), (True, False), (True, True))  # the planner's (squeezed,
 # past_depot) clearances a random goal is looked for under, in turn
 MARGIN = 1e-9  # relative and absolute: a travel floor's cut (_hopeful), far above the
@@ -133,6 +136,7 @@ class Explorer:
         self.avoided: list[tuple[np.ndarray, float]] = []  # (where, until when)
         self.given_up: list[tuple[np.ndarray, int]] = []  # (where, particles left) not fitting
         self.swept: list[tuple[np.ndarray, int]] = []  # (where, particles left) swept
+        self.out_of_reach = WALL_CLUSTER if scenario.dims == 2 else OUT_OF_REACH
 
     def update(self, state, time_s: float, inflation: float, capacity: int) -> TemporaryGoal | None:
         """The current temporary goal while it lasts, else the next; None: all explored.
@@ -163,22 +167,42 @@ class Explorer:
         not, the particles it left uncaged are let be for IGNORE_LEFTOVERS, as they
         scatter from a cage. Particles that stay put (static or slow ones, which the
         flock pushes) are left where they are, so the flock comes back for them. A
-        cluster out of reach of its stand point is swept against its wall once the
-        flock stands there (control.walls), and given up only if that left it."""
-        if sweep_holds(goal, time_s) or not self._done(goal, state, time_s, inflation):
+        cluster out of reach of its stand point is swept against its wall as the
+        flock comes near (_starts_sweep), and given up only if that left it."""
+        if sweep_holds(goal, time_s) or self._starts_sweep(goal, state, time_s):
+            self._follow(goal, state)
+            return True
+        if not self._done(goal, state, time_s, inflation):
             self._follow(goal, state)
             return True
         left = goal.members[~state.caged[goal.members]]
         if goal.kind == "cluster" and len(left) and self._out_of_reach(goal, state):
-            if self._sweeps(goal, state, len(left)) and start_sweep(
-                goal, self.planner.map, state.centre, time_s
-            ):
-                self.swept.append((goal.position.copy(), len(left)))
-                return True
             self.give_up(goal, left)
         elif not left_behind(self.memory, self.scenario.flock.cruise_speed):
             self.ignored_until[left] = time_s + IGNORE_LEFTOVERS
         return False
+
+    def _starts_sweep(self, goal: TemporaryGoal, state, time_s: float) -> bool:
+        """Whether the flock starts sweeping a cluster beyond its stand point off its
+        wall: once it comes within SWEEP_START of a radius of that point, not once it
+        stands there. Its particles flee the arc along the wall, and the stand point
+        goes with them, so the flock chased them into a corner instead (the `wall`
+        cluster of benchmarks/wall_capture.py, seed 0: 4 m west, 2 of 20 delivered).
+        Once per goal (control.walls)."""
+        if goal.kind != "cluster" or goal.sweep is not None:
+            return False
+        left = goal.members[~state.caged[goal.members]]
+        if not len(left) or not self._sweeps(state, len(left)):
+            return False
+        stand = self.stand_point(goal.position)
+        if length(stand - state.centre) >= SWEEP_START * state.radius:
+            return False
+        if length(goal.position - stand) <= self.out_of_reach * state.radius:
+            return False
+        if not start_sweep(goal, self.planner.map, state.centre, time_s):
+            return False
+        self.swept.append((goal.position.copy(), len(left)))
+        return True
 
     def stand_point(self, point: np.ndarray) -> np.ndarray:
         """Where the flock's centre comes nearest to `point`: itself, or for a point
@@ -190,7 +214,7 @@ class Explorer:
     def _out_of_reach(self, goal: TemporaryGoal, state) -> bool:
         """Whether the cluster lies beyond where the flock's centre can stand."""
         beyond = length(goal.position - self.stand_point(goal.position))
-        return beyond > OUT_OF_REACH * state.radius
+        return beyond > self.out_of_reach * state.radius
 
     def give_up(self, goal: TemporaryGoal, left: np.ndarray) -> None:
         """Let be for good the particles a cluster goal out of the formation's reach left
@@ -251,17 +275,16 @@ class Explorer:
             return not (self.memory.known[members] & ~state.caged[members]).any()
         return False
 
-    def _sweeps(self, goal: TemporaryGoal, state, left: int) -> bool:
-        """Whether the flock, standing at the goal's stand point, may sweep the `left`
-        particles of its cluster off the wall: not particles that stay put, which
-        would not follow it off (`static` workspaces lost half their delivered share
-        to sweeps), nor while it carries as many as it could win, since a mouth turned
-        to the wall and widened may let the load out (generated `large-3` lost all 86
-        it carried). Sweeps are planar: a net has no mouth to turn to a wall."""
+    def _sweeps(self, state, left: int) -> bool:
+        """Whether the flock may sweep the `left` particles of its cluster off the wall:
+        not particles that stay put, which would not follow it off (`static`
+        workspaces lost half their delivered share to sweeps), nor while it carries
+        as many as it could win, since a mouth turned to the wall and widened may let
+        the load out (generated `large-3` lost all 86 it carried). Sweeps are planar:
+        a net has no mouth to turn to a wall."""
         if self.scenario.dims != 2 or state.collected >= left:
             return False
-        stays_put = left_behind(self.memory, self.scenario.flock.cruise_speed)
-        return not stays_put and self._reached(goal, state)
+        return not left_behind(self.memory, self.scenario.flock.cruise_speed)
 
     def _reached(self, goal: TemporaryGoal, state) -> bool:
         """Whether the formation's centre stands at the goal's stand point."""
