@@ -19,7 +19,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 import socs_mj
 from socs_mj.cli import main
-from socs_mj.config import parse_scenario
+from socs_mj.config import load_scenario, parse_scenario
 from socs_mj.env.rollout import run_episode
 from socs_mj.io.log import (
     FORMAT,
@@ -30,6 +30,7 @@ from socs_mj.io.log import (
     read_log,
     salvage,
 )
+from socs_mj.io.log.writer import portable_source
 
 # 8 x 8 m, 4 robots, 5 moving particles, one square obstacle: ~44 simulated seconds with
 # temporary goals, a behaviour switch and map updates.
@@ -114,6 +115,18 @@ def test_log_is_self_contained(logged):
     assert log.metadata["mujoco_version"] == mujoco.__version__
     scenario = log.scenario()
     assert scenario.name == "small_log" and scenario.flock.cruise_speed == 0.3
+
+
+def test_a_log_names_a_bundled_scenario_by_its_place_in_the_repository(tmp_path):
+    """Not by this checkout's absolute path, which names a machine: the golden logs
+    held `/work/...`, and re-recording them from another checkout rewrote it. A file
+    of the user's own is named as it was given."""
+    scenario = load_scenario("paper_fig8")
+    LogWriter(tmp_path / "bundled.mcap", scenario, 0).close({})
+    assert read_log(tmp_path / "bundled.mcap").metadata["scenario_source"] == (
+        "tasks/paper_fig8.toml"
+    )
+    assert portable_source("my_lab/arena.toml") == "my_lab/arena.toml"
 
 
 def test_log_records_flock_state_events_and_map(logged):

@@ -14,6 +14,7 @@ from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from socs_mj.config import Scenario
+from socs_mj.core.resources import tasks_dir
 from socs_mj.core.version import __version__
 from socs_mj.io.log.scene import FlockScene, static_scene
 from socs_mj.io.log.schema import (
@@ -91,7 +92,7 @@ class LogWriter:
             "mujoco_version": mujoco.__version__,
             "seed": str(self.seed),
             "scenario": scenario.name,
-            "scenario_source": str(scenario.source),
+            "scenario_source": portable_source(scenario.source),
             "overrides": json.dumps(overrides or {}, sort_keys=True, default=str),
             "robots": str(scenario.robots.count),
             "particles": str(scenario.particles_total),
@@ -274,6 +275,17 @@ class LogWriter:
             self._writer.finish()
         finally:
             self._file.close()
+
+
+def portable_source(source) -> str:
+    """Where the scenario came from, as a log records it: a bundled one as
+    `tasks/NAME.toml`, since the absolute path of this checkout's copy names a
+    machine (the golden logs held one); any other file as it was given."""
+    path = Path(str(source))
+    try:
+        return f"tasks/{path.resolve().relative_to(tasks_dir().resolve()).as_posix()}"
+    except (OSError, ValueError):
+        return str(source)
 
 
 def _descriptor(cls) -> bytes:
