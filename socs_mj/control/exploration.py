@@ -169,10 +169,11 @@ class Explorer:
         flock pushes) are left where they are, so the flock comes back for them. A
         cluster out of reach of its stand point is swept against its wall as the
         flock comes near (_starts_sweep), and given up only if that left it."""
-        if sweep_holds(goal, time_s) or self._starts_sweep(goal, state, time_s):
-            self._follow(goal, state)
-            return True
-        if not self._done(goal, state, time_s, inflation):
+        if (
+            sweep_holds(goal, time_s)
+            or self._starts_sweep(goal, state, time_s)
+            or not self._done(goal, state, time_s, inflation)
+        ):
             self._follow(goal, state)
             return True
         left = goal.members[~state.caged[goal.members]]
