@@ -195,10 +195,8 @@ class Explorer:
         left = goal.members[~state.caged[goal.members]]
         if not len(left) or not self._sweeps(state, len(left)):
             return False
-        stand = self.stand_point(goal.position)
-        if length(stand - state.centre) >= SWEEP_START * state.radius:
-            return False
-        if length(goal.position - stand) <= self.out_of_reach * state.radius:
+        near = length(self.stand_point(goal.position) - state.centre) < SWEEP_START * state.radius
+        if not near or not self._out_of_reach(goal, state):
             return False
         if not start_sweep(goal, self.planner.map, state.centre, time_s):
             return False
