@@ -5,9 +5,12 @@ from __future__ import annotations
 import csv
 import importlib.util
 import json
+import sys
 from pathlib import Path
 
-SCRIPT = Path(__file__).parents[1] / "benchmarks" / "generalization_table.py"
+BENCHMARKS = Path(__file__).parents[1] / "benchmarks"
+sys.path.insert(0, str(BENCHMARKS))  # generalization_table.py imports generalization.py
+SCRIPT = BENCHMARKS / "generalization_table.py"
 spec = importlib.util.spec_from_file_location("generalization_table", SCRIPT)
 generalization_table = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(generalization_table)
