@@ -20,7 +20,11 @@ JSON object with the per-family and overall figures and the wall time. A second 
 gives, per family, the share of all particles not delivered by where they ended
 (socs_mj.analysis.fates: lost after the cage collected them, left at walls and
 obstacles, never sensed, sensed but not collected), and the CSV has their counts per
-run.
+run. A third gives the delivered share of the particles of each placement of clusters
+the generator uses (socs_mj.analysis.workspaces.placements: in the open, against a
+wall, in a corner, against an obstacle, inside a U pocket), and what share of all
+particles that placement held; the CSV has the counts per run. A family's median
+cannot rise far above what its placements deliver.
 
     MUJOCO_GL=disable python benchmarks/generalization.py [--per-family 8] [--jobs 2]
         [--families open,rooms] [--first 0] [--episode-seed 0,1] [--out runs/generalization]
@@ -50,7 +54,7 @@ import numpy as np  # noqa: E402
 from socs_mj.analysis.fates import FATES, particle_fates  # noqa: E402
 from socs_mj.analysis.plots import RunPicture, draw_run  # noqa: E402
 from socs_mj.analysis.sweep import Run, episode_result, execute, markdown_table, write_csv  # noqa: E402
-from socs_mj.analysis.workspaces import FAMILIES, generate  # noqa: E402
+from socs_mj.analysis.workspaces import FAMILIES, PLACEMENTS, generate, placements  # noqa: E402
 from socs_mj.config import parse_scenario  # noqa: E402
 from socs_mj.env.rollout import run_episode  # noqa: E402
 
@@ -78,6 +82,8 @@ COLUMNS = [
 ]
 LOSSES = list(FATES[1:])  # where the particles not delivered ended (socs_mj.analysis.fates)
 COLUMNS += LOSSES
+PLACED = [f"{what}_{kind}" for kind in PLACEMENTS for what in ("particles", "delivered")]
+COLUMNS += PLACED  # how many particles each placement of clusters held, and delivered
 TABLE = ["family", "runs", "reached_goal", "delivered_median", "delivered_q1"]
 TABLE += ["hard_cap", "crashes", "stuck_events"]
 
@@ -120,9 +126,41 @@ def guarded_row(run: Run) -> dict:
 
 
 def fated_row(run: Run) -> dict:
-    """The run's summary fields, and where its particles ended."""
+    """The run's summary fields, where its particles ended, and what it delivered of
+    each placement of clusters."""
     result = episode_result(run)
-    return {**result.summary, **particle_fates(result)}
+    values = dict(run.values)
+    placed = placed_counts(result, placements(values["family"], values["workspace"]))
+    return {**result.summary, **particle_fates(result), **placed}
+
+
+def placed_counts(result, kinds: list[str]) -> dict:
+    """Particles, and delivered ones, per placement of the cluster they started in
+    (`kinds`, one per cluster; a run's particles are its clusters', in order)."""
+    counts = [cluster.count for cluster in result.scenario.particles.clusters]
+    owner = np.repeat(np.array(kinds, dtype=object), counts)
+    end = np.asarray(result.particles_end, dtype=float)[: len(owner)]
+    delivered = result.metrics.in_goal(end)
+    row = {}
+    for kind in PLACEMENTS:
+        mine = owner == kind
+        row |= {
+            f"particles_{kind}": int(mine.sum()),
+            f"delivered_{kind}": int(delivered[mine].sum()),
+        }
+    return row
+
+
+def by_placement(rows: list[dict], name: str) -> dict:
+    """Of a group of runs, the delivered share of each placement's particles, and (in
+    brackets) that placement's share of all their particles."""
+    total = max(sum(row.get("particles_total", 0) for row in rows), 1)
+    line = {"family": name}
+    for kind in PLACEMENTS:
+        held = sum(row.get(f"particles_{kind}") or 0 for row in rows)
+        got = sum(row.get(f"delivered_{kind}") or 0 for row in rows)
+        line[kind] = f"{got / held:.2f} ({held / total:.0%})" if held else "-"
+    return line
 
 
 def losses(rows: list[dict], name: str) -> dict:
@@ -234,12 +272,17 @@ def main(argv: list[str] | None = None) -> dict:
     lost.append(losses(rows, "overall"))
     print("\nShare of all particles not delivered, by where they ended:")
     print(markdown_table(lost, ["family", *LOSSES]), end="")
+    placed = [by_placement([r for r in rows if r["family"] == f], f) for f in families]
+    placed.append(by_placement(rows, "overall"))
+    print("\nDelivered share by where the clusters were put (their share of all particles):")
+    print(markdown_table(placed, ["family", *PLACEMENTS]), end="")
     print(
         f"{len(runs)} runs in {wall:.0f} s; written {args.out / 'generalization.csv'}, "
         f"{args.out / 'worst.png'}"
     )
     result = {"families": {row["family"]: row for row in table[:-1]}, "overall": table[-1]}
     result["losses"] = {row["family"]: row for row in lost}
+    result["placements"] = {row["family"]: row for row in placed}
     result |= {"wall_s": round(wall, 1), "per_family": args.per_family}
     result |= {"first": args.first, "jobs": args.jobs, "episode_seeds": args.episode_seed}
     print(json.dumps(result))

@@ -11,8 +11,16 @@ import pytest
 from scenarios import tiny
 from test_cli import refused
 
-from socs_mj.analysis.workspaces import FAMILIES, flock_width, generate, solvable, t_max_for
-from socs_mj.analysis.workspaces.generator import PASSED_SHARE
+from socs_mj.analysis.workspaces import (
+    FAMILIES,
+    PLACEMENTS,
+    flock_width,
+    generate,
+    placements,
+    solvable,
+    t_max_for,
+)
+from socs_mj.analysis.workspaces.generator import PASSED_SHARE, placement_of
 from socs_mj.cli import main
 from socs_mj.config import (
     ScenarioError,
@@ -200,3 +208,32 @@ def test_the_cli_help_lists_the_families(capsys):
         main(["generate", "--help"])
     help_text = capsys.readouterr().out
     assert all(name in help_text for name in FAMILIES)
+
+
+@pytest.mark.parametrize("name", ["concave", "walls", "open"])
+def test_placements_name_where_each_written_cluster_was_put(name):
+    """One placement per cluster, in the file's order, as its comment says."""
+    for seed in range(4):
+        text = generate(name, seed)
+        comments = [
+            line.split("#", 1)[1] for line in text.splitlines() if "[[particles.clusters]]" in line
+        ]
+        kinds = placements(name, seed)
+        assert kinds == [placement_of(comment) for comment in comments]
+        assert len(kinds) == len(tomllib.loads(text)["particles"]["clusters"])
+        assert set(kinds) <= set(PLACEMENTS)
+    seen = {kind for seed in range(8) for kind in placements(name, seed)}
+    assert seen == {"concave": {"pocket", "open"}, "walls": {"wall", "corner", "obstacle"}}.get(
+        name, {"open"}
+    )
+
+
+def test_placement_of_reads_each_label_the_layouts_write():
+    labels = {
+        "in the open": "open",
+        "inside a U pocket": "pocket",
+        "in the north-east corner": "corner",
+        "against the south wall": "wall",
+        "against obstacle 3": "obstacle",
+    }
+    assert {label: placement_of(label) for label in labels} == labels

@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from socs_mj.core.geometry import point_in_polygon
+
 SCRIPT = Path(__file__).parents[1] / "benchmarks" / "wall_capture.py"
 spec = importlib.util.spec_from_file_location("wall_capture", SCRIPT)
 wall_capture = importlib.util.module_from_spec(spec)
@@ -42,3 +44,21 @@ def test_no_seeds_is_refused_by_the_parser(capsys):
         wall_capture.main(["--seeds", "0"])
     assert info.value.code == 2
     assert "--seeds and --jobs must be at least 1" in capsys.readouterr().err
+
+
+def test_pockets_put_the_cluster_inside_a_u_pocket_open_to_the_south():
+    runs = wall_capture.placement_runs(1, pockets=True)
+    names = [dict(run.values)["placement"] for run in runs]
+    assert names == ["wall", "off", "corner", "pocket20", "pocket26", "pocket32"]
+    for run, inner in zip(runs[3:], (2.0, 2.6, 3.2), strict=True):
+        (pocket,) = run.scenario.obstacles
+        (cluster,) = run.scenario.particles.clusters
+        polygon = np.asarray(pocket.polygon)
+        left, inside_left, inside_right, right = sorted(set(np.round(polygon[:, 0], 2)))
+        bottom, top = polygon[:, 1].min(), polygon[:, 1].max()
+        x, y = cluster.center
+        assert inside_right - inside_left == pytest.approx(inner, abs=0.02)
+        assert inside_left < x < inside_right and bottom < y < top - wall_capture.POCKET_WALL
+        assert point_in_polygon(np.array([[x, top - 0.1]]), polygon).all()  # its back
+        assert not point_in_polygon(np.array([[x, bottom + 0.05]]), polygon).any()  # its mouth
+        assert point_in_polygon(np.array([[left + 0.1, y], [right - 0.1, y]]), polygon).all()

@@ -3,6 +3,22 @@ commented TOML file from a seed (`socs generate`). The families and their ranges
 socs_mj.analysis.workspaces.families."""
 
 from socs_mj.analysis.workspaces.families import FAMILIES, Family
-from socs_mj.analysis.workspaces.generator import flock_width, generate, solvable, t_max_for
+from socs_mj.analysis.workspaces.generator import (
+    PLACEMENTS,
+    flock_width,
+    generate,
+    placements,
+    solvable,
+    t_max_for,
+)
 
-__all__ = ["FAMILIES", "Family", "flock_width", "generate", "solvable", "t_max_for"]
+__all__ = [
+    "FAMILIES",
+    "PLACEMENTS",
+    "Family",
+    "flock_width",
+    "generate",
+    "placements",
+    "solvable",
+    "t_max_for",
+]

@@ -243,6 +243,25 @@ def _solvable_draw(family: Family, seed: int, source: str) -> tuple[Canvas, dict
     raise RuntimeError(f"{source}: no solvable draw in {MAX_ATTEMPTS} attempts")
 
 
+PLACEMENTS = ("open", "wall", "corner", "obstacle", "pocket")  # where a cluster can be put
+
+
+def placements(family: str, seed: int) -> list[str]:
+    """Where the generator put each cluster of workspace `seed` of `family`, in the
+    order of its clusters, as one of PLACEMENTS (its comment in the file says more):
+    what a run delivered of each tells which placements the flock fails at."""
+    canvas, _, _ = _solvable_draw(FAMILIES[family], seed, f"<generated {family} seed {seed}>")
+    return [placement_of(site.label) for site in canvas.sites]
+
+
+def placement_of(label: str) -> str:
+    """The PLACEMENTS entry of a site's label (`in the south-west corner`: corner)."""
+    for kind in PLACEMENTS[1:]:
+        if kind in label:
+            return kind
+    return "open"
+
+
 def generate(family: str, seed: int, overrides: Mapping[str, object] | None = None) -> str:
     """The TOML text of workspace `seed` of `family`, with the overrides applied.
 
