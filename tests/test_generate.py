@@ -11,16 +11,13 @@ import pytest
 from scenarios import tiny
 from test_cli import refused
 
-from socs_mj.analysis.workspaces import (
-    FAMILIES,
+from socs_mj.analysis.workspaces import FAMILIES, flock_width, generate, solvable, t_max_for
+from socs_mj.analysis.workspaces.generator import (
+    PASSED_SHARE,
     PLACEMENTS,
-    flock_width,
-    generate,
+    placement_of,
     placements,
-    solvable,
-    t_max_for,
 )
-from socs_mj.analysis.workspaces.generator import PASSED_SHARE, placement_of
 from socs_mj.cli import main
 from socs_mj.config import (
     ScenarioError,
