@@ -91,12 +91,14 @@ TABLE += ["hard_cap", "crashes", "stuck_events"]
 def workspace_runs(
     families: list[str], per_family: int, episode_seeds: list[int], first: int = 0
 ) -> list[Run]:
-    """Workspaces first..first+per_family-1 of each family, each at every episode seed."""
+    """Workspaces first..first+per_family-1 of each family, each at every episode seed,
+    with the placement of each of its clusters."""
     runs = []
     for family in families:
         for seed in range(first, first + per_family):
             scenario = parse_scenario(generate(family, seed), f"{family}-{seed}.toml")
-            values = (("family", family), ("workspace", seed))
+            kinds = tuple(placements(family, seed))  # the draw generate just made
+            values = (("family", family), ("workspace", seed), ("placements", kinds))
             runs += [Run(scenario, episode, values=values) for episode in episode_seeds]
     return runs
 
@@ -129,8 +131,7 @@ def fated_row(run: Run) -> dict:
     """The run's summary fields, where its particles ended, and what it delivered of
     each placement of clusters."""
     result = episode_result(run)
-    values = dict(run.values)
-    placed = placed_counts(result, placements(values["family"], values["workspace"]))
+    placed = placed_counts(result, dict(run.values)["placements"])
     return {**result.summary, **particle_fates(result), **placed}
 
 

@@ -39,7 +39,8 @@ from socs_mj.config import parse_scenario  # noqa: E402
 CLUSTER = 20  # particles: the auto flock has 7 robots, as in the `walls` workspaces
 PLACEMENTS = {"wall": (6.0, 9.7), "off": (6.0, 9.2), "corner": (11.7, 9.7)}
 POCKETS = {"pocket20": 2.0, "pocket26": 2.6, "pocket32": 3.2}  # inner widths, m
-POCKET_TOP, POCKET_DEPTH, POCKET_WALL = 9.5, 2.5, 0.4  # m: its back's outer edge, ...
+POCKET_TOP, POCKET_DEPTH, POCKET_WALL = 9.5, 2.5, 0.4  # m: y of its back, depth, walls
+SPREAD, POCKET_SPREAD = 0.7, 0.5  # m: the cluster's, against a wall and in a pocket
 TEMPLATE = """
 name = "wall_capture_{placement}"
 [arena]
@@ -57,14 +58,14 @@ t_max = 240.0
 [[particles.clusters]]
 center = [{x}, {y}]
 count = {count}
-spread = 0.7
+spread = {spread}
 """
 
 
 def placement_runs(seeds: int, pockets: bool = False) -> list[Run]:
     """Every placement (and with `pockets` every pocket) at episode seeds 0..seeds-1."""
     texts = {
-        placement: TEMPLATE.format(placement=placement, x=x, y=y, count=CLUSTER)
+        placement: TEMPLATE.format(placement=placement, x=x, y=y, count=CLUSTER, spread=SPREAD)
         for placement, (x, y) in PLACEMENTS.items()
     }
     if pockets:
@@ -86,8 +87,9 @@ def pocket_text(name: str, inner: float) -> str:
     outline += [(right - wall, bottom), (right - wall, top - wall)]
     outline += [(left + wall, top - wall), (left + wall, bottom)]
     polygon = ", ".join(f"[{x:.2f}, {y:.2f}]" for x, y in outline)
-    text = TEMPLATE.format(placement=name, x=6.0, y=top - wall - 0.9, count=CLUSTER)
-    return text.replace("spread = 0.7", "spread = 0.5") + f"[[obstacles]]\npolygon = [{polygon}]\n"
+    cluster = {"x": 6.0, "y": top - wall - 0.9, "count": CLUSTER, "spread": POCKET_SPREAD}
+    text = TEMPLATE.format(placement=name, **cluster)
+    return text + f"[[obstacles]]\npolygon = [{polygon}]\n"
 
 
 def capture_row(run: Run) -> dict:

@@ -6,6 +6,7 @@ is tried, at most MAX_ATTEMPTS times."""
 
 from __future__ import annotations
 
+import functools
 import math
 import zlib
 from collections.abc import Mapping
@@ -246,11 +247,19 @@ def _solvable_draw(family: Family, seed: int, source: str) -> tuple[Canvas, dict
 PLACEMENTS = ("open", "wall", "corner", "obstacle", "pocket")  # where a cluster can be put
 
 
+@functools.lru_cache(maxsize=4)
+def _workspace(family: str, seed: int) -> tuple[Canvas, dict, Scenario]:
+    """Workspace `seed` of `family` as drawn, kept for the next few calls: a draw takes
+    50-350 ms, and the generalization benchmark asks for a workspace's file and then
+    for its placements. Callers copy before they change anything of it."""
+    return _solvable_draw(FAMILIES[family], seed, f"<generated {family} seed {seed}>")
+
+
 def placements(family: str, seed: int) -> list[str]:
     """Where the generator put each cluster of workspace `seed` of `family`, in the
     order of its clusters, as one of PLACEMENTS (its comment in the file says more):
     what a run delivered of each tells which placements the flock fails at."""
-    canvas, _, _ = _solvable_draw(FAMILIES[family], seed, f"<generated {family} seed {seed}>")
+    canvas, _, _ = _workspace(family, seed)
     return [placement_of(site.label) for site in canvas.sites]
 
 
@@ -270,7 +279,7 @@ def generate(family: str, seed: int, overrides: Mapping[str, object] | None = No
     """
     spec = FAMILIES[family]
     source = f"<generated {family} seed {seed}>"
-    canvas, raw, scenario = _solvable_draw(spec, seed, source)
+    canvas, raw, scenario = _workspace(family, seed)
     overrides = dict(overrides or {})
     if overrides:
         scenario = parse_scenario(to_toml(raw, (), {}, {}), source, overrides)
