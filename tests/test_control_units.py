@@ -12,7 +12,7 @@ from socs_mj.control.controller import FlockController
 from socs_mj.control.exploration import TemporaryGoal
 from socs_mj.control.planning import PLANNING_MARGIN
 from socs_mj.control.potential import FieldGains, khatib, obstacle_repulsion, repulsion_from
-from socs_mj.control.shape import SLOT_SPEED_SHARE
+from socs_mj.control.shape import LAG_SCALE, SLOT_SPEED_SHARE
 from socs_mj.core.vec import clip_speed
 
 
@@ -161,18 +161,46 @@ def test_a_turning_formation_moves_no_slot_faster_than_a_robot_can_follow(radius
     assert flock.heading == pytest.approx(np.pi / 2)
 
 
+@pytest.mark.parametrize(
+    ("name", "collected", "waits"),
+    [("expansion", 12, True), ("expansion", 0, False), ("fishnet_3d", 12, False)],
+)
+def test_a_turn_waits_for_the_robots_a_load_holds_back(name, collected, waits):
+    """A turn drags a loaded arc's tips through the particles its robots touch, and the
+    load holds them back (`expansion`, seed 2: a gap of 1.03 m against D_Rmax = 0.9).
+    With its robots LAG_SCALE behind their slots, it turns at half the rate, as its
+    centre moves at half the speed; an empty arc, and a net, whose fish flee it
+    untouched, turn as fast whatever the lag."""
+    controller = FlockController(load_scenario(name), np.random.default_rng(0))
+    shape, flock = controller.shape, controller.state.first
+    wanted = np.zeros_like(flock.centre)
+    wanted[1] = controller.scenario.flock.cruise_speed
+    turned, forward = [], flock.forward  # a net heads along `forward` (None in the plane)
+    for lag in (0.0, LAG_SCALE):
+        flock.centre, flock.heading, flock.collected = 0 * wanted, 0.0, collected
+        flock.forward = None if forward is None else np.array([1.0, 0.0, 0.0])
+        shape._turn(flock, wanted, lag=lag)
+        turned.append(abs(flock.heading))
+    assert turned[0] > 0.0
+    assert turned[1] == pytest.approx(0.5 * turned[0] if waits else turned[0])
+
+
+@pytest.mark.parametrize("exploiting", [False, True], ids=["exploring", "exploiting"])
 @pytest.mark.parametrize("collected", [0, 12])
-def test_a_loaded_exploring_arc_turns_before_it_moves_back_over_its_load(collected):
+def test_a_loaded_arc_turns_before_it_moves_back_over_its_load(collected, exploiting):
     """Its particles follow the robots only as far as the robots surround them: an arc
     backing up, as its heading lagged a waypoint behind it, left those in its mouth
-    (generated `rooms-12`, seed 1: 27 of 30 lost). Loaded and exploring, it turns
-    first and moves off only along where it faces; empty, it moves off at once."""
+    (generated `rooms-12`, seed 1: 27 of 30 lost), and so did one turning for the goal
+    as Exploitation began (`wall_capture.py --pockets`, `pocket32`, seed 5: 9 caged, 3
+    delivered). Loaded, it turns first and moves off only along where it faces; empty,
+    it moves off at once."""
     scenario = load_scenario("expansion")
     controller = FlockController(scenario, np.random.default_rng(0))
     shape, flock = controller.shape, controller.state.first
     flock.centre, flock.heading, flock.collected = np.zeros(2), 0.0, collected
+    assert not shape.delivering(flock, exploiting)  # far from the goal: no pushing line
     behind = np.array([-scenario.flock.cruise_speed, 0.0])
-    moved = [shape.advance(flock, behind, False, collected, collected, 0.0) for _ in range(5)]
+    moved = [shape.advance(flock, behind, exploiting, collected, collected, 0.0) for _ in range(5)]
     back = -min(v[0] for v in moved)
     if collected:
         assert back == 0.0

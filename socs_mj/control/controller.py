@@ -321,7 +321,7 @@ class FlockController:
         velocity = self.shape.velocity(flock, lag, exploiting) if state.formed else 0 * flock.centre
         load = expected_load(flock, len(state.formations) > 1)
         velocity = self.shape.advance(
-            flock, velocity, exploiting, load, state.collected, time_s, squeeze
+            flock, velocity, exploiting, load, state.collected, time_s, squeeze, lag
         )
         if state.formed and flock is state.first:
             self.odometer.advance(math.hypot(*velocity.tolist()))

@@ -135,15 +135,17 @@ class ShapeDynamics:
         caged: int,
         time_s: float,
         squeeze: bool = False,
+        lag: float = 0.0,
     ) -> np.ndarray:
         """Turn the heading, move the virtual centre, size the formation and its span
-        (`squeeze`: to its tightest circle, to get unstuck); returns the velocity the
+        (`squeeze`: to its tightest circle, to get unstuck; `lag`: its robots' largest
+        slot error, which slows a loaded arc's turn); returns the velocity the
         centre moved at, slowed by the turn (the robots' common velocity). A wall sweep
         holds the size; closing in, it turns square to the wall (SweepMotion.facing),
         and backing off it holds the heading."""
         if math.hypot(*velocity.tolist()) > 1e-3 and not backing(flock):
-            velocity = self._turn(flock, velocity, self.sweep.facing(flock))
-            if flock.collected and flock.forward is None and not exploiting:
+            velocity = self._turn(flock, velocity, self.sweep.facing(flock), lag)
+            if flock.collected and flock.forward is None:
                 velocity = velocity * self._ahead_of_load(flock, velocity)
         dt = self.dt
         flock.centre = np.array(
@@ -161,15 +163,26 @@ class ShapeDynamics:
         return velocity
 
     def _turn(
-        self, flock: Formation, velocity: np.ndarray, toward: np.ndarray | None = None
+        self,
+        flock: Formation,
+        velocity: np.ndarray,
+        toward: np.ndarray | None = None,
+        lag: float = 0.0,
     ) -> np.ndarray:
         """Turn toward the motion (or `toward`) as fast as the outermost slots can be
         followed, and slow the centre by what the turn's swing takes of the slots' speed.
 
         The swing is measured at the radius, the formation's half-width: an arc
         deformed along its heading is in a passage, and turning it at the rate its
-        length allows would press it into the passage's walls."""
+        length allows would press it into the passage's walls. A loaded arc also
+        turns slower while its robots lag (`lag`, their largest slot error), as its
+        centre moves slower: its robots touch the particles, and a turn drags its tips
+        through the load, which holds them back (`expansion`, seed 2: a tip 0.3-0.4 m
+        behind its slot, and a gap of 1.03 m against D_Rmax = 0.9). A net's fish flee
+        it untouched, and waiting so cost `reef_3d` its chases."""
         turn_rate = min(TURN_RATE, TURN_SHARE * self.slot_speed / max(flock.radius, 1e-9))
+        if flock.collected and self.geometry.supports_pushing:
+            turn_rate /= 1.0 + lag / LAG_SCALE
         heading = velocity if toward is None else toward
         swing = self.geometry.turn(flock, heading, turn_rate * self.dt) / self.dt * flock.radius
         return clip_vector(velocity, max(self.slot_speed - swing, 0.0))
@@ -182,10 +195,10 @@ class ShapeDynamics:
         backing up (its heading lagging a waypoint behind it) left those in its mouth:
         generated `rooms-12`, seed 1, lost 27 of 30 so. Stopping already where the
         motion turns sideways cost a wide flock, which turns slowly, its time to
-        explore (`large`). Exploiting, a flock heads for the goal along its plan and
-        the rule only cost the `expansion` task its spacing (seed 2: 92.6% of ticks
-        within [D_Rmin, D_Rmax], below the 95% its actions keep), so it holds only
-        while exploring."""
+        explore (`large`). It holds in Exploitation too: the flock then turns for the
+        goal, often further than a right angle, and turning as it moved let its load
+        out by the mouth (`wall_capture.py --pockets`, `pocket32`, seed 5: 9 caged, 3
+        delivered; 7 so)."""
         stop = math.cos(0.5 * flock.span)
         cosine = flock.heading_cosine(velocity) / math.hypot(*velocity.tolist())
         return clamp((cosine - stop) / (1.0 - stop), 0.0, 1.0)
