@@ -252,7 +252,12 @@ def _workspace(family: str, seed: int) -> tuple[Canvas, dict, Scenario]:
     """Workspace `seed` of `family` as drawn, kept for the next few calls: a draw takes
     50-350 ms, and the generalization benchmark asks for a workspace's file and then
     for its placements. Callers copy before they change anything of it."""
-    return _solvable_draw(FAMILIES[family], seed, f"<generated {family} seed {seed}>")
+    return _solvable_draw(FAMILIES[family], seed, _source(family, seed))
+
+
+def _source(family: str, seed: int) -> str:
+    """How errors name a generated workspace, which has no file."""
+    return f"<generated {family} seed {seed}>"
 
 
 def placements(family: str, seed: int) -> list[str]:
@@ -278,7 +283,7 @@ def generate(family: str, seed: int, overrides: Mapping[str, object] | None = No
     loader refuses.
     """
     spec = FAMILIES[family]
-    source = f"<generated {family} seed {seed}>"
+    source = _source(family, seed)
     canvas, raw, scenario = _workspace(family, seed)
     overrides = dict(overrides or {})
     if overrides:
