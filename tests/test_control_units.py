@@ -13,6 +13,7 @@ from socs_mj.control.exploration import TemporaryGoal
 from socs_mj.control.planning import PLANNING_MARGIN
 from socs_mj.control.potential import FieldGains, khatib, obstacle_repulsion, repulsion_from
 from socs_mj.control.shape import LAG_SCALE, SLOT_SPEED_SHARE
+from socs_mj.control.state import Passage
 from socs_mj.core.vec import clip_speed
 
 
@@ -207,3 +208,49 @@ def test_a_loaded_arc_turns_before_it_moves_back_over_its_load(collected, exploi
     else:
         assert back > 0.5 * scenario.flock.cruise_speed
     assert 0.0 < abs(flock.heading) < np.pi / 2  # turning, the short way or not
+
+
+@pytest.mark.parametrize("collected", [0, 20])
+def test_a_loaded_arc_steps_off_an_obstacle_inside_its_loads_circle(collected):
+    """Shrinking to the room by a rock squeezed a loaded arc's load out (generated
+    `clutter-10`, seed 1: 27 of 50 caged lost by one rock at 290-320 s). Loaded, it
+    steps away from the rock until its load's circle clears it, and goes on along its
+    way; empty, it keeps its line and shrinks to the room instead."""
+    controller = FlockController(load_scenario("expansion"), np.random.default_rng(0))
+    shape, flock, shared = controller.shape, controller.state.first, controller.map
+    shared.obstacle[100:103, 60:140] = True  # a wall along x = 10 m, y = 6-14 m
+    shared.version += 1
+    flock.centre, flock.heading, flock.collected = np.array([11.3, 8.0]), np.pi / 2, collected
+    flock.waypoint = np.array([11.3, 16.0])  # straight along the wall
+    robot_radius = controller.scenario.robots.radius
+    room = controller.navigator.clearance_at(flock.centre) - robot_radius - PLANNING_MARGIN
+    holding = controller.geometry.load_radius(collected, flock.size)
+    assert collected == 0 or holding > room + 0.3
+    for _ in range(int(8 / shape.dt)):
+        velocity = shape.velocity(flock, 0.0, False)
+        shape.advance(flock, velocity, False, collected, collected, 0.0)
+    assert flock.centre[1] > 9.0  # on its way
+    if collected:
+        assert flock.centre[0] > 11.3 + 0.3  # stepped off by most of what it fell short
+        room = controller.navigator.clearance_at(flock.centre) - robot_radius - PLANNING_MARGIN
+        assert room > holding - 0.2
+    else:
+        assert flock.centre[0] == pytest.approx(11.3)
+
+
+def test_a_deformed_arc_slides_onto_its_passages_midline_without_turning():
+    """A deformed arc turned for its sideways slide onto the passage's midline, across
+    the passage, where its tip caught a wall and fell 0.8 m behind its slot
+    (`narrow_passage`, seed 1). It slides sideways and keeps facing its way."""
+    controller = FlockController(load_scenario("narrow_passage"), np.random.default_rng(0))
+    shape, flock = controller.shape, controller.state.first
+    flock.centre, flock.heading = np.array([5.0, 5.0]), 0.0
+    flock.radius, flock.along = 0.9, 2.5
+    flock.passage = Passage(1.0, np.array([5.0, 5.5]), np.array([0.0, 1.0]))
+    for _ in range(5):
+        flock.waypoint = flock.centre + np.array([5.0, 0.0])  # the way runs along x
+        velocity = shape.velocity(flock, 0.0, False)
+        shape.advance(flock, velocity, False, 0, 0, 0.0)
+    assert flock.heading == 0.0
+    assert flock.centre[0] > 5.0
+    assert flock.centre[1] > 5.0  # toward the midline

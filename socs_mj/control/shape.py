@@ -15,8 +15,12 @@ how the heading turns, how wide the formation opens and how far its span.
   carries particles while exploring moves only where it faces, slowing to a stop as
   its motion turns half its span off its heading, and turns there: backing up, it
   left the particles in its mouth behind.
+* Sidesteps: a deformed arc slides onto its passage's midline, and a loaded arc
+  steps off an obstacle inside the circle that holds its load, without turning for
+  either (`ShapeDynamics.sidestep`).
 * Size: the formation opens as far as its load needs and shrinks to the room the
-  map leaves around its centre, within its spacing limits; Deformation takes over
+  map leaves around its centre (a loaded arc meanwhile steps off to make that room),
+  within its spacing limits; Deformation takes over
   where even the tightest circle does not fit a passage.
 * Pushing: a formation carrying particles that do not follow it is shaped by
   control.pushing instead.
@@ -50,6 +54,8 @@ TURN_SHARE = 0.5  # of that slot speed a turn may take, so a turning formation s
 RADIUS_RATE = 0.05  # m/s: fastest opening or closing of the formation
 DELIVERY_SPAN = math.pi  # rad: arc span while pushing the load into the goal
 SPAN_RATE = 0.2  # rad/s: fastest opening or closing of the arc's span
+CLEARING_RATE = 0.5  # 1/s: how fast a loaded arc steps off an obstacle inside its load's circle
+CLEARING_SPEED = 0.1  # m/s: at most
 
 
 def expected_load(flock: Formation, split: bool) -> int:
@@ -121,10 +127,56 @@ class ShapeDynamics:
         if flock.merging:
             speed *= min(1.0, dist / max(flock.radius, 1e-9))
         scale = max(dist, 1e-9)
-        velocity = np.array([speed * o / scale for o in offset])
+        return np.array([speed * o / scale for o in offset])
+
+    def sidestep(self, flock: Formation, exploiting: bool) -> np.ndarray:
+        """The steps off the planned motion that the heading does not turn for: a
+        deformed arc sliding onto its passage's midline (Deformation.centring) and a
+        loaded arc stepping off an obstacle (`_clearing`). Turning for them turned a
+        deformed arc across its passage, where its tip caught a wall and fell 0.8 m
+        behind its slot (`narrow_passage`, seed 1: spacing kept on 95.4% of ticks).
+        A wall sweep and a formation with no waypoint hold their line."""
+        if flock.waypoint is None or sweeping(flock):
+            return 0 * flock.centre
+        step = 0 * flock.centre if self.delivering(flock, exploiting) else self._clearing(flock)
         if self.deformation is not None:
-            velocity = velocity + self.deformation.centring(flock)
-        return velocity
+            step = step + self.deformation.centring(flock)
+        return step
+
+    def _clearing(self, flock: Formation) -> np.ndarray:
+        """A loaded arc by an obstacle that its load's circle does not clear steps
+        away from it, down the map's clearance, as fast as it falls short. Shrinking
+        to the room there alone squeezed its load out (generated `clutter-10`, seed 1:
+        50 caged, 27 lost by one rock at 290-320 s); not shrinking pressed its robots
+        against the rock and off their spacing. A deformed arc, one at a passage (which
+        Deformation centres) and a merging one (which meets its other half) do not."""
+        zero = 0 * flock.centre
+        if not (flock.collected and self.geometry.supports_pushing):
+            return zero
+        if flock.merging or flock.deformed or flock.passage is not None:
+            return zero
+        navigator = self.navigator
+        room = navigator.clearance_at(flock.centre) - self.robot_radius - PLANNING_MARGIN
+        short = self._holding(flock.collected, flock.size) - room
+        if short <= 0.0:
+            return zero
+        x, y = flock.centre.tolist()
+        cell = navigator.cell
+        ascent = (
+            navigator.clearance_at(np.array([x + cell, y]))
+            - navigator.clearance_at(np.array([x - cell, y])),
+            navigator.clearance_at(np.array([x, y + cell]))
+            - navigator.clearance_at(np.array([x, y - cell])),
+        )
+        steepness = math.hypot(*ascent)
+        if steepness < 1e-9:
+            return zero
+        speed = min(CLEARING_RATE * short, CLEARING_SPEED) / steepness
+        return np.array([speed * ascent[0], speed * ascent[1]])
+
+    def _holding(self, load: int, n: int) -> float:
+        """The radius a formation of n opens to for `load`: what holds it, at least nominal."""
+        return max(self.geometry.load_radius(load, n), self.geometry.nominal_radius(n))
 
     def advance(
         self,
@@ -147,6 +199,7 @@ class ShapeDynamics:
             velocity = self._turn(flock, velocity, self.sweep.facing(flock), lag)
             if flock.collected and flock.forward is None:
                 velocity = velocity * self._ahead_of_load(flock, velocity)
+        velocity = velocity + self.sidestep(flock, exploiting)
         dt = self.dt
         flock.centre = np.array(
             [c + v * dt for c, v in zip(flock.centre.tolist(), velocity.tolist(), strict=True)]
@@ -206,9 +259,8 @@ class ShapeDynamics:
     def _size(self, flock: Formation, load: int, exploiting: bool, caged: int, time_s, squeeze):
         """Open with the load, shrink to the room there is (or deform, where it must)."""
         geometry, n = self.geometry, flock.size
-        holding = geometry.load_radius(load, n)
         room = self.navigator.clearance_at(flock.centre) - self.robot_radius - PLANNING_MARGIN
-        wanted_radius = min(max(holding, geometry.nominal_radius(n)), room)
+        wanted_radius = min(self._holding(load, n), room)
         if squeeze:
             wanted_radius = 0.0  # the radius range's floor: the tightest circle
         if self.deformation is not None and self.deformation.reshape(
