@@ -9,6 +9,7 @@ import pytest
 from socs_mj.config import load_scenario
 from socs_mj.control.actions.split_merge import MERGE_PATIENCE, MERGE_REACH
 from socs_mj.control.controller import FlockController
+from socs_mj.control.deformation import CENTRING_SPEED
 from socs_mj.control.exploration import TemporaryGoal
 from socs_mj.control.planning import PLANNING_MARGIN
 from socs_mj.control.potential import FieldGains, khatib, obstacle_repulsion, repulsion_from
@@ -214,8 +215,9 @@ def test_a_loaded_arc_turns_before_it_moves_back_over_its_load(collected, exploi
 def test_a_loaded_arc_steps_off_an_obstacle_inside_its_loads_circle(collected):
     """Shrinking to the room by a rock squeezed a loaded arc's load out (generated
     `clutter-10`, seed 1: 27 of 50 caged lost by one rock at 290-320 s). Loaded, it
-    steps away from the rock until its load's circle clears it, and goes on along its
-    way; empty, it keeps its line and shrinks to the room instead."""
+    steps away from the rock till its load's circle nearly clears it (the step slows
+    as the shortfall does), and goes on along its way; empty, it keeps its line and
+    shrinks to the room instead."""
     controller = FlockController(load_scenario("expansion"), np.random.default_rng(0))
     shape, flock, shared = controller.shape, controller.state.first, controller.map
     shared.obstacle[100:103, 60:140] = True  # a wall along x = 10 m, y = 6-14 m
@@ -251,6 +253,7 @@ def test_a_deformed_arc_slides_onto_its_passages_midline_without_turning():
         flock.waypoint = flock.centre + np.array([5.0, 0.0])  # the way runs along x
         velocity = shape.velocity(flock, 0.0, False)
         shape.advance(flock, velocity, False, 0, 0, 0.0)
+    assert flock.deformed
     assert flock.heading == 0.0
     assert flock.centre[0] > 5.0
-    assert flock.centre[1] > 5.0  # toward the midline
+    assert flock.centre[1] - 5.0 > 4 * 0.5 * CENTRING_SPEED * shape.dt  # toward the midline

@@ -17,11 +17,11 @@ how the heading turns, how wide the formation opens and how far its span.
   left the particles in its mouth behind.
 * Sidesteps: a deformed arc slides onto its passage's midline, and a loaded arc
   steps off an obstacle inside the circle that holds its load, without turning for
-  either (`ShapeDynamics.sidestep`).
+  either (`ShapeDynamics._sidestep`).
 * Size: the formation opens as far as its load needs and shrinks to the room the
   map leaves around its centre (a loaded arc meanwhile steps off to make that room),
-  within its spacing limits; Deformation takes over
-  where even the tightest circle does not fit a passage.
+  within its spacing limits; Deformation takes over where even the tightest circle
+  does not fit a passage.
 * Pushing: a formation carrying particles that do not follow it is shaped by
   control.pushing instead.
 * Span: near the goal in Exploitation the arc opens into a pushing line
@@ -129,13 +129,14 @@ class ShapeDynamics:
         scale = max(dist, 1e-9)
         return np.array([speed * o / scale for o in offset])
 
-    def sidestep(self, flock: Formation, exploiting: bool) -> np.ndarray:
+    def _sidestep(self, flock: Formation, exploiting: bool) -> np.ndarray:
         """The steps off the planned motion that the heading does not turn for: a
         deformed arc sliding onto its passage's midline (Deformation.centring) and a
         loaded arc stepping off an obstacle (`_clearing`). Turning for them turned a
         deformed arc across its passage, where its tip caught a wall and fell 0.8 m
-        behind its slot (`narrow_passage`, seed 1: spacing kept on 95.4% of ticks).
-        A wall sweep and a formation with no waypoint hold their line."""
+        behind its slot (`narrow_passage`, seed 1, probed: its spacing kept on 95.4%
+        of ticks). A wall sweep and a formation with no waypoint hold their line. The
+        step comes on top of the speed the turn left, by at most CLEARING_SPEED."""
         if flock.waypoint is None or sweeping(flock):
             return 0 * flock.centre
         step = 0 * flock.centre if self.delivering(flock, exploiting) else self._clearing(flock)
@@ -145,11 +146,14 @@ class ShapeDynamics:
 
     def _clearing(self, flock: Formation) -> np.ndarray:
         """A loaded arc by an obstacle that its load's circle does not clear steps
-        away from it, down the map's clearance, as fast as it falls short. Shrinking
+        away from it, up the map's clearance, as fast as it falls short. Shrinking
         to the room there alone squeezed its load out (generated `clutter-10`, seed 1:
         50 caged, 27 lost by one rock at 290-320 s); not shrinking pressed its robots
         against the rock and off their spacing. A deformed arc, one at a passage (which
-        Deformation centres) and a merging one (which meets its other half) do not."""
+        Deformation centres) and a merging one (which meets its other half) do not. A
+        pushing formation's tight ring steps off by the same circle, which is wider
+        than the ring; so measured (`static` neutral). Planar only: an arc's geometry
+        is the one that supports pushing."""
         zero = 0 * flock.centre
         if not (flock.collected and self.geometry.supports_pushing):
             return zero
@@ -199,7 +203,7 @@ class ShapeDynamics:
             velocity = self._turn(flock, velocity, self.sweep.facing(flock), lag)
             if flock.collected and flock.forward is None:
                 velocity = velocity * self._ahead_of_load(flock, velocity)
-        velocity = velocity + self.sidestep(flock, exploiting)
+        velocity = velocity + self._sidestep(flock, exploiting)
         dt = self.dt
         flock.centre = np.array(
             [c + v * dt for c, v in zip(flock.centre.tolist(), velocity.tolist(), strict=True)]
