@@ -28,7 +28,7 @@ from socs_mj.config import Scenario
 from socs_mj.control.geometry import arc
 from socs_mj.control.geometry.base import FormationGeometry
 from socs_mj.control.navigation.grid import GridNavigator
-from socs_mj.control.planning import PLANNING_MARGIN, clearance_for
+from socs_mj.control.planning import PLANNING_MARGIN, clearance_for, room_for
 from socs_mj.control.state import Formation, Passage
 from socs_mj.core.events import EventLog
 from socs_mj.core.vec import clamp
@@ -108,7 +108,7 @@ class Deformation:
         runs along the line to the waypoint, and a waypoint close by or off to a side
         points it into a wall, where it finds no passage; an arc that came round there
         lost its load (narrow_passage seed 4, exploring: 10 of 29 particles)."""
-        room = self.navigator.clearance_at(flock.centre) - self.robot_radius - PLANNING_MARGIN
+        room = room_for(self.navigator.clearance_at(flock.centre), self.robot_radius)
         return room < self.geometry.radius_range(flock.size)[0]
 
     # --------------------------------------------------------------- shaping

@@ -35,6 +35,12 @@ def clearance_for(radius: float, robot_radius: float) -> float:
     return radius + robot_radius + PLANNING_MARGIN
 
 
+def room_for(clearance: float, robot_radius: float) -> float:
+    """The widest radius a formation may open to where its centre has `clearance` from
+    mapped obstacles: clearance_for's inverse."""
+    return clearance - robot_radius - PLANNING_MARGIN
+
+
 def narrowest_way(scenario: Scenario) -> float:
     """The narrowest gap the flock can pass at all, plus a planner cell each side (the
     planner measures clearances on its cells): twice the least clearance of an empty

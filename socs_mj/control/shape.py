@@ -40,7 +40,7 @@ from socs_mj.config import Scenario
 from socs_mj.control.deformation import Deformation
 from socs_mj.control.geometry.base import FormationGeometry
 from socs_mj.control.navigation.protocol import Navigator
-from socs_mj.control.planning import PLANNING_MARGIN
+from socs_mj.control.planning import room_for
 from socs_mj.control.pushing import Pushing
 from socs_mj.control.state import Formation
 from socs_mj.control.walls import SweepMotion, backing, sweeping
@@ -159,11 +159,10 @@ class ShapeDynamics:
             return zero
         if flock.merging or flock.deformed or flock.passage is not None:
             return zero
-        navigator = self.navigator
-        room = navigator.clearance_at(flock.centre) - self.robot_radius - PLANNING_MARGIN
-        short = self._holding(flock.collected, flock.size) - room
+        short = self._holding(flock.collected, flock.size) - self._room(flock)
         if short <= 0.0:
             return zero
+        navigator = self.navigator
         x, y = flock.centre.tolist()
         cell = navigator.cell
         ascent = (
@@ -177,6 +176,10 @@ class ShapeDynamics:
             return zero
         speed = min(CLEARING_RATE * short, CLEARING_SPEED) / steepness
         return np.array([speed * ascent[0], speed * ascent[1]])
+
+    def _room(self, flock: Formation) -> float:
+        """The widest the formation may open where its centre stands, by the map."""
+        return room_for(self.navigator.clearance_at(flock.centre), self.robot_radius)
 
     def _holding(self, load: int, n: int) -> float:
         """The radius a formation of n opens to for `load`: what holds it, at least nominal."""
@@ -263,8 +266,7 @@ class ShapeDynamics:
     def _size(self, flock: Formation, load: int, exploiting: bool, caged: int, time_s, squeeze):
         """Open with the load, shrink to the room there is (or deform, where it must)."""
         geometry, n = self.geometry, flock.size
-        room = self.navigator.clearance_at(flock.centre) - self.robot_radius - PLANNING_MARGIN
-        wanted_radius = min(self._holding(load, n), room)
+        wanted_radius = min(self._holding(load, n), self._room(flock))
         if squeeze:
             wanted_radius = 0.0  # the radius range's floor: the tightest circle
         if self.deformation is not None and self.deformation.reshape(
